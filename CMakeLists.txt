@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+project(kappa VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Discrete surfaces under curvature constraints by guided projection")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+option(KAPPA_BUILD_TESTS "Build the test suites" ON)
+
+# Build tree mirrors the install tree: bin/kappa finds ../lib/kappa/plugins.
+include(GNUInstallDirs)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR})
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
+set(KAPPA_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/kappa/plugins)
+set(KAPPA_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${KAPPA_PLUGIN_SUBDIR})
+file(RELATIVE_PATH KAPPA_PLUGIN_RELATIVE_TO_BIN
+     ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${KAPPA_PLUGIN_OUTPUT_DIR})
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CGAL REQUIRED)
+find_package(CHOLMOD REQUIRED)
+find_package(TBB REQUIRED)
+find_package(fmt REQUIRED)
+find_package(tinyobjloader REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+if(KAPPA_BUILD_TESTS)
+  enable_testing()
+  find_package(doctest REQUIRED)
+  add_library(kappa_doctest_main STATIC tests/doctest_main.cpp)
+  target_link_libraries(kappa_doctest_main PUBLIC doctest::doctest)
+  # Tests read the shared meshes by path and skip when the folder is absent.
+  set(KAPPA_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Shared test meshes")
+endif()
+
+include(KappaPlugin)
+
+add_subdirectory(solvers)
+add_subdirectory(framework)
+add_subdirectory(plugins)
+add_subdirectory(apps)
+if(KAPPA_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

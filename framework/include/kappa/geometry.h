@@ -1,0 +1,26 @@
+#pragma once
+// Basic discrete geometry of a polygon mesh for given positions: face normals (Newell),
+// face areas, barycentric vertex areas (sum of area(f)/deg(f), DESIGN.md section 4),
+// area-weighted vertex normals. Free functions over a mesh and a position array.
+#include <kappa/mesh.h>
+
+#include <vector>
+
+namespace kappa {
+
+// Newell's vector of face f: twice the vector area; its norm is 2 * area for planar faces.
+Vec3 face_vector_area2(const Mesh& mesh, const Vec3* positions, int f);
+double mean_edge_length(const Mesh& mesh, const Vec3* positions);
+double bounding_box_diagonal(const std::vector<Vec3>& positions);
+
+// Per-iteration geometric constants, refreshed from the current positions (in parallel).
+struct GeometryCache {
+  std::vector<Vec3> face_normal;    // unit Newell normal
+  std::vector<double> face_area;    // half the norm of Newell's vector
+  std::vector<Vec3> vertex_normal;  // unit, area-weighted mean of incident face normals
+  std::vector<double> vertex_area;  // barycentric cell: sum over incident faces of area/deg
+
+  void update(const Mesh& mesh, const Vec3* positions);
+};
+
+}  // namespace kappa

@@ -1,0 +1,79 @@
+#pragma once
+// The guided projection loop (thesis 4.5, DESIGN.md 1 and 6): weights with schedules,
+// regularisation eps, re-initialisation, stopping rules, step safeguards, best iterate,
+// per-iteration history.
+#include <kappa/linear_solver.h>
+#include <kappa/problem.h>
+#include <kappa/schedule.h>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace kappa {
+
+struct OptimizerOptions {
+  int max_iterations = 100;
+  // Converged when the relative change of the total energy (both iterates measured with
+  // the same weights) falls below this, once every schedule has settled.
+  double energy_rtol = 1e-9;
+  // Converged when max |dx| (normalised units) falls below this.
+  double step_tol = 1e-9;
+  Schedule eps = Schedule(1e-3);     // regularisation (normalised units, NUMERICS 3)
+  std::vector<int> reinitialize_at;  // iterations after which auxiliary blocks are re-set
+  // A step is rejected if the energy is not finite or grows by more than this factor;
+  // it is retried with eps * 10, at most max_retries times.
+  double reject_factor = 1e3;
+  int max_retries = 6;
+  // Stop when the smallest face area falls below this fraction of the mean (NUMERICS 8).
+  double min_area_ratio = 1e-4;
+  SolverOptions solver;
+  // Schedules per row class, multiplied with each term's own weight.
+  Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0)};
+};
+
+struct Energies {
+  double total = 0, hard = 0, fairness = 0, target = 0;
+};
+
+struct PhaseTimes {
+  double evaluate = 0, assemble = 0, factorize = 0, solve = 0, total = 0;
+};
+
+struct IterationRecord {
+  int iteration = 0;
+  Energies energy;          // after the step, with the weights the step used
+  double max_target = 0;    // largest per-vertex weighted target energy after the step
+  double step = 0;          // max |dx| (normalised units)
+  double eps = 0;           // regularisation used
+  double shift = 0;         // diagonal shift the factorisation needed (0: none)
+  int retries = 0;          // rejected trial steps before this one
+  double min_area_ratio = 0;
+  PhaseTimes time;
+  std::vector<double> term_energy;  // weighted, per term
+};
+
+struct RunReport {
+  bool converged = false;
+  std::string reason;
+  int analyze_count = 0;
+  int best_iteration = 0;  // 0: the initial state
+  Energies initial;
+  double initial_max_target = 0;
+  Energies best;
+  double best_max_target = 0;
+  double seconds = 0, setup_seconds = 0;
+  std::vector<IterationRecord> iterations;
+  std::vector<std::string> term_names;
+  std::vector<std::string> term_classes;
+  SolverStats solver;
+  std::int64_t unknowns = 0, free_unknowns = 0, rows = 0, jacobian_nnz = 0, hessian_nnz = 0;
+};
+
+using IterationCallback = std::function<void(const IterationRecord&, const Problem&)>;
+
+// Runs the loop on a problem that is set up. On return x holds the best iterate.
+RunReport optimize(Problem& problem, const OptimizerOptions& options,
+                   const IterationCallback& on_iteration = {});
+
+}  // namespace kappa

@@ -1,0 +1,99 @@
+#pragma once
+// Terms: groups of rows r_i(x) of the guided projection (thesis 4.2-4.5, DESIGN.md 1).
+//
+// Contract (checked by the generic test suite for every registered term):
+// - declare_variables() creates the blocks the term owns and may fix scalars;
+// - declare_rows() declares every row once with its support (indices into x); the
+//   support never changes, so the sparsity pattern of J is fixed for the run;
+// - refresh() recomputes per-iteration constants (vertex normals, areas, signs,
+//   reweighting factors) from the current x; it is the only place where state changes;
+// - evaluate() writes, for rows [begin, end) of this term, the residual r_i and the
+//   gradient dr_i/dx at the support entries, in the declared order. For fixed
+//   per-iteration constants each r_i is at most quadratic in x. It is const and is
+//   called concurrently on disjoint ranges: no locks, no allocation.
+// Weights are not the term's business: the optimizer multiplies every row of a term
+// by the term's weight (its schedule times the schedule of its row class).
+#include <kappa/geometry.h>
+#include <kappa/mesh.h>
+#include <kappa/variables.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kappa {
+
+// The three classes of equations (DESIGN.md section 1).
+enum class RowClass { hard = 0, fairness = 1, target = 2 };
+constexpr int kRowClassCount = 3;
+const char* to_string(RowClass c);
+
+// What every term may read during set-up, refresh and evaluation.
+struct Context {
+  const Mesh* mesh = nullptr;
+  const Variables* variables = nullptr;
+  const double* x = nullptr;               // current unknowns (normalised units)
+  const double* x_initial = nullptr;       // unknowns after initialisation
+  const GeometryCache* geometry = nullptr; // refreshed from x before refresh()
+  double length_scale = 1.0;  // model units per normalised unit (mean edge length)
+  int iteration = 0;
+
+  const Vec3* positions() const { return reinterpret_cast<const Vec3*>(x); }
+  const Vec3* initial_positions() const { return reinterpret_cast<const Vec3*>(x_initial); }
+};
+
+class VariableSetup {
+ public:
+  virtual ~VariableSetup() = default;
+  virtual const Mesh& mesh() const = 0;
+  // Creates a block owned by the calling term; returns its id.
+  virtual int create_block(const std::string& name, ElementKind kind, int dimension) = 0;
+  virtual void fix(int index) = 0;
+  virtual const Variables& variables() const = 0;
+};
+
+class RowSetup {
+ public:
+  virtual ~RowSetup() = default;
+  virtual const Mesh& mesh() const = 0;
+  virtual const Variables& variables() const = 0;
+  // Id of a block some term created; throws RecipeError naming the calling term and
+  // the terms that would provide it when absent.
+  virtual int require_block(const std::string& name) = 0;
+  // Declares the next row of this term. `support` lists distinct indices into x.
+  // `vertex` attributes the row's energy to a vertex for per-vertex energies (-1: none).
+  virtual void add_row(std::span<const int> support, int vertex = -1) = 0;
+  void add_row(std::initializer_list<int> support, int vertex = -1) {
+    add_row(std::span<const int>(support.begin(), support.size()), vertex);
+  }
+};
+
+// Output slots of the rows of one term.
+class RowOutput {
+ public:
+  RowOutput(double* residual, double* gradient, const std::int64_t* row_start)
+      : residual_(residual), gradient_(gradient), row_start_(row_start) {}
+  double& residual(int row) const { return residual_[row]; }
+  double* gradient(int row) const { return gradient_ + row_start_[row]; }
+
+ private:
+  double* residual_;
+  double* gradient_;
+  const std::int64_t* row_start_;  // relative to this term's first row
+};
+
+class Term {
+ public:
+  virtual ~Term() = default;
+  virtual void declare_variables(VariableSetup&) {}
+  virtual void declare_rows(RowSetup&) = 0;
+  // Writes initial values of the blocks this term owns; the vertex block and the blocks
+  // of terms listed earlier are already set. Also called on re-initialisation.
+  virtual void initialize(const Context&, std::span<double> x) {}
+  virtual void refresh(const Context&) {}
+  virtual void evaluate(const Context&, int begin, int end, const RowOutput&) const = 0;
+};
+
+}  // namespace kappa

@@ -1,0 +1,64 @@
+#pragma once
+// Sparse symmetric positive definite solvers behind one interface (DESIGN.md solvers/):
+// analyze() once per run on a fixed pattern, factorize() each iteration with new values
+// on that same pattern, solve() with the factor.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kappa {
+
+// Lower triangle of a symmetric n x n matrix in compressed sparse columns: the entries
+// of column j are row_index[col_start[j] .. col_start[j+1]), sorted ascending, all
+// >= j, the diagonal present (first). Values are passed separately in this order.
+struct SparsePattern {
+  int n = 0;
+  std::vector<int> col_start{0};
+  std::vector<int> row_index;
+  std::int64_t nnz() const { return static_cast<std::int64_t>(row_index.size()); }
+};
+
+struct SolverOptions {
+  std::string name = "cholmod";   // cholmod | ldlt | cg
+  std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
+  double cg_tolerance = 1e-10;    // cg: relative residual
+  int cg_max_iterations = 0;      // cg: 0 means 2 n
+};
+
+struct FactorResult {
+  bool ok = true;       // false: could not be factorised even with the largest shift
+  double shift = 0.0;   // diagonal shift that had to be added (0: none)
+  int attempts = 1;     // numeric factorisations done for this call
+  std::string message;  // why a shift was needed (e.g. "not positive definite at column 17")
+};
+
+struct SolverStats {
+  int analyze_count = 0;
+  int factorize_count = 0;
+  std::int64_t factor_nnz = 0;  // nnz(L); 0 for cg
+  int last_iterations = 0;      // cg iterations of the last solve
+  double last_residual = 0.0;   // cg relative residual of the last solve
+  std::string ordering;
+};
+
+class LinearSolver {
+ public:
+  virtual ~LinearSolver() = default;
+  virtual std::string name() const = 0;
+  // Symbolic analysis (ordering, elimination tree, supernodes). Call once.
+  virtual void analyze(const SparsePattern& pattern) = 0;
+  // Numeric factorisation of the matrix with `values` on the analysed pattern. If the
+  // matrix is not positive definite, retries on the same symbolic factor with a diagonal
+  // shift growing from 1e-10 * max|diag| by factors of 100; reports the shift used.
+  virtual FactorResult factorize(std::span<const double> values) = 0;
+  virtual void solve(std::span<const double> rhs, std::span<double> solution) = 0;
+  virtual SolverStats stats() const = 0;
+};
+
+// Throws SolverError for an unknown name, listing the valid ones.
+std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options);
+std::vector<std::string> linear_solver_names();
+
+}  // namespace kappa
