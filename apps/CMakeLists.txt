@@ -1,4 +1,7 @@
 file(GLOB KAPPA_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kappa/*.cpp)
+if(NOT KAPPA_APP_SOURCES)
+  return()
+endif()
 add_executable(kappa ${KAPPA_APP_SOURCES})
 target_link_libraries(kappa PRIVATE kappa::framework CLI11::CLI11 TBB::tbb)
 add_dependencies(kappa kappa_plugins)
