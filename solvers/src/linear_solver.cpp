@@ -1,13 +1,105 @@
-// Factory of the linear solver back ends.
+// Factory of the linear solver back ends, and the helpers they share (solver_detail.h).
 #include <kappa/error.h>
 #include <kappa/linear_solver.h>
 
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "solver_detail.h"
+
 namespace kappa {
 
-std::vector<std::string> linear_solver_names() { return {}; }
+std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg"}; }
 
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options) {
-  throw SolverError("unknown linear solver '" + options.name + "'");
+  if (options.name == "cholmod") return detail::make_cholmod_solver(options);
+  if (options.name == "ldlt") return detail::make_ldlt_solver(options);
+  if (options.name == "cg") return detail::make_cg_solver(options);
+  throw SolverError(fmt::format("unknown linear solver '{}'; valid names: {}", options.name,
+                                detail::join_names(linear_solver_names())));
 }
 
+namespace detail {
+
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& name : names) {
+    if (!out.empty()) out += ", ";
+    out += name;
+  }
+  return out;
+}
+
+void validate_pattern(const SparsePattern& p) {
+  if (p.n < 0) throw SolverError(fmt::format("sparse pattern: negative size n = {}", p.n));
+  if (p.col_start.size() != static_cast<std::size_t>(p.n) + 1)
+    throw SolverError(fmt::format("sparse pattern: col_start has {} entries, expected n + 1 = {}",
+                                  p.col_start.size(), p.n + 1));
+  if (p.col_start.front() != 0)
+    throw SolverError("sparse pattern: col_start[0] must be 0");
+  if (static_cast<std::int64_t>(p.col_start.back()) != p.nnz())
+    throw SolverError(fmt::format("sparse pattern: col_start[n] = {} but row_index has {} entries",
+                                  p.col_start.back(), p.nnz()));
+  for (int j = 0; j < p.n; ++j) {
+    const int begin = p.col_start[j], end = p.col_start[j + 1];
+    if (end < begin)
+      throw SolverError(fmt::format("sparse pattern: col_start decreases at column {}", j));
+    if (begin == end || p.row_index[begin] != j)
+      throw SolverError(fmt::format(
+          "sparse pattern: column {} does not start with its diagonal entry", j));
+    for (int k = begin + 1; k < end; ++k) {
+      const int row = p.row_index[k];
+      if (row >= p.n)
+        throw SolverError(fmt::format("sparse pattern: row {} out of range in column {} (n = {})",
+                                      row, j, p.n));
+      if (row <= p.row_index[k - 1])
+        throw SolverError(fmt::format(
+            "sparse pattern: rows of column {} are not strictly ascending below the diagonal "
+            "(row {} after {})",
+            j, row, p.row_index[k - 1]));
+    }
+  }
+}
+
+void check_value_count(const char* who, const SparsePattern& pattern,
+                       std::span<const double> values) {
+  if (static_cast<std::int64_t>(values.size()) != pattern.nnz())
+    throw SolverError(fmt::format("{}: factorize got {} values for a pattern with {} entries",
+                                  who, values.size(), pattern.nnz()));
+}
+
+std::int64_t first_non_finite(std::span<const double> values) {
+  for (std::size_t k = 0; k < values.size(); ++k)
+    if (!std::isfinite(values[k])) return static_cast<std::int64_t>(k);
+  return -1;
+}
+
+int column_of_entry(const SparsePattern& pattern, std::int64_t entry) {
+  // Last column whose start is <= entry.
+  auto it = std::upper_bound(pattern.col_start.begin(), pattern.col_start.end(), entry);
+  return static_cast<int>(it - pattern.col_start.begin()) - 1;
+}
+
+double diagonal_scale(const SparsePattern& pattern, std::span<const double> values) {
+  double scale = 0.0;
+  for (int j = 0; j < pattern.n; ++j)
+    scale = std::max(scale, std::abs(values[pattern.col_start[j]]));
+  return scale > 0.0 ? scale : 1.0;
+}
+
+std::vector<double> shift_schedule(double scale) {
+  std::vector<double> shifts;
+  for (int exponent = -10; exponent <= 0; exponent += 2)
+    shifts.push_back(scale * std::pow(10.0, exponent));  // pow(10, 0) == 1 exactly
+  return shifts;
+}
+
+std::string shift_message(int column, double shift, bool ok) {
+  const std::string where = column >= 0 ? fmt::format(" at column {}", column) : std::string();
+  return ok ? fmt::format("not positive definite{}; shifted by {:.3g}", where, shift)
+            : fmt::format("not positive definite{}; failed even with shift {:.3g}", where, shift);
+}
+
+}  // namespace detail
 }  // namespace kappa

@@ -1,0 +1,156 @@
+// The benchmark baseline (the thesis's solver): Eigen's conjugate gradients with a
+// Jacobi (diagonal) preconditioner on the full symmetric matrix. There is no factor:
+// factorize() scatters the values into the full matrix and refreshes the preconditioner;
+// every solve starts from a zero guess (Gauss-Newton steps are independent).
+#include <kappa/error.h>
+#include <kappa/linear_solver.h>
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCore>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "solver_detail.h"
+
+namespace kappa::detail {
+namespace {
+
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+class CgSolver final : public LinearSolver {
+ public:
+  explicit CgSolver(const SolverOptions& options)
+      : tolerance_(options.cg_tolerance), max_iterations_(options.cg_max_iterations) {
+    if (!(tolerance_ > 0.0))
+      throw SolverError(fmt::format("cg: tolerance must be positive, got {}", tolerance_));
+    if (max_iterations_ < 0)
+      throw SolverError(fmt::format("cg: max iterations must be >= 0, got {}", max_iterations_));
+  }
+
+  std::string name() const override { return "cg"; }
+
+  // Builds the full (both triangles) matrix once and, for each pattern entry k, the
+  // positions lower_slot_[k] and upper_slot_[k] (-1 on the diagonal) it fills.
+  void analyze(const SparsePattern& pattern) override {
+    validate_pattern(pattern);
+    pattern_ = pattern;
+    ready_ = false;
+    const int n = pattern.n;
+    std::vector<int> count(n, 0);
+    for (int j = 0; j < n; ++j)
+      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
+        ++count[j];
+        if (pattern.row_index[k] != j) ++count[pattern.row_index[k]];
+      }
+    std::vector<int> start(n + 1, 0);
+    for (int j = 0; j < n; ++j) start[j + 1] = start[j] + count[j];
+    matrix_ = SparseMatrix(n, n);
+    matrix_.resizeNonZeros(start[n]);
+    std::copy(start.begin(), start.end(), matrix_.outerIndexPtr());
+    // Visiting lower columns in ascending order fills each full column with its upper
+    // rows (< j, ascending) before its lower rows (>= j, ascending): rows stay sorted.
+    std::vector<int> next(start.begin(), start.end() - 1);
+    lower_slot_.assign(pattern.row_index.size(), -1);
+    upper_slot_.assign(pattern.row_index.size(), -1);
+    int* inner = matrix_.innerIndexPtr();
+    for (int j = 0; j < n; ++j)
+      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
+        const int i = pattern.row_index[k];
+        lower_slot_[k] = next[j];
+        inner[next[j]++] = i;
+        if (i != j) {
+          upper_slot_[k] = next[i];
+          inner[next[i]++] = j;
+        }
+      }
+    std::fill_n(matrix_.valuePtr(), start[n], 0.0);
+    ++stats_.analyze_count;
+    stats_.ordering = "none";
+    stats_.factor_nnz = 0;
+  }
+
+  // No factorisation, so positive definiteness cannot be checked; only the necessary
+  // condition "every diagonal entry > 0" is. If it fails, the first shift of the schedule
+  // that makes the whole diagonal positive is applied and reported.
+  FactorResult factorize(std::span<const double> values) override {
+    if (stats_.analyze_count == 0) throw SolverError("cg: factorize() before analyze()");
+    check_value_count("cg", pattern_, values);
+    ready_ = false;
+    ++stats_.factorize_count;
+    FactorResult result;
+    if (const auto bad = first_non_finite(values); bad >= 0) {
+      result.ok = false;
+      result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad,
+                                   column_of_entry(pattern_, bad));
+      return result;
+    }
+    double min_diagonal = INFINITY;
+    int column = -1;
+    for (int j = 0; j < pattern_.n; ++j) {
+      const double d = values[pattern_.col_start[j]];
+      if (d <= 0.0 && column < 0) column = j;
+      min_diagonal = std::min(min_diagonal, d);
+    }
+    if (column >= 0) {
+      result.ok = false;
+      for (const double shift : shift_schedule(diagonal_scale(pattern_, values))) {
+        result.shift = shift;
+        if (min_diagonal + shift > 0.0) {
+          result.ok = true;
+          break;
+        }
+      }
+      result.message = fmt::format("cg: diagonal not positive at column {}; ", column) +
+                       shift_message(column, result.shift, result.ok);
+      if (!result.ok) return result;
+    }
+    double* x = matrix_.valuePtr();
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      x[lower_slot_[k]] = values[k];
+      if (upper_slot_[k] >= 0) x[upper_slot_[k]] = values[k];
+    }
+    for (int j = 0; j < pattern_.n; ++j) x[lower_slot_[pattern_.col_start[j]]] += result.shift;
+    cg_.setTolerance(tolerance_);
+    cg_.setMaxIterations(max_iterations_ > 0 ? max_iterations_ : 2 * pattern_.n);
+    cg_.compute(matrix_);  // Jacobi preconditioner; keeps a reference to matrix_
+    ready_ = true;
+    return result;
+  }
+
+  void solve(std::span<const double> rhs, std::span<double> solution) override {
+    if (!ready_) throw SolverError("cg: solve() without a successful factorize()");
+    const auto n = static_cast<std::size_t>(pattern_.n);
+    if (rhs.size() != n || solution.size() != n)
+      throw SolverError(fmt::format("cg: solve() needs vectors of size {}, got {} and {}", n,
+                                    rhs.size(), solution.size()));
+    Eigen::Map<const Eigen::VectorXd> b(rhs.data(), pattern_.n);
+    Eigen::Map<Eigen::VectorXd> x(solution.data(), pattern_.n);
+    x = cg_.solve(b);  // zero initial guess
+    stats_.last_iterations = static_cast<int>(cg_.iterations());
+    stats_.last_residual = cg_.error();
+    if (!std::isfinite(stats_.last_residual) || !x.allFinite())
+      throw SolverError("cg: solve produced a non-finite result");
+  }
+
+  SolverStats stats() const override { return stats_; }
+
+ private:
+  double tolerance_;
+  int max_iterations_;
+  SparsePattern pattern_;
+  SparseMatrix matrix_;
+  std::vector<int> lower_slot_, upper_slot_;
+  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
+                           Eigen::DiagonalPreconditioner<double>>
+      cg_;
+  SolverStats stats_;
+  bool ready_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<LinearSolver> make_cg_solver(const SolverOptions& options) {
+  return std::make_unique<CgSolver>(options);
+}
+
+}  // namespace kappa::detail

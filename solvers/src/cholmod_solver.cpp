@@ -1,0 +1,246 @@
+// The default back end: SuiteSparse CHOLMOD (int interface), supernodal LL^T of the
+// lower-stored symmetric matrix. analyze() copies the pattern into a cholmod_sparse owned
+// here and runs cholmod_analyze once; factorize() only copies values into that matrix and
+// refactorises on the same symbolic factor; solve() uses cholmod_solve2 with workspace
+// kept across calls, so the per-iteration path allocates nothing in CHOLMOD.
+#include <kappa/error.h>
+#include <kappa/linear_solver.h>
+
+#include <algorithm>
+#include <cstring>
+#include <fmt/format.h>
+#include <suitesparse/cholmod.h>
+
+#include "solver_detail.h"
+
+namespace kappa::detail {
+namespace {
+
+const char* status_name(int status) {
+  switch (status) {
+    case CHOLMOD_OK: return "CHOLMOD_OK";
+    case CHOLMOD_NOT_INSTALLED: return "CHOLMOD_NOT_INSTALLED (method not installed)";
+    case CHOLMOD_OUT_OF_MEMORY: return "CHOLMOD_OUT_OF_MEMORY";
+    case CHOLMOD_TOO_LARGE: return "CHOLMOD_TOO_LARGE (integer overflow)";
+    case CHOLMOD_INVALID: return "CHOLMOD_INVALID (invalid input)";
+    case CHOLMOD_GPU_PROBLEM: return "CHOLMOD_GPU_PROBLEM";
+    case CHOLMOD_NOT_POSDEF: return "CHOLMOD_NOT_POSDEF";
+    case CHOLMOD_DSMALL: return "CHOLMOD_DSMALL";
+    default: return "unknown CHOLMOD status";
+  }
+}
+
+const char* ordering_name(int ordering) {
+  switch (ordering) {
+    case CHOLMOD_NATURAL: return "natural";
+    case CHOLMOD_GIVEN: return "given";
+    case CHOLMOD_AMD: return "amd";
+    case CHOLMOD_METIS: return "metis";
+    case CHOLMOD_NESDIS: return "nesdis";
+    case CHOLMOD_COLAMD: return "colamd";
+    case CHOLMOD_POSTORDERED: return "postordered";
+    default: return "unknown";
+  }
+}
+
+const std::vector<std::string>& valid_orderings() {
+  static const std::vector<std::string> names{"amd", "metis", "nesdis"};
+  return names;
+}
+
+int parse_ordering(const std::string& name) {
+  if (name == "amd") return CHOLMOD_AMD;
+  if (name == "metis") return CHOLMOD_METIS;
+  if (name == "nesdis") return CHOLMOD_NESDIS;
+  throw SolverError(fmt::format("cholmod: unknown ordering '{}'; valid orderings: {}", name,
+                                join_names(valid_orderings())));
+}
+
+// Owns the CHOLMOD workspace and every object allocated with it; frees them (in the
+// right order: objects first, then cholmod_finish) on destruction. Not copyable.
+struct CholmodContext {
+  cholmod_common common{};
+  cholmod_sparse* matrix = nullptr;  // lower-stored A; pattern fixed at analyze
+  cholmod_factor* factor = nullptr;  // symbolic after analyze, numeric after factorize
+  cholmod_dense* rhs = nullptr;      // n x 1, reused by every solve
+  cholmod_dense* solution = nullptr; // cholmod_solve2 workspaces (X, Y, E), reused
+  cholmod_dense* work_y = nullptr;
+  cholmod_dense* work_e = nullptr;
+
+  CholmodContext() {
+    if (!cholmod_start(&common)) throw SolverError("cholmod: cholmod_start failed");
+    common.print = 0;              // CHOLMOD prints nothing; errors surface as SolverError
+    common.error_handler = nullptr;
+    common.supernodal = CHOLMOD_SUPERNODAL;
+    common.quick_return_if_not_posdef = 1;
+  }
+  CholmodContext(const CholmodContext&) = delete;
+  CholmodContext& operator=(const CholmodContext&) = delete;
+  ~CholmodContext() {
+    release_objects();
+    cholmod_finish(&common);
+  }
+  void release_objects() {
+    cholmod_free_dense(&work_e, &common);
+    cholmod_free_dense(&work_y, &common);
+    cholmod_free_dense(&solution, &common);
+    cholmod_free_dense(&rhs, &common);
+    cholmod_free_factor(&factor, &common);
+    cholmod_free_sparse(&matrix, &common);
+  }
+  // Throws SolverError for a fatal CHOLMOD status (negative); warnings pass.
+  void check(const char* call) const {
+    if (common.status < 0)
+      throw SolverError(fmt::format("cholmod: {} failed: {} (status {})", call,
+                                    status_name(common.status), common.status));
+  }
+};
+
+// nnz(L) counted from the supernodal structure: supernode s holds columns
+// super[s] .. super[s+1]) with nrows = pi[s+1] - pi[s] rows, and its lower trapezoid has
+// ncols * nrows - ncols (ncols - 1) / 2 entries. This counts the zeros that relaxed
+// amalgamation adds (it is nnz of L as stored, what cholmod_factor_to_sparse would give),
+// but not the unused upper part of the dense diagonal blocks that L->xsize includes.
+std::int64_t supernodal_nnz(const cholmod_factor& L) {
+  const int* super = static_cast<const int*>(L.super);
+  const int* pi = static_cast<const int*>(L.pi);
+  std::int64_t nnz = 0;
+  for (std::size_t s = 0; s < L.nsuper; ++s) {
+    const std::int64_t ncols = super[s + 1] - super[s];
+    const std::int64_t nrows = pi[s + 1] - pi[s];
+    nnz += ncols * nrows - ncols * (ncols - 1) / 2;
+  }
+  return nnz;
+}
+
+class CholmodSolver final : public LinearSolver {
+ public:
+  explicit CholmodSolver(const SolverOptions& options)
+      : ordering_(parse_ordering(options.ordering)) {}
+
+  std::string name() const override { return "cholmod"; }
+
+  void analyze(const SparsePattern& pattern) override {
+    validate_pattern(pattern);
+    pattern_ = pattern;
+    factor_valid_ = false;
+    context_.release_objects();  // a repeated analyze() starts from scratch
+    cholmod_common& c = context_.common;
+
+    const auto n = static_cast<std::size_t>(pattern.n);
+    const auto nnz = static_cast<std::size_t>(pattern.nnz());
+    context_.matrix = cholmod_allocate_sparse(n, n, std::max<std::size_t>(nnz, 1), /*sorted=*/1,
+                                              /*packed=*/1, /*stype=*/-1, CHOLMOD_REAL, &c);
+    context_.check("cholmod_allocate_sparse");
+    std::copy(pattern.col_start.begin(), pattern.col_start.end(),
+              static_cast<int*>(context_.matrix->p));
+    std::copy(pattern.row_index.begin(), pattern.row_index.end(),
+              static_cast<int*>(context_.matrix->i));
+    std::fill_n(static_cast<double*>(context_.matrix->x), nnz, 0.0);
+
+    c.nmethods = 1;
+    c.method[0].ordering = ordering_;
+    c.postorder = 1;
+    context_.factor = cholmod_analyze(context_.matrix, &c);
+    ++stats_.analyze_count;
+    if (context_.factor == nullptr || c.status < 0) {
+      const int status = c.status;
+      throw SolverError(fmt::format(
+          "cholmod: cholmod_analyze with ordering '{}' failed: {} (status {}){}",
+          ordering_name(ordering_), status_name(status), status,
+          status == CHOLMOD_NOT_INSTALLED ? "; this CHOLMOD build lacks that ordering" : ""));
+    }
+    stats_.ordering = ordering_name(context_.factor->ordering);
+    stats_.factor_nnz = context_.factor->is_super ? supernodal_nnz(*context_.factor)
+                                                  : static_cast<std::int64_t>(c.lnz);
+
+    context_.rhs = cholmod_allocate_dense(n, 1, n, CHOLMOD_REAL, &c);
+    context_.check("cholmod_allocate_dense");
+  }
+
+  FactorResult factorize(std::span<const double> values) override {
+    if (context_.factor == nullptr) throw SolverError("cholmod: factorize() before analyze()");
+    check_value_count("cholmod", pattern_, values);
+    factor_valid_ = false;
+    ++stats_.factorize_count;
+
+    FactorResult result;
+    result.attempts = 0;
+    if (const auto bad = first_non_finite(values); bad >= 0) {
+      result.ok = false;
+      result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad,
+                                   column_of_entry(pattern_, bad));
+      return result;
+    }
+    std::copy(values.begin(), values.end(), static_cast<double*>(context_.matrix->x));
+
+    int column = -1;
+    if (try_factorize(0.0, result, column)) return result;
+    for (const double shift : shift_schedule(diagonal_scale(pattern_, values))) {
+      result.shift = shift;
+      if (try_factorize(shift, result, column)) {
+        result.message = shift_message(column, shift, true);
+        return result;
+      }
+    }
+    result.ok = false;
+    result.message = shift_message(column, result.shift, false);
+    return result;
+  }
+
+  void solve(std::span<const double> rhs, std::span<double> solution) override {
+    if (!factor_valid_)
+      throw SolverError("cholmod: solve() without a successful factorize()");
+    const auto n = static_cast<std::size_t>(pattern_.n);
+    if (rhs.size() != n || solution.size() != n)
+      throw SolverError(fmt::format("cholmod: solve() needs vectors of size {}, got {} and {}",
+                                    n, rhs.size(), solution.size()));
+    cholmod_common& c = context_.common;
+    std::copy(rhs.begin(), rhs.end(), static_cast<double*>(context_.rhs->x));
+    // X, Y, E are allocated on the first call and reused afterwards (same size).
+    const int ok = cholmod_solve2(CHOLMOD_A, context_.factor, context_.rhs, nullptr,
+                                  &context_.solution, nullptr, &context_.work_y,
+                                  &context_.work_e, &c);
+    if (!ok || c.status < 0)
+      throw SolverError(fmt::format("cholmod: cholmod_solve2 failed: {} (status {})",
+                                    status_name(c.status), c.status));
+    const double* x = static_cast<const double*>(context_.solution->x);
+    std::copy(x, x + n, solution.begin());
+  }
+
+  SolverStats stats() const override { return stats_; }
+
+ private:
+  // One numeric factorisation of A + shift I on the analysed symbolic factor. Returns
+  // true on success; on a non-positive pivot sets `column` to the original (unpermuted)
+  // column where it occurred. Fatal CHOLMOD errors throw.
+  bool try_factorize(double shift, FactorResult& result, int& column) {
+    cholmod_common& c = context_.common;
+    cholmod_factor* L = context_.factor;
+    double beta[2] = {shift, 0.0};
+    ++result.attempts;
+    cholmod_factorize_p(context_.matrix, beta, nullptr, 0, L, &c);
+    context_.check("cholmod_factorize_p");
+    if (c.status == CHOLMOD_NOT_POSDEF && L->minor < L->n) {
+      const int* perm = static_cast<const int*>(L->Perm);
+      column = perm != nullptr ? perm[L->minor] : static_cast<int>(L->minor);
+      return false;
+    }
+    factor_valid_ = true;
+    return true;
+  }
+
+  int ordering_;
+  CholmodContext context_;
+  SparsePattern pattern_;
+  SolverStats stats_;
+  bool factor_valid_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<LinearSolver> make_cholmod_solver(const SolverOptions& options) {
+  return std::make_unique<CholmodSolver>(options);
+}
+
+}  // namespace kappa::detail

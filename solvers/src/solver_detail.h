@@ -1,0 +1,52 @@
+#pragma once
+// Private helpers shared by the linear solver back ends (not installed, not included by
+// framework or plugins): pattern validation, the diagonal-shift schedule, and the
+// per-back-end factory functions that make_linear_solver dispatches to.
+#include <kappa/linear_solver.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kappa::detail {
+
+// Throws SolverError unless `pattern` is a valid lower-triangle CSC pattern as documented
+// in SparsePattern (sizes consistent, rows in range, sorted, strictly ascending, >= the
+// column, diagonal first in every column). The message names the offending column.
+void validate_pattern(const SparsePattern& pattern);
+
+// Throws SolverError unless values.size() == pattern.nnz(); `who` prefixes the message.
+void check_value_count(const char* who, const SparsePattern& pattern,
+                       std::span<const double> values);
+
+// Index into `values` of the first non-finite entry, or -1 if all are finite.
+std::int64_t first_non_finite(std::span<const double> values);
+
+// Column of the pattern entry with value index `entry` (binary search in col_start).
+int column_of_entry(const SparsePattern& pattern, std::int64_t entry);
+
+// max_j |A_jj| over the diagonal entries (values[col_start[j]]); 1 if that is zero, so
+// that the shift schedule of a matrix with an all-zero diagonal is still meaningful.
+double diagonal_scale(const SparsePattern& pattern, std::span<const double> values);
+
+// The shifts tried after a failed unshifted factorisation: scale * 1e-10, 1e-8, ..., 1
+// (six values, growing by x100, the last exactly `scale`).
+std::vector<double> shift_schedule(double scale);
+
+// "not positive definite at column N; shifted by S" (ok) or
+// "not positive definite at column N; failed even with shift S" (not ok). column < 0
+// means the column is unknown and is left out.
+std::string shift_message(int column, double shift, bool ok);
+
+// Back ends. Each validates options.ordering and throws SolverError listing the valid
+// orderings for an unknown one.
+std::unique_ptr<LinearSolver> make_cholmod_solver(const SolverOptions& options);
+std::unique_ptr<LinearSolver> make_ldlt_solver(const SolverOptions& options);
+std::unique_ptr<LinearSolver> make_cg_solver(const SolverOptions& options);
+
+// "a, b, c" for error messages.
+std::string join_names(const std::vector<std::string>& names);
+
+}  // namespace kappa::detail
