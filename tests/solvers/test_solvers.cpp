@@ -1,0 +1,476 @@
+// Tests of the linear solver back ends (solvers/include/kappa/linear_solver.h): every
+// back end against a dense Cholesky reference and against each other, reuse of the
+// symbolic analysis, recovery from indefinite matrices, explicit zeros, option errors.
+#include <doctest/doctest.h>
+#include <kappa/error.h>
+#include <kappa/linear_solver.h>
+
+#include <Eigen/Dense>
+#include <Eigen/SparseCore>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+using kappa::FactorResult;
+using kappa::LinearSolver;
+using kappa::SolverOptions;
+using kappa::SparsePattern;
+using Sparse = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+// A symmetric matrix as the solvers receive it: lower triangle pattern plus values.
+struct LowerMatrix {
+  SparsePattern pattern;
+  std::vector<double> values;
+};
+
+// Lower triangle of the symmetric `full` (every diagonal entry must be stored).
+LowerMatrix lower_of(const Sparse& full) {
+  Sparse lower = full.triangularView<Eigen::Lower>();
+  lower.makeCompressed();
+  LowerMatrix out;
+  out.pattern.n = static_cast<int>(lower.cols());
+  out.pattern.col_start.assign(lower.outerIndexPtr(), lower.outerIndexPtr() + lower.cols() + 1);
+  out.pattern.row_index.assign(lower.innerIndexPtr(), lower.innerIndexPtr() + lower.nonZeros());
+  out.values.assign(lower.valuePtr(), lower.valuePtr() + lower.nonZeros());
+  return out;
+}
+
+// The full symmetric matrix of `m` (explicit zeros dropped).
+Sparse full_of(const LowerMatrix& m) {
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < m.pattern.n; ++j)
+    for (int k = m.pattern.col_start[j]; k < m.pattern.col_start[j + 1]; ++k) {
+      const int i = m.pattern.row_index[k];
+      t.emplace_back(i, j, m.values[k]);
+      if (i != j) t.emplace_back(j, i, m.values[k]);
+    }
+  Sparse a(m.pattern.n, m.pattern.n);
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
+// 5-point Laplacian of an nx x ny grid with Dirichlet boundary, plus eps I.
+Sparse grid_laplacian(int nx, int ny, double eps) {
+  std::vector<Eigen::Triplet<double>> t;
+  auto id = [nx](int x, int y) { return y * nx + x; };
+  for (int y = 0; y < ny; ++y)
+    for (int x = 0; x < nx; ++x) {
+      t.emplace_back(id(x, y), id(x, y), 4.0 + eps);
+      if (x + 1 < nx) {
+        t.emplace_back(id(x, y), id(x + 1, y), -1.0);
+        t.emplace_back(id(x + 1, y), id(x, y), -1.0);
+      }
+      if (y + 1 < ny) {
+        t.emplace_back(id(x, y), id(x, y + 1), -1.0);
+        t.emplace_back(id(x, y + 1), id(x, y), -1.0);
+      }
+    }
+  Sparse a(nx * ny, nx * ny);
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
+// J^T J + eps^2 I for a random m x n sparse J with `per_row` entries in [-1, 1] per row.
+Sparse random_normal_matrix(int m, int n, int per_row, double eps, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> column(0, n - 1);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int r = 0; r < m; ++r)
+    for (int k = 0; k < per_row; ++k) t.emplace_back(r, column(rng), value(rng));
+  Sparse j(m, n);
+  j.setFromTriplets(t.begin(), t.end());
+  Sparse identity(n, n);
+  identity.setIdentity();
+  Sparse a = Sparse(j.transpose()) * j + eps * eps * identity;
+  a.makeCompressed();
+  return a;
+}
+
+std::vector<double> random_vector(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  std::vector<double> v(n);
+  for (auto& x : v) x = value(rng);
+  return v;
+}
+
+Eigen::Map<const Eigen::VectorXd> as_vector(const std::vector<double>& v) {
+  return {v.data(), static_cast<Eigen::Index>(v.size())};
+}
+
+double relative_error(const std::vector<double>& x, const Eigen::VectorXd& reference) {
+  return (as_vector(x) - reference).norm() / reference.norm();
+}
+
+double relative_residual(const Sparse& a, const std::vector<double>& x,
+                         const std::vector<double>& b) {
+  return (a * as_vector(x) - as_vector(b)).norm() / as_vector(b).norm();
+}
+
+Eigen::VectorXd dense_reference(const Sparse& a, const std::vector<double>& b) {
+  Eigen::MatrixXd dense(a);
+  Eigen::LLT<Eigen::MatrixXd> llt(dense);
+  REQUIRE(llt.info() == Eigen::Success);
+  return llt.solve(as_vector(b));
+}
+
+SolverOptions options_for(const std::string& name, const std::string& ordering = "amd") {
+  SolverOptions o;
+  o.name = name;
+  o.ordering = ordering;
+  return o;
+}
+
+// analyze + factorize + solve; `result` receives the factorisation report.
+std::vector<double> solve_once(LinearSolver& solver, const LowerMatrix& m,
+                               const std::vector<double>& b, FactorResult* result = nullptr) {
+  solver.analyze(m.pattern);
+  FactorResult r = solver.factorize(m.values);
+  if (result) *result = r;
+  std::vector<double> x(b.size(), 0.0);
+  if (r.ok) solver.solve(b, x);
+  return x;
+}
+
+bool all_finite(const std::vector<double>& v) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+std::string thrown_message(auto&& f) {
+  try {
+    f();
+  } catch (const kappa::SolverError& e) {
+    return e.what();
+  }
+  return "<nothing thrown>";
+}
+
+}  // namespace
+
+TEST_CASE("solver names and factory") {
+  CHECK(kappa::linear_solver_names() == std::vector<std::string>{"cholmod", "ldlt", "cg"});
+  for (const auto& name : kappa::linear_solver_names())
+    CHECK(kappa::make_linear_solver(options_for(name))->name() == name);
+  CHECK(kappa::make_linear_solver(SolverOptions{})->name() == "cholmod");  // the default
+
+  const std::string unknown = thrown_message([] { kappa::make_linear_solver(options_for("lu")); });
+  CHECK(unknown.find("'lu'") != std::string::npos);
+  CHECK(unknown.find("cholmod, ldlt, cg") != std::string::npos);
+
+  const std::string ordering =
+      thrown_message([] { kappa::make_linear_solver(options_for("cholmod", "rcm")); });
+  CHECK(ordering.find("'rcm'") != std::string::npos);
+  CHECK(ordering.find("amd, metis, nesdis") != std::string::npos);
+
+  const std::string ldlt_ordering =
+      thrown_message([] { kappa::make_linear_solver(options_for("ldlt", "metis")); });
+  CHECK(ldlt_ordering.find("amd, natural") != std::string::npos);
+}
+
+TEST_CASE("grid Laplacian: every back end matches dense Cholesky") {
+  const Sparse a = grid_laplacian(50, 50, 1e-3);  // n = 2500
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(m.pattern.n, 1);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+
+  std::vector<std::vector<double>> solutions;
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    FactorResult r;
+    solutions.push_back(solve_once(*solver, m, b, &r));
+    CHECK(r.ok);
+    CHECK(r.shift == 0.0);
+    CHECK(r.attempts == 1);
+    CHECK(r.message.empty());
+    CHECK(relative_error(solutions.back(), reference) < (name == "cg" ? 1e-6 : 1e-8));
+    const auto s = solver->stats();
+    CHECK(s.analyze_count == 1);
+    CHECK(s.factorize_count == 1);
+    if (name == "cg") {
+      CHECK(s.factor_nnz == 0);
+      CHECK(s.last_iterations > 10);  // a 2500-unknown Laplacian takes real CG work
+      CHECK(s.last_iterations <= 2 * m.pattern.n);
+      CHECK(s.last_residual < 1e-10);
+    } else {
+      // The factor holds at least A's lower triangle plus fill, far below dense.
+      CHECK(s.factor_nnz > m.pattern.nnz());
+      CHECK(s.factor_nnz < std::int64_t{m.pattern.n} * (m.pattern.n + 1) / 10);
+      CHECK(s.ordering == "amd");
+    }
+  }
+  CHECK(relative_error(solutions[0], as_vector(solutions[1])) < 1e-10);  // cholmod vs ldlt
+}
+
+TEST_CASE("random normal equations J^T J + eps^2 I: every back end matches dense Cholesky") {
+  const Sparse a = random_normal_matrix(3000, 1500, 5, 1e-2, 7);
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(m.pattern.n, 2);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    FactorResult r;
+    const auto x = solve_once(*solver, m, b, &r);
+    CHECK(r.ok);
+    CHECK(r.shift == 0.0);
+    CHECK(relative_error(x, reference) < (name == "cg" ? 1e-6 : 1e-8));
+  }
+}
+
+TEST_CASE("tridiagonal matrix: no fill, exact factor size for ldlt natural") {
+  const int n = 200;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 2.5);
+    if (i + 1 < n) {
+      t.emplace_back(i, i + 1, -1.0);
+      t.emplace_back(i + 1, i, -1.0);
+    }
+  }
+  Sparse a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(n, 3);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+
+  auto ldlt = kappa::make_linear_solver(options_for("ldlt", "natural"));
+  CHECK(relative_error(solve_once(*ldlt, m, b), reference) < 1e-12);
+  CHECK(ldlt->stats().factor_nnz == 2 * n - 1);
+  CHECK(ldlt->stats().ordering == "natural");
+
+  auto cholmod = kappa::make_linear_solver(options_for("cholmod"));
+  CHECK(relative_error(solve_once(*cholmod, m, b), reference) < 1e-12);
+  // Relaxed supernodal amalgamation stores zeros (small supernodes are merged into dense
+  // blocks of up to ~16 columns), so nnz(L) as stored exceeds the exact 2n - 1 but stays
+  // O(n), far from the dense n (n + 1) / 2 = 20100.
+  CHECK(cholmod->stats().factor_nnz > 2 * n - 1);
+  CHECK(cholmod->stats().factor_nnz <= 10 * n);
+}
+
+TEST_CASE("symbolic analysis is reused over 20 factorize/solve cycles with new values") {
+  const Sparse base = grid_laplacian(40, 40, 1e-3);
+  LowerMatrix m = lower_of(base);
+  const int n = m.pattern.n;
+  const auto b = random_vector(n, 4);
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    solver->analyze(m.pattern);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> scale(0.2, 1.0);
+    for (int cycle = 0; cycle < 20; ++cycle) {
+      CAPTURE(cycle);
+      // New values on the same pattern: off-diagonals scaled per entry (some exactly
+      // zero on even cycles), diagonal kept dominant so the matrix stays SPD.
+      LowerMatrix current = m;
+      for (int j = 0; j < n; ++j)
+        for (int k = m.pattern.col_start[j] + 1; k < m.pattern.col_start[j + 1]; ++k)
+          current.values[k] = (cycle % 2 == 0 && k % 3 == 0) ? 0.0 : m.values[k] * scale(rng);
+      for (int j = 0; j < n; ++j) current.values[m.pattern.col_start[j]] = 4.0 + 0.01 * cycle;
+      const FactorResult r = solver->factorize(current.values);
+      REQUIRE(r.ok);
+      CHECK(r.shift == 0.0);
+      std::vector<double> x(n);
+      solver->solve(b, x);
+      CHECK(relative_residual(full_of(current), x, b) < (name == "cg" ? 1e-9 : 1e-13));
+    }
+    CHECK(solver->stats().analyze_count == 1);
+    CHECK(solver->stats().factorize_count == 20);
+
+    // A second analyze() is allowed, counted, and leaves a working solver.
+    solver->analyze(m.pattern);
+    CHECK(solver->stats().analyze_count == 2);
+    REQUIRE(solver->factorize(m.values).ok);
+    std::vector<double> x(n);
+    solver->solve(b, x);
+    CHECK(relative_residual(base, x, b) < (name == "cg" ? 1e-9 : 1e-13));
+  }
+}
+
+TEST_CASE("indefinite matrix: shifted, reported with its column, finite solution") {
+  const Sparse base = grid_laplacian(30, 30, 1e-3);
+  LowerMatrix m = lower_of(base);
+  const int bad_column = 417;
+  m.values[m.pattern.col_start[bad_column]] = -0.5;  // max |diag| stays 4.001
+  const auto b = random_vector(m.pattern.n, 6);
+  const double scale = 4.001;
+
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    FactorResult r;
+    const auto x = solve_once(*solver, m, b, &r);
+    CAPTURE(r.message);
+    REQUIRE(r.ok);
+    CHECK(r.shift > 0.0);
+    CHECK(r.message.find("column " + std::to_string(bad_column)) != std::string::npos);
+    CHECK(r.message.find("shifted by") != std::string::npos);
+    CHECK(all_finite(x));
+    if (name != "cg") {
+      // The pivot -0.5 - l^T l needs a shift > 0.5: of 1e-10 s ... s (s = max|diag|)
+      // only the last, s itself, is enough: 7 factorisations (1 plain + 6 shifted).
+      CHECK(r.shift == doctest::Approx(scale).epsilon(1e-12));
+      CHECK(r.attempts == 7);
+    } else {
+      CHECK(r.shift == doctest::Approx(scale).epsilon(1e-12));  // smallest making diag > 0
+    }
+    // The solution is that of the shifted matrix.
+    Sparse identity(m.pattern.n, m.pattern.n);
+    identity.setIdentity();
+    const Sparse shifted = full_of(m) + r.shift * identity;
+    CHECK(relative_residual(shifted, x, b) < (name == "cg" ? 1e-9 : 1e-12));
+  }
+}
+
+TEST_CASE("slightly indefinite matrix needs only a small shift") {
+  // diag(1, 1, ..., -1e-9) is fixed by the schedule's second shift, 1e-8 * max|diag|.
+  const int n = 50;
+  LowerMatrix m;
+  m.pattern.n = n;
+  for (int j = 0; j < n; ++j) {
+    m.pattern.row_index.push_back(j);
+    m.pattern.col_start.push_back(j + 1);
+    m.values.push_back(j == 31 ? -1e-9 : 1.0);
+  }
+  for (const std::string name : {"cholmod", "ldlt"}) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    solver->analyze(m.pattern);
+    const FactorResult r = solver->factorize(m.values);
+    CAPTURE(r.message);
+    CHECK(r.ok);
+    CHECK(r.shift == doctest::Approx(1e-8).epsilon(1e-12));
+    CHECK(r.attempts == 3);  // plain, 1e-10 (pivot still -9e-10), 1e-8
+    CHECK(r.message.find("column 31") != std::string::npos);
+  }
+}
+
+TEST_CASE("hopelessly indefinite matrix: ok = false, solve refuses") {
+  LowerMatrix m = lower_of(grid_laplacian(20, 20, 0.0));
+  m.values[m.pattern.col_start[123]] = -400.0;  // even a shift of 400 leaves pivot < 0
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    solver->analyze(m.pattern);
+    const FactorResult r = solver->factorize(m.values);
+    CAPTURE(r.message);
+    if (name == "cg") {
+      // cg only checks the diagonal: -400 + 400 = 0 is still not positive.
+      CHECK_FALSE(r.ok);
+    } else {
+      CHECK_FALSE(r.ok);
+      CHECK(r.attempts == 7);
+    }
+    CHECK(r.shift == doctest::Approx(400.0));
+    CHECK(r.message.find("column 123") != std::string::npos);
+    CHECK(r.message.find("failed") != std::string::npos);
+    std::vector<double> x(m.pattern.n);
+    CHECK_THROWS_AS(solver->solve(m.values, x), kappa::SolverError);
+  }
+}
+
+TEST_CASE("explicit zeros in the pattern are kept and harmless") {
+  const Sparse a = grid_laplacian(25, 25, 1e-3);
+  const LowerMatrix plain = lower_of(a);
+  const int n = plain.pattern.n;
+  // Same matrix with extra pattern entries (j + 7, j) and (j + 60, j) holding zero.
+  LowerMatrix padded;
+  padded.pattern.n = n;
+  for (int j = 0; j < n; ++j) {
+    std::vector<std::pair<int, double>> column;
+    for (int k = plain.pattern.col_start[j]; k < plain.pattern.col_start[j + 1]; ++k)
+      column.emplace_back(plain.pattern.row_index[k], plain.values[k]);
+    for (int offset : {7, 60})
+      if (j + offset < n) column.emplace_back(j + offset, 0.0);
+    std::sort(column.begin(), column.end());
+    for (auto [row, value] : column) {
+      padded.pattern.row_index.push_back(row);
+      padded.values.push_back(value);
+    }
+    padded.pattern.col_start.push_back(static_cast<int>(padded.pattern.row_index.size()));
+  }
+  REQUIRE(padded.pattern.nnz() > plain.pattern.nnz() + n);
+  const auto b = random_vector(n, 8);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto with_zeros = kappa::make_linear_solver(options_for(name));
+    FactorResult r;
+    const auto x = solve_once(*with_zeros, padded, b, &r);
+    CHECK(r.ok);
+    CHECK(r.shift == 0.0);
+    CHECK(relative_error(x, reference) < (name == "cg" ? 1e-6 : 1e-10));
+    if (name != "cg") {
+      auto without = kappa::make_linear_solver(options_for(name));
+      solve_once(*without, plain, b);
+      // The structural zeros are part of the analysed pattern, so they may only add fill.
+      CHECK(with_zeros->stats().factor_nnz >= without->stats().factor_nnz);
+    }
+  }
+}
+
+TEST_CASE("cholmod orderings amd, metis, nesdis") {
+  const Sparse a = grid_laplacian(45, 45, 1e-3);  // n = 2025 < metis_nswitch (3000)
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(m.pattern.n, 9);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+  for (const std::string ordering : {"amd", "metis", "nesdis"}) {
+    CAPTURE(ordering);
+    auto solver = kappa::make_linear_solver(options_for("cholmod", ordering));
+    try {
+      solver->analyze(m.pattern);
+    } catch (const kappa::SolverError& e) {
+      const std::string what = e.what();
+      if (what.find("NOT_INSTALLED") != std::string::npos) {
+        MESSAGE("ordering " << ordering << " is not compiled into this CHOLMOD: " << what);
+        continue;
+      }
+      throw;
+    }
+    REQUIRE(solver->factorize(m.values).ok);
+    std::vector<double> x(m.pattern.n);
+    solver->solve(b, x);
+    CHECK(relative_error(x, reference) < 1e-8);
+    CHECK(solver->stats().ordering == ordering);
+    MESSAGE("cholmod " << ordering << ": nnz(L) = " << solver->stats().factor_nnz);
+  }
+}
+
+TEST_CASE("misuse is reported as SolverError") {
+  for (const auto& name : kappa::linear_solver_names()) {
+    CAPTURE(name);
+    auto solver = kappa::make_linear_solver(options_for(name));
+    const LowerMatrix m = lower_of(grid_laplacian(5, 5, 0.1));
+    std::vector<double> x(m.pattern.n);
+    CHECK_THROWS_AS(solver->factorize(m.values), kappa::SolverError);  // before analyze
+    solver->analyze(m.pattern);
+    CHECK_THROWS_AS(solver->solve(m.values, x), kappa::SolverError);  // before factorize
+    std::vector<double> short_values(m.values.begin(), m.values.end() - 1);
+    CHECK_THROWS_AS(solver->factorize(short_values), kappa::SolverError);
+    REQUIRE(solver->factorize(m.values).ok);
+    std::vector<double> short_x(3);
+    CHECK_THROWS_AS(solver->solve(m.values, short_x), kappa::SolverError);
+
+    // A non-finite value is a numerical status, not an exception.
+    std::vector<double> nan_values = m.values;
+    nan_values[m.pattern.col_start[7] + 1] = std::nan("");
+    const FactorResult r = solver->factorize(nan_values);
+    CHECK_FALSE(r.ok);
+    CHECK(r.message.find("column 7") != std::string::npos);
+
+    // Pattern whose column 2 lacks its diagonal.
+    SparsePattern broken;
+    broken.n = 3;
+    broken.col_start = {0, 2, 3, 4};
+    broken.row_index = {0, 1, 1, 1};
+    const std::string what = thrown_message([&] { solver->analyze(broken); });
+    CHECK(what.find("column 2 does not start with its diagonal") != std::string::npos);
+  }
+}
