@@ -1,0 +1,36 @@
+// kappa: discrete surfaces under curvature constraints. `kappa --help` lists commands.
+#include "commands.h"
+
+#include <kappa/error.h>
+#include <kappa/version.h>
+
+#include <fmt/core.h>
+
+#include <cstdio>
+
+int main(int argc, char** argv) {
+  using namespace kappa::cli;
+  CLI::App app{"kappa: discrete surfaces under curvature constraints (guided projection)", "kappa"};
+  app.set_version_flag("--version", std::string("kappa ") + kappa::version());
+  app.require_subcommand(1);
+  GlobalOptions g;
+  app.add_option("--plugin-dir", g.plugin_dirs, "extra folder to load plugins from (repeatable)")->type_name("DIR");
+  add_demo(app, g);
+  add_gen(app, g);
+  add_optimize(app, g);
+  add_run(app, g);
+  add_plugins(app, g);
+  add_bench(app, g);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const kappa::Error& e) {
+    std::fprintf(stderr, "kappa: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "kappa: error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

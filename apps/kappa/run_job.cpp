@@ -1,0 +1,92 @@
+// Running a job: progress line, outputs written atomically, the final statement.
+#include "commands.h"
+
+#include <kappa/error.h>
+#include <kappa/mesh_io.h>
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
+
+namespace kappa::cli {
+
+namespace {
+
+std::string sci(double v) { return fmt::format("{:.3e}", v); }
+
+}  // namespace
+
+int run_job(Job& job, const RunSettings& settings) {
+  Problem& problem = *job.problem;
+  const Mesh& mesh = problem.mesh();
+  const std::vector<Vec3> input = mesh.positions();
+  for (const auto& w : job.warnings) std::fprintf(stderr, "kappa: warning: %s\n", w.c_str());
+
+  // Refuse early if an output folder does not exist, before spending the time.
+  for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history}) {
+    if (p->empty()) continue;
+    const auto dir = std::filesystem::path(*p).parent_path();
+    std::error_code ec;
+    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+      throw InputError(fmt::format("cannot write '{}': folder '{}' does not exist", *p, dir.string()));
+  }
+
+  const bool tty = isatty(fileno(stderr));
+  const int max_it = job.options.max_iterations;
+  auto progress = [&](const IterationRecord& r, const Problem&) {
+    const std::string line = fmt::format(
+        "iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s", r.iteration, max_it,
+        sci(r.energy.total), sci(r.energy.hard), sci(r.energy.fairness), sci(r.energy.target), r.step,
+        r.time.total);
+    if (settings.verbose)
+      std::fprintf(stderr, "%s\n", line.c_str());
+    else if (tty)
+      std::fprintf(stderr, "\r%s\033[K", line.c_str());
+  };
+  RunReport report = optimize(problem, job.options, progress);
+  if (tty && !settings.verbose) std::fprintf(stderr, "\r\033[K");
+
+  const auto positions = problem.model_positions();
+  for (const auto& p : positions)
+    if (!p.allFinite()) throw SolverError("the result has non-finite coordinates; nothing was written");
+
+  std::vector<std::string> written;
+  if (!job.outputs.mesh.empty()) {
+    write_mesh(job.outputs.mesh, mesh, positions);
+    written.push_back(job.outputs.mesh);
+  }
+  if (!job.outputs.fields.empty()) {
+    write_mesh(job.outputs.fields, mesh, positions, result_fields(problem, job.options, report, input));
+    written.push_back(job.outputs.fields);
+  }
+  if (!job.outputs.history.empty()) {
+    auto h = history_json(report, mesh);
+    h["recipe"] = job.recipe;
+    h["mesh_source"] = job.mesh_source;
+    write_file_atomically(job.outputs.history, h.dump(1) + "\n");
+    written.push_back(job.outputs.history);
+  }
+
+  const std::string cls = job.recipe.value("class", std::string("custom recipe"));
+  std::printf("kappa: %s on %s (|V| %d, |E| %d, |F| %d)\n", cls.c_str(), job.mesh_source.c_str(),
+              mesh.num_vertices(), mesh.num_edges(), mesh.num_faces());
+  std::printf("  %s%s\n", report.converged ? "" : "not converged: ", report.reason.c_str());
+  std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",
+              sci(report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),
+              sci(report.best.fairness).c_str(), sci(report.best.target).c_str(),
+              sci(report.best_max_target).c_str());
+  const int n_it = static_cast<int>(report.iterations.size());
+  std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
+              report.best_iteration, n_it, report.seconds,
+              n_it ? (report.seconds - report.setup_seconds) / n_it : 0.0, report.analyze_count);
+  if (!written.empty()) {
+    std::string w;
+    for (const auto& p : written) w += (w.empty() ? "" : ", ") + p;
+    std::printf("  wrote %s\n", w.c_str());
+  }
+  return settings.strict && !report.converged ? 3 : 0;
+}
+
+}  // namespace kappa::cli

@@ -1,0 +1,58 @@
+#pragma once
+// Recipes: JSON documents that name the mesh, the terms with parameters and weights,
+// the solver, the stopping rules and the outputs (docs/recipes.md has the format).
+// A surface class is a recipe fragment registered by a plugin; a recipe naming a class
+// starts from it and overrides or adds terms.
+#include <kappa/fields.h>
+#include <kappa/optimizer.h>
+#include <kappa/problem.h>
+#include <kappa/registry.h>
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace kappa {
+
+struct RecipeOutputs {
+  std::string mesh, fields, history, report;
+};
+
+// A recipe resolved against the registry, ready to run.
+struct Job {
+  nlohmann::json recipe;                 // the resolved recipe (class merged, defaults filled)
+  std::string mesh_source;               // file path or "generated cylinder ..."
+  std::unique_ptr<Problem> problem;
+  OptimizerOptions options;
+  RecipeOutputs outputs;
+  std::vector<std::string> warnings;     // from loading the mesh
+};
+
+// Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
+// {"generate": shape, ...shape parameters, "quad", "perturb", "seed"}.
+// Relative paths are relative to base_dir.
+Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
+                      std::vector<std::string>& warnings);
+
+// Merges the class fragment (if "class" is given), checks every key, fills defaults.
+// Throws RecipeError naming the key and listing the valid choices.
+nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
+
+// Resolves, loads the mesh, instantiates the terms, sets the problem up.
+Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
+
+// Per-vertex fields of the current state of a job's problem: energies per class,
+// displacement from the input (model units).
+Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
+                     const std::vector<Vec3>& input_positions);
+
+// The history document (contract: converged, reason, analyze_count, mesh {vertices, edges,
+// faces}, iterations [{energy {total, hard, fairness, target}, max_target, step,
+// time {evaluate, assemble, factorize, solve, total}}], plus more).
+nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
+std::string history_csv(const RunReport& report);
+
+}  // namespace kappa

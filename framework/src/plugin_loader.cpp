@@ -1,0 +1,106 @@
+#include <kappa/error.h>
+#include <kappa/plugin.h>
+
+#include <dlfcn.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace kappa {
+
+PluginLoader::PluginLoader() = default;
+
+PluginLoader::~PluginLoader() {
+  for (auto it = handles_.rbegin(); it != handles_.rend(); ++it) dlclose(*it);
+}
+
+const LoadedPlugin& PluginLoader::load(const std::string& path, Registry& registry) {
+  dlerror();
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!handle) {
+    const char* e = dlerror();
+    throw PluginError(fmt::format("cannot load plugin '{}': {}", path, e ? e : "unknown error"));
+  }
+  struct Closer {
+    void* h;
+    ~Closer() { if (h) dlclose(h); }
+  } guard{handle};
+  using Entry = const kappa_plugin_descriptor* (*)();
+  dlerror();
+  auto entry = reinterpret_cast<Entry>(dlsym(handle, "kappa_plugin_entry"));
+  if (!entry) {
+    const char* e = dlerror();
+    throw PluginError(fmt::format("'{}' is not a kappa plugin: no kappa_plugin_entry ({})", path,
+                                  e ? e : "symbol is null"));
+  }
+  const kappa_plugin_descriptor* d = entry();
+  if (!d) throw PluginError(fmt::format("plugin '{}' returned no descriptor", path));
+  if (d->abi_version != KAPPA_PLUGIN_ABI_VERSION)
+    throw PluginError(fmt::format("plugin '{}' was built for plugin ABI {}, this kappa has ABI {}; rebuild it",
+                                  path, d->abi_version, KAPPA_PLUGIN_ABI_VERSION));
+  if (!d->name || !d->register_plugin)
+    throw PluginError(fmt::format("plugin '{}' has an incomplete descriptor", path));
+  for (const auto& p : plugins_)
+    if (p.name == d->name)
+      throw PluginError(fmt::format("plugin '{}' from '{}' is already loaded from '{}'", d->name, path, p.path));
+  registry.set_current_plugin(d->name);
+  try {
+    d->register_plugin(&registry);
+  } catch (const std::exception& e) {
+    registry.set_current_plugin("");
+    throw PluginError(fmt::format("plugin '{}' failed to register: {}", path, e.what()));
+  }
+  registry.set_current_plugin("");
+  guard.h = nullptr;
+  handles_.push_back(handle);
+  plugins_.push_back({d->name, d->version ? d->version : "", path});
+  return plugins_.back();
+}
+
+int PluginLoader::load_all(const std::vector<std::string>& search_path, Registry& registry) {
+  std::set<std::string> seen;
+  int count = 0;
+  for (const auto& dir : search_path) {
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) continue;
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+      const auto name = e.path().filename().string();
+      if (e.is_regular_file() && name.rfind("libkappa_", 0) == 0 && e.path().extension() == ".so")
+        files.push_back(e.path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      if (!seen.insert(f.filename().string()).second) continue;
+      load(f.string(), registry);
+      ++count;
+    }
+  }
+  return count;
+}
+
+std::vector<std::string> PluginLoader::search_path(const std::vector<std::string>& plugin_dirs) {
+  std::vector<std::string> path = plugin_dirs;
+  if (const char* env = std::getenv("KAPPA_PLUGIN_PATH")) {
+    std::string s = env;
+    size_t start = 0;
+    while (start <= s.size()) {
+      size_t end = s.find(':', start);
+      if (end == std::string::npos) end = s.size();
+      if (end > start) path.push_back(s.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) path.push_back((exe.parent_path() / KAPPA_PLUGIN_RELATIVE_TO_BIN).lexically_normal().string());
+  return path;
+}
+
+}  // namespace kappa

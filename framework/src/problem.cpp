@@ -1,0 +1,419 @@
+// Problem set-up and the per-iteration pipeline (DESIGN.md sections 1 and 3).
+//
+// Storage: J is kept row by row (one contiguous slot range per row, in the order the term
+// declared its support), which is what terms write into. For assembly each row also has
+// its free entries sorted by free index, and every free column of J lists its entries
+// (row, rank in that row's sorted list). Column j of H = J^T W^2 J (lower part) is then
+//   H(k, j) = sum over rows i in column j of w_i^2 J(i, j) J(i, k),  k >= j,
+// where the k >= j entries of row i are exactly those ranked at or after j: every column
+// is assembled by one task without locks, into a pattern fixed at set-up.
+#include <kappa/error.h>
+#include <kappa/problem.h>
+
+#include <fmt/format.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace kappa {
+
+struct Problem::Impl {
+  std::vector<std::int64_t> rel_start;   // per row: row_start - row_start of the term's first row
+  std::vector<int> term_of_row;
+  std::vector<std::int64_t> sorted_start;  // per row, into sorted_free / sorted_slot
+  std::vector<int> sorted_free;            // free index, ascending within a row
+  std::vector<std::int64_t> sorted_slot;   // slot in gradient_
+  std::vector<std::int64_t> col_start;     // per free column, into col_entry / col_row
+  std::vector<std::int64_t> col_entry;     // index into sorted_* of the (row, column) entry
+  std::vector<int> col_row;
+  struct Chunk {
+    int term, begin, end;  // global rows
+  };
+  std::vector<Chunk> chunks;
+  tbb::enumerable_thread_specific<std::vector<int>> scratch;
+  std::vector<double> w2;  // squared term weights of the current assembly
+};
+
+namespace {
+
+class VariableSetupImpl final : public VariableSetup {
+ public:
+  VariableSetupImpl(const Mesh& mesh, Variables& vars, std::string owner)
+      : mesh_(mesh), vars_(vars), owner_(std::move(owner)) {}
+  const Mesh& mesh() const override { return mesh_; }
+  const Variables& variables() const override { return vars_; }
+  int create_block(const std::string& name, ElementKind kind, int dimension) override {
+    int count = 0;
+    switch (kind) {
+      case ElementKind::vertex: count = mesh_.num_vertices(); break;
+      case ElementKind::face: count = mesh_.num_faces(); break;
+      case ElementKind::edge: count = mesh_.num_edges(); break;
+      case ElementKind::halfedge: count = mesh_.num_halfedges(); break;
+      case ElementKind::global: count = 1; break;
+    }
+    return vars_.add_block(name, kind, dimension, count, owner_);
+  }
+  void fix(int index) override {
+    if (index < 0 || index >= vars_.size())
+      throw RecipeError(fmt::format("term '{}' fixes variable {} outside x (size {})", owner_, index, vars_.size()));
+    vars_.fix(index);
+  }
+
+ private:
+  const Mesh& mesh_;
+  Variables& vars_;
+  std::string owner_;
+};
+
+class RowSetupImpl final : public RowSetup {
+ public:
+  RowSetupImpl(const Mesh& mesh, const Variables& vars, std::string owner,
+               std::vector<std::int64_t>& row_start, std::vector<int>& support,
+               std::vector<int>& row_vertex)
+      : mesh_(mesh), vars_(vars), owner_(std::move(owner)), row_start_(row_start),
+        support_(support), row_vertex_(row_vertex) {}
+  const Mesh& mesh() const override { return mesh_; }
+  const Variables& variables() const override { return vars_; }
+  int require_block(const std::string& name) override {
+    const int id = vars_.find(name);
+    if (id < 0) {
+      std::string have;
+      for (const auto& b : vars_.blocks()) have += (have.empty() ? "" : ", ") + b.name;
+      throw RecipeError(fmt::format(
+          "term '{}' needs the variable block '{}', which no earlier term creates (blocks: {}); "
+          "add the term that creates it before '{}'",
+          owner_, name, have, owner_));
+    }
+    return id;
+  }
+  void add_row(std::span<const int> support, int vertex) override {
+    tmp_.assign(support.begin(), support.end());
+    std::sort(tmp_.begin(), tmp_.end());
+    for (size_t k = 0; k < tmp_.size(); ++k) {
+      if (tmp_[k] < 0 || tmp_[k] >= vars_.size())
+        throw RecipeError(fmt::format("term '{}' declares a row touching x[{}], outside x (size {})",
+                                      owner_, tmp_[k], vars_.size()));
+      if (k > 0 && tmp_[k] == tmp_[k - 1])
+        throw RecipeError(fmt::format("term '{}' declares a row touching x[{}] twice", owner_, tmp_[k]));
+    }
+    support_.insert(support_.end(), support.begin(), support.end());
+    row_start_.push_back(static_cast<std::int64_t>(support_.size()));
+    row_vertex_.push_back(vertex);
+    ++rows_;
+  }
+  int rows() const { return rows_; }
+
+ private:
+  const Mesh& mesh_;
+  const Variables& vars_;
+  std::string owner_;
+  std::vector<std::int64_t>& row_start_;
+  std::vector<int>& support_;
+  std::vector<int>& row_vertex_;
+  std::vector<int> tmp_;
+  int rows_ = 0;
+};
+
+}  // namespace
+
+Problem::Problem(Mesh mesh, bool normalize)
+    : mesh_(std::move(mesh)), normalize_(normalize), impl_(std::make_unique<Impl>()) {
+  variables_.add_block("vertex", ElementKind::vertex, 3, mesh_.num_vertices(), "framework");
+  const auto& p = mesh_.positions();
+  if (normalize_ && mesh_.num_edges() > 0) {
+    scale_ = mean_edge_length(mesh_, p.data());
+    if (!(scale_ > 0) || !std::isfinite(scale_)) throw InputError("mesh has no edge of positive length");
+    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+    for (const auto& q : p) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    center_ = 0.5 * (lo + hi);
+  }
+  x_.resize(3 * p.size());
+  for (size_t v = 0; v < p.size(); ++v)
+    for (int c = 0; c < 3; ++c) x_[3 * v + c] = (p[v][c] - center_[c]) / scale_;
+  row_start_.push_back(0);
+}
+
+Problem::~Problem() = default;
+Problem::Problem(Problem&&) noexcept = default;
+
+void Problem::add_term(std::string name, RowClass row_class, std::unique_ptr<Term> term, Schedule weight) {
+  if (set_up_) throw RecipeError("terms must be added before Problem::setup()");
+  for (const auto& t : terms_)
+    if (t.name == name) throw RecipeError(fmt::format("term '{}' is added twice", name));
+  TermInstance ti;
+  ti.name = std::move(name);
+  ti.row_class = row_class;
+  ti.weight = std::move(weight);
+  ti.term = std::move(term);
+  terms_.push_back(std::move(ti));
+}
+
+Context Problem::context(int iteration) const {
+  Context c;
+  c.mesh = &mesh_;
+  c.variables = &variables_;
+  c.x = x_.data();
+  c.x_initial = x_initial_.empty() ? x_.data() : x_initial_.data();
+  c.geometry = &geometry_;
+  c.length_scale = scale_;
+  c.iteration = iteration;
+  return c;
+}
+
+void Problem::setup() {
+  if (set_up_) throw RecipeError("Problem::setup() called twice");
+  for (auto& t : terms_) {
+    VariableSetupImpl vs(mesh_, variables_, t.name);
+    t.term->declare_variables(vs);
+  }
+  x_.resize(variables_.size(), 0.0);
+  for (auto& t : terms_) {
+    RowSetupImpl rs(mesh_, variables_, t.name, row_start_, support_, row_vertex_);
+    t.first_row = num_rows_;
+    t.term->declare_rows(rs);
+    t.row_count = rs.rows();
+    num_rows_ += t.row_count;
+  }
+  set_up_ = true;
+  geometry_.update(mesh_, reinterpret_cast<const Vec3*>(x_.data()));
+  x_initial_ = x_;
+  reinitialize();
+  x_initial_ = x_;
+
+  // Free unknowns.
+  const int n_all = variables_.size();
+  free_of_.assign(n_all, -1);
+  x_of_free_.clear();
+  for (int i = 0; i < n_all; ++i)
+    if (!variables_.is_fixed(i)) {
+      free_of_[i] = static_cast<int>(x_of_free_.size());
+      x_of_free_.push_back(i);
+    }
+  const int n = static_cast<int>(x_of_free_.size());
+
+  Impl& m = *impl_;
+  m.rel_start.resize(num_rows_);
+  m.term_of_row.resize(num_rows_);
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    const auto& t = terms_[ti];
+    for (int r = t.first_row; r < t.first_row + t.row_count; ++r) {
+      m.rel_start[r] = row_start_[r] - row_start_[t.first_row];
+      m.term_of_row[r] = static_cast<int>(ti);
+    }
+    constexpr int kChunk = 512;
+    for (int b = t.first_row; b < t.first_row + t.row_count; b += kChunk)
+      m.chunks.push_back({static_cast<int>(ti), b, std::min(b + kChunk, t.first_row + t.row_count)});
+  }
+
+  // Sorted free entries per row.
+  m.sorted_start.assign(num_rows_ + 1, 0);
+  for (int r = 0; r < num_rows_; ++r) {
+    std::int64_t c = 0;
+    for (auto q = row_start_[r]; q < row_start_[r + 1]; ++q) c += free_of_[support_[q]] >= 0;
+    m.sorted_start[r + 1] = m.sorted_start[r] + c;
+  }
+  m.sorted_free.resize(m.sorted_start.back());
+  m.sorted_slot.resize(m.sorted_start.back());
+  tbb::parallel_for(0, num_rows_, [&](int r) {
+    auto o = m.sorted_start[r];
+    for (auto q = row_start_[r]; q < row_start_[r + 1]; ++q)
+      if (free_of_[support_[q]] >= 0) {
+        m.sorted_free[o] = free_of_[support_[q]];
+        m.sorted_slot[o] = q;
+        ++o;
+      }
+    // Insertion sort by free index: supports are short.
+    for (auto a = m.sorted_start[r] + 1; a < m.sorted_start[r + 1]; ++a)
+      for (auto b = a; b > m.sorted_start[r] && m.sorted_free[b - 1] > m.sorted_free[b]; --b) {
+        std::swap(m.sorted_free[b - 1], m.sorted_free[b]);
+        std::swap(m.sorted_slot[b - 1], m.sorted_slot[b]);
+      }
+  });
+
+  // Columns of J (counting sort by free index).
+  m.col_start.assign(n + 1, 0);
+  for (auto f : m.sorted_free) ++m.col_start[f + 1];
+  for (int j = 0; j < n; ++j) m.col_start[j + 1] += m.col_start[j];
+  m.col_entry.resize(m.sorted_free.size());
+  m.col_row.resize(m.sorted_free.size());
+  {
+    std::vector<std::int64_t> fill(m.col_start.begin(), m.col_start.end() - 1);
+    for (int r = 0; r < num_rows_; ++r)
+      for (auto e = m.sorted_start[r]; e < m.sorted_start[r + 1]; ++e) {
+        const auto o = fill[m.sorted_free[e]]++;
+        m.col_entry[o] = e;
+        m.col_row[o] = r;
+      }
+  }
+
+  // Pattern of the lower triangle of H (symbolic product), diagonal always present.
+  pattern_ = SparsePattern{};
+  pattern_.n = n;
+  std::vector<int> count(n, 0);
+  tbb::enumerable_thread_specific<std::vector<int>> markers([n] { return std::vector<int>(n, -1); });
+  tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& range) {
+    auto& mark = markers.local();
+    for (int j = range.begin(); j < range.end(); ++j) {
+      int c = 1;
+      mark[j] = j;
+      for (auto o = m.col_start[j]; o < m.col_start[j + 1]; ++o) {
+        const int r = m.col_row[o];
+        for (auto e = m.col_entry[o]; e < m.sorted_start[r + 1]; ++e) {
+          const int k = m.sorted_free[e];
+          if (mark[k] != j) {
+            mark[k] = j;
+            ++c;
+          }
+        }
+      }
+      count[j] = c;
+    }
+  });
+  pattern_.col_start.assign(n + 1, 0);
+  std::int64_t total = 0;
+  for (int j = 0; j < n; ++j) {
+    total += count[j];
+    if (total > 2000000000LL) throw SolverError("the normal matrix has more than 2e9 entries");
+    pattern_.col_start[j + 1] = static_cast<int>(total);
+  }
+  pattern_.row_index.resize(total);
+  for (auto& mk : markers) std::fill(mk.begin(), mk.end(), -1);
+  tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& range) {
+    auto& mark = markers.local();
+    for (int j = range.begin(); j < range.end(); ++j) {
+      int* out = pattern_.row_index.data() + pattern_.col_start[j];
+      int c = 0;
+      mark[j] = j;
+      out[c++] = j;
+      for (auto o = m.col_start[j]; o < m.col_start[j + 1]; ++o) {
+        const int r = m.col_row[o];
+        for (auto e = m.col_entry[o]; e < m.sorted_start[r + 1]; ++e) {
+          const int k = m.sorted_free[e];
+          if (mark[k] != j) {
+            mark[k] = j;
+            out[c++] = k;
+          }
+        }
+      }
+      std::sort(out + 1, out + c);
+    }
+  });
+
+  residual_.assign(num_rows_, 0.0);
+  gradient_.assign(support_.size(), 0.0);
+}
+
+void Problem::reinitialize() {
+  Context c = context(0);
+  geometry_.update(mesh_, reinterpret_cast<const Vec3*>(x_.data()));
+  for (auto& t : terms_) t.term->initialize(c, std::span<double>(x_));
+}
+
+std::vector<Vec3> Problem::model_positions() const { return model_positions(x_); }
+
+std::vector<Vec3> Problem::model_positions(const std::vector<double>& x) const {
+  std::vector<Vec3> p(mesh_.num_vertices());
+  for (size_t v = 0; v < p.size(); ++v) p[v] = Vec3(x[3 * v], x[3 * v + 1], x[3 * v + 2]) * scale_ + center_;
+  return p;
+}
+
+void Problem::refresh(int iteration) {
+  geometry_.update(mesh_, reinterpret_cast<const Vec3*>(x_.data()));
+  const Context c = context(iteration);
+  for (auto& t : terms_) t.term->refresh(c);
+}
+
+void Problem::evaluate(int iteration) {
+  const Context c = context(iteration);
+  const Impl& m = *impl_;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, m.chunks.size(), 1), [&](const tbb::blocked_range<size_t>& range) {
+    for (size_t k = range.begin(); k < range.end(); ++k) {
+      const auto& ch = m.chunks[k];
+      const auto& t = terms_[ch.term];
+      const RowOutput out(residual_.data() + t.first_row, gradient_.data() + row_start_[t.first_row],
+                          m.rel_start.data() + t.first_row);
+      t.term->evaluate(c, ch.begin - t.first_row, ch.end - t.first_row, out);
+    }
+  });
+}
+
+void Problem::term_sums(std::vector<double>& sums) const {
+  sums.assign(terms_.size(), 0.0);
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    const auto& t = terms_[ti];
+    sums[ti] = tbb::parallel_reduce(
+        tbb::blocked_range<int>(t.first_row, t.first_row + t.row_count, 4096), 0.0,
+        [&](const tbb::blocked_range<int>& r, double acc) {
+          for (int i = r.begin(); i < r.end(); ++i) acc += residual_[i] * residual_[i];
+          return acc;
+        },
+        [](double a, double b) { return a + b; });
+  }
+}
+
+void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vector<double>& out) const {
+  out.assign(mesh_.num_vertices(), 0.0);
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    const auto& t = terms_[ti];
+    if (t.row_class != cls) continue;
+    const double w2 = w[ti] * w[ti];
+    for (int i = t.first_row; i < t.first_row + t.row_count; ++i)
+      if (row_vertex_[i] >= 0) out[row_vertex_[i]] += w2 * residual_[i] * residual_[i];
+  }
+}
+
+void Problem::assemble(const std::vector<double>& term_weights, double eps,
+                       std::vector<double>& hx, std::vector<double>& rhs) const {
+  Impl& m = *impl_;
+  const int n = pattern_.n;
+  hx.resize(pattern_.row_index.size());
+  rhs.resize(n);
+  m.w2.resize(terms_.size());
+  for (size_t t = 0; t < terms_.size(); ++t) m.w2[t] = term_weights[t] * term_weights[t];
+  const double* w2p = m.w2.data();
+  const double eps2 = eps * eps;
+  tbb::parallel_for(tbb::blocked_range<int>(0, n, 128), [&](const tbb::blocked_range<int>& range) {
+    auto& pos = m.scratch.local();
+    if (static_cast<int>(pos.size()) < n) pos.assign(n, -1);
+    for (int j = range.begin(); j < range.end(); ++j) {
+      const int p0 = pattern_.col_start[j], p1 = pattern_.col_start[j + 1];
+      for (int p = p0; p < p1; ++p) {
+        pos[pattern_.row_index[p]] = p;
+        hx[p] = 0.0;
+      }
+      hx[p0] += eps2;  // diagonal is first
+      double b = 0.0;
+      for (auto o = m.col_start[j]; o < m.col_start[j + 1]; ++o) {
+        const int r = m.col_row[o];
+        const auto e0 = m.col_entry[o];
+        const double a = w2p[m.term_of_row[r]] * gradient_[m.sorted_slot[e0]];
+        b -= a * residual_[r];
+        for (auto e = e0; e < m.sorted_start[r + 1]; ++e)
+          hx[pos[m.sorted_free[e]]] += a * gradient_[m.sorted_slot[e]];
+      }
+      rhs[j] = b;
+    }
+  });
+}
+
+void Problem::apply_step(const std::vector<double>& dx, double scale) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, static_cast<int>(x_of_free_.size()), 8192),
+                    [&](const tbb::blocked_range<int>& r) {
+                      for (int k = r.begin(); k < r.end(); ++k) x_[x_of_free_[k]] += scale * dx[k];
+                    });
+}
+
+double Problem::max_abs_step(const std::vector<double>& dx) const {
+  double s = 0.0;
+  for (double d : dx) s = std::max(s, std::abs(d));
+  return s;
+}
+
+}  // namespace kappa

@@ -1,0 +1,343 @@
+// Recipe resolution: class fragments merged, every key checked, defaults filled.
+#include <kappa/error.h>
+#include <kappa/recipe.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+namespace kappa {
+
+using nlohmann::json;
+
+namespace {
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+void check_keys(const json& obj, const std::string& where, const std::vector<std::string>& valid) {
+  if (!obj.is_object()) throw RecipeError(fmt::format("'{}' must be an object", where));
+  for (auto it = obj.begin(); it != obj.end(); ++it)
+    if (std::find(valid.begin(), valid.end(), it.key()) == valid.end())
+      throw RecipeError(fmt::format("unknown key '{}{}{}'; valid keys: {}", where, where.empty() ? "" : ".",
+                                    it.key(), join(valid)));
+}
+
+template <class Pred>
+void check_type(const json& obj, const std::string& key, const std::string& where, Pred ok, const char* what) {
+  if (obj.contains(key) && !ok(obj[key]))
+    throw RecipeError(fmt::format("'{}{}{}' must be {}", where, where.empty() ? "" : ".", key, what));
+}
+
+// Overlay `over` onto `base` key by key (one level).
+json overlay(json base, const json& over) {
+  if (base.is_null()) base = json::object();
+  if (over.is_object())
+    for (auto it = over.begin(); it != over.end(); ++it) base[it.key()] = it.value();
+  return base;
+}
+
+const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
+                                           "stop", "output", "normalize", "description"};
+const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
+const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "cg_tolerance", "cg_max_iterations"};
+const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
+                                            "min_area_ratio", "reject_factor", "max_retries"};
+const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
+const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target"};
+
+}  // namespace
+
+json resolve_recipe(const json& in, const Registry& registry) {
+  if (!in.is_object()) throw RecipeError("a recipe must be a JSON object");
+  check_keys(in, "", kTopKeys);
+  if (!in.contains("mesh")) throw RecipeError("the recipe has no 'mesh'");
+  check_type(in, "class", "", [](const json& j) { return j.is_string(); }, "a string");
+  check_type(in, "terms", "", [](const json& j) { return j.is_array(); }, "a list");
+  check_type(in, "params", "", [](const json& j) { return j.is_object(); }, "an object");
+  check_type(in, "normalize", "", [](const json& j) { return j.is_boolean(); }, "true or false");
+
+  json base = json::object();
+  if (in.contains("class")) {
+    const auto name = in["class"].get<std::string>();
+    const SurfaceClassInfo* c = registry.find_class(name);
+    if (!c) throw RecipeError(fmt::format("unknown class '{}'; valid: {}", name, join(registry.class_names())));
+    base = c->recipe;
+  }
+  json out = json::object();
+  out["mesh"] = in["mesh"];
+  if (in.contains("class")) out["class"] = in["class"];
+  if (in.contains("description")) out["description"] = in["description"];
+  out["normalize"] = in.value("normalize", base.value("normalize", true));
+
+  // Terms: the class's, then the recipe's entries override by name or are appended.
+  json terms = base.value("terms", json::array());
+  for (size_t i = 0; i < terms.size(); ++i) terms[i]["params"] = terms[i].value("params", json::object());
+  std::vector<std::set<std::string>> user_set(terms.size());
+  if (in.contains("terms")) {
+    for (size_t i = 0; i < in["terms"].size(); ++i) {
+      const json& e = in["terms"][i];
+      const std::string where = fmt::format("terms[{}]", i);
+      check_keys(e, where, kTermKeys);
+      if (!e.contains("term") || !e["term"].is_string()) throw RecipeError(where + " needs 'term': a term name");
+      check_type(e, "enabled", where, [](const json& j) { return j.is_boolean(); }, "true or false");
+      check_type(e, "params", where, [](const json& j) { return j.is_object(); }, "an object");
+      const auto name = e["term"].get<std::string>();
+      auto it = std::find_if(terms.begin(), terms.end(), [&](const json& t) { return t["term"] == name; });
+      size_t idx;
+      if (it == terms.end()) {
+        terms.push_back({{"term", name}, {"params", json::object()}});
+        user_set.emplace_back();
+        idx = terms.size() - 1;
+      } else {
+        idx = static_cast<size_t>(it - terms.begin());
+      }
+      if (e.contains("weight")) terms[idx]["weight"] = e["weight"];
+      if (e.contains("enabled")) terms[idx]["enabled"] = e["enabled"];
+      if (e.contains("params"))
+        for (auto p = e["params"].begin(); p != e["params"].end(); ++p) {
+          terms[idx]["params"][p.key()] = p.value();
+          user_set[idx].insert(p.key());
+        }
+    }
+  }
+  json resolved_terms = json::array();
+  std::vector<std::set<std::string>> resolved_user_set;
+  for (size_t i = 0; i < terms.size(); ++i) {
+    if (!terms[i].value("enabled", true)) continue;
+    resolved_terms.push_back(terms[i]);
+    resolved_user_set.push_back(user_set[i]);
+  }
+  // Global params go to every term that declares them, unless set for that term.
+  std::set<std::string> declared;
+  for (auto& t : resolved_terms) {
+    const auto name = t["term"].get<std::string>();
+    const TermInfo* info = registry.find_term(name);
+    if (!info) throw RecipeError(fmt::format("unknown term '{}'; valid: {}", name, join(registry.term_names())));
+    for (const auto& s : info->params) declared.insert(s.name);
+  }
+  const json params = in.value("params", json::object());
+  for (auto p = params.begin(); p != params.end(); ++p) {
+    if (!declared.count(p.key()))
+      throw RecipeError(fmt::format("unknown parameter '{}': no term of this recipe declares it; valid: {}",
+                                    p.key(), join(std::vector<std::string>(declared.begin(), declared.end()))));
+    for (size_t i = 0; i < resolved_terms.size(); ++i) {
+      const TermInfo* info = registry.find_term(resolved_terms[i]["term"].get<std::string>());
+      const bool has = std::any_of(info->params.begin(), info->params.end(),
+                                   [&](const ParamSpec& s) { return s.name == p.key(); });
+      if (has && !resolved_user_set[i].count(p.key())) resolved_terms[i]["params"][p.key()] = p.value();
+    }
+  }
+  for (size_t i = 0; i < resolved_terms.size(); ++i) {
+    auto& t = resolved_terms[i];
+    const auto name = t["term"].get<std::string>();
+    const TermInfo* info = registry.find_term(name);
+    t["params"] = Registry::resolve_params(info->params, t["params"], fmt::format("term '{}'", name));
+    const json w = t.value("weight", json(1.0));
+    Schedule::from_json(w, fmt::format("term '{}'.weight", name));  // validates
+    t["weight"] = w;
+    t["class"] = to_string(info->row_class);
+    t.erase("enabled");
+  }
+  out["terms"] = resolved_terms;
+
+  json weights = overlay(base.value("weights", json::object()), in.value("weights", json::object()));
+  check_keys(weights, "weights", kWeightKeys);
+  for (const auto& k : kWeightKeys) {
+    if (!weights.contains(k)) weights[k] = 1.0;
+    Schedule::from_json(weights[k], "weights." + k);
+  }
+  out["weights"] = weights;
+
+  json solver = overlay(base.value("solver", json::object()), in.value("solver", json::object()));
+  check_keys(solver, "solver", kSolverKeys);
+  SolverOptions so;
+  solver["name"] = solver.value("name", so.name);
+  const auto names = linear_solver_names();
+  if (!solver["name"].is_string() ||
+      std::find(names.begin(), names.end(), solver["name"].get<std::string>()) == names.end())
+    throw RecipeError(fmt::format("unknown solver '{}'; valid: {}",
+                                  solver["name"].is_string() ? solver["name"].get<std::string>() : solver["name"].dump(),
+                                  join(names)));
+  solver["ordering"] = solver.value("ordering", so.ordering);
+  solver["eps"] = solver.value("eps", json(1e-3));
+  Schedule::from_json(solver["eps"], "solver.eps");
+  solver["cg_tolerance"] = solver.value("cg_tolerance", so.cg_tolerance);
+  solver["cg_max_iterations"] = solver.value("cg_max_iterations", so.cg_max_iterations);
+  check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
+  check_type(solver, "cg_tolerance", "solver", [](const json& j) { return j.is_number(); }, "a number");
+  check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return j.is_number_integer(); }, "an integer");
+  out["solver"] = solver;
+
+  json stop = overlay(base.value("stop", json::object()), in.value("stop", json::object()));
+  check_keys(stop, "stop", kStopKeys);
+  OptimizerOptions oo;
+  auto number = [](const json& j) { return j.is_number(); };
+  auto integer = [](const json& j) { return j.is_number_integer(); };
+  check_type(stop, "max_iterations", "stop", integer, "an integer");
+  check_type(stop, "max_retries", "stop", integer, "an integer");
+  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor"})
+    check_type(stop, k, "stop", number, "a number");
+  check_type(stop, "reinitialize_at", "stop",
+             [](const json& j) {
+               return j.is_array() && std::all_of(j.begin(), j.end(), [](const json& e) { return e.is_number_integer(); });
+             },
+             "a list of iteration numbers");
+  stop["max_iterations"] = stop.value("max_iterations", oo.max_iterations);
+  if (stop["max_iterations"].get<int>() < 0) throw RecipeError("'stop.max_iterations' must be >= 0");
+  stop["energy_rtol"] = stop.value("energy_rtol", oo.energy_rtol);
+  stop["step_tol"] = stop.value("step_tol", oo.step_tol);
+  stop["reinitialize_at"] = stop.value("reinitialize_at", json::array());
+  stop["min_area_ratio"] = stop.value("min_area_ratio", oo.min_area_ratio);
+  stop["reject_factor"] = stop.value("reject_factor", oo.reject_factor);
+  stop["max_retries"] = stop.value("max_retries", oo.max_retries);
+  out["stop"] = stop;
+
+  json output = in.value("output", json::object());
+  check_keys(output, "output", kOutputKeys);
+  for (const auto& k : kOutputKeys)
+    check_type(output, k, "output", [](const json& j) { return j.is_string(); }, "a path string");
+  out["output"] = output;
+  return out;
+}
+
+Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
+  Job job;
+  job.recipe = resolve_recipe(recipe, registry);
+  const json& r = job.recipe;
+  Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings);
+  job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
+  for (const auto& t : r["terms"]) {
+    const auto name = t["term"].get<std::string>();
+    const TermInfo* info = registry.find_term(name);
+    std::unique_ptr<Term> term;
+    try {
+      term = info->create(t["params"]);
+    } catch (const RecipeError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw RecipeError(fmt::format("term '{}': {}", name, e.what()));
+    }
+    job.problem->add_term(name, info->row_class, std::move(term),
+                          Schedule::from_json(t["weight"], "term '" + name + "'.weight"));
+  }
+  job.problem->setup();
+
+  OptimizerOptions& o = job.options;
+  const json& s = r["solver"];
+  o.solver.name = s["name"].get<std::string>();
+  o.solver.ordering = s["ordering"].get<std::string>();
+  o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
+  o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
+  o.eps = Schedule::from_json(s["eps"], "solver.eps");
+  const json& st = r["stop"];
+  o.max_iterations = st["max_iterations"].get<int>();
+  o.energy_rtol = st["energy_rtol"].get<double>();
+  o.step_tol = st["step_tol"].get<double>();
+  o.reinitialize_at = st["reinitialize_at"].get<std::vector<int>>();
+  o.min_area_ratio = st["min_area_ratio"].get<double>();
+  o.reject_factor = st["reject_factor"].get<double>();
+  o.max_retries = st["max_retries"].get<int>();
+  const json& w = r["weights"];
+  o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
+  o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");
+  o.class_weight[2] = Schedule::from_json(w["target"], "weights.target");
+  const json& out = r["output"];
+  job.outputs.mesh = out.value("mesh", "");
+  job.outputs.fields = out.value("fields", "");
+  job.outputs.history = out.value("history", "");
+  job.outputs.report = out.value("report", "");
+  return job;
+}
+
+Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
+                     const std::vector<Vec3>& input_positions) {
+  Fields f;
+  const int it = report.iterations.empty() ? 0 : report.iterations.back().iteration - 1;
+  std::vector<double> w(problem.terms().size());
+  for (size_t t = 0; t < w.size(); ++t)
+    w[t] = problem.terms()[t].weight.at(it) *
+           options.class_weight[static_cast<int>(problem.terms()[t].row_class)].at(it);
+  std::vector<double> e;
+  problem.vertex_energy(RowClass::target, w, e);
+  f.add_vertex("target_energy", e);
+  f.add_vertex("quality", e);
+  problem.vertex_energy(RowClass::fairness, w, e);
+  f.add_vertex("fairness_energy", e);
+  problem.vertex_energy(RowClass::hard, w, e);
+  f.add_vertex("hard_energy", e);
+  const auto p = problem.model_positions();
+  std::vector<double> d(p.size());
+  for (size_t v = 0; v < p.size(); ++v) d[v] = (p[v] - input_positions[v]).norm();
+  f.add_vertex("displacement", d);
+  return f;
+}
+
+namespace {
+json energies_json(const Energies& e) {
+  return {{"total", e.total}, {"hard", e.hard}, {"fairness", e.fairness}, {"target", e.target}};
+}
+}  // namespace
+
+json history_json(const RunReport& r, const Mesh& mesh) {
+  json h;
+  h["converged"] = r.converged;
+  h["reason"] = r.reason;
+  h["analyze_count"] = r.analyze_count;
+  h["mesh"] = {{"vertices", mesh.num_vertices()}, {"edges", mesh.num_edges()}, {"faces", mesh.num_faces()},
+               {"interior_vertices", mesh.num_interior_vertices()}};
+  h["initial"] = energies_json(r.initial);
+  h["initial"]["max_target"] = r.initial_max_target;
+  h["best"] = energies_json(r.best);
+  h["best"]["max_target"] = r.best_max_target;
+  h["best_iteration"] = r.best_iteration;
+  h["seconds"] = r.seconds;
+  h["setup_seconds"] = r.setup_seconds;
+  h["problem"] = {{"unknowns", r.unknowns}, {"free_unknowns", r.free_unknowns}, {"rows", r.rows},
+                  {"jacobian_nnz", r.jacobian_nnz}, {"hessian_nnz", r.hessian_nnz}};
+  h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
+                 {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count}};
+  json terms = json::array();
+  for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
+  h["terms"] = terms;
+  json its = json::array();
+  for (const auto& it : r.iterations) {
+    json j;
+    j["iteration"] = it.iteration;
+    j["energy"] = energies_json(it.energy);
+    j["max_target"] = it.max_target;
+    j["step"] = it.step;
+    j["eps"] = it.eps;
+    j["shift"] = it.shift;
+    j["retries"] = it.retries;
+    j["min_area_ratio"] = it.min_area_ratio;
+    j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
+                 {"solve", it.time.solve}, {"total", it.time.total}};
+    json te = json::object();
+    for (size_t t = 0; t < it.term_energy.size() && t < r.term_names.size(); ++t) te[r.term_names[t]] = it.term_energy[t];
+    j["term_energy"] = te;
+    its.push_back(j);
+  }
+  h["iterations"] = its;
+  return h;
+}
+
+std::string history_csv(const RunReport& r) {
+  std::string s = "iteration,total,hard,fairness,target,max_target,step,eps,shift,retries,min_area_ratio,"
+                  "time_evaluate,time_assemble,time_factorize,time_solve,time_total\n";
+  s += fmt::format("0,{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},,,,,,,,,,\n", r.initial.total, r.initial.hard,
+                   r.initial.fairness, r.initial.target, r.initial_max_target);
+  for (const auto& it : r.iterations)
+    s += fmt::format("{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{},{:.17g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n",
+                     it.iteration, it.energy.total, it.energy.hard, it.energy.fairness, it.energy.target,
+                     it.max_target, it.step, it.eps, it.shift, it.retries, it.min_area_ratio, it.time.evaluate,
+                     it.time.assemble, it.time.factorize, it.time.solve, it.time.total);
+  return s;
+}
+
+}  // namespace kappa

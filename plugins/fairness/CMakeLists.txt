@@ -1,0 +1,1 @@
+kappa_add_plugin(fairness SOURCES fairness.cpp)

@@ -1,0 +1,1 @@
+kappa_add_plugin(minimal SOURCES minimal.cpp)

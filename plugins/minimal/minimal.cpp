@@ -1,0 +1,165 @@
+// Plugin "minimal": minimal surfaces through the mean curvature vector (thesis 5.1,
+// "Version H(v)"; thesis 2.31-2.33).
+//
+// For a face f with winding ... -> p -> k -> q -> ... the gradient of its area with
+// respect to v_k is 1/2 n_f x (v_p - v_q) (exact for planar polygons, and for triangles
+// 1/2 n_f x e with e the edge opposite v_k). Its sum over the faces around an interior
+// vertex is the integrated mean curvature normal, zero exactly at a critical point of
+// the area.
+//   normal_cross_edge (hard): c_h - n_f x (v_p - v_q) = 0 per corner h of an interior
+//     vertex (h the halfedge p -> k of f), block "normal_cross_edge" (halfedge, 3);
+//     entries of other halfedges are fixed and unused. Needs "face_normal".
+//   mean_curvature_vector (target): 1/2 sum over the corners at k of c_h = 0, 3 rows
+//     per interior vertex k.
+#include <kappa/kappa.h>
+
+namespace {
+
+using namespace kappa;
+
+struct Corner {
+  int halfedge, face, prev, next;
+};
+
+std::vector<Corner> interior_corners(const Mesh& m) {
+  std::vector<Corner> c;
+  for (int k = 0; k < m.num_vertices(); ++k) {
+    if (m.is_boundary_vertex(k) || m.is_isolated_vertex(k)) continue;
+    for (int out : m.vertex_out_halfedges(k)) {
+      if (m.face(out) < 0) continue;
+      const int h = m.prev(out);  // p -> k
+      c.push_back({h, m.face(h), m.from(h), m.to(out)});
+    }
+  }
+  return c;
+}
+
+class NormalCrossEdge final : public Term {
+ public:
+  void declare_variables(VariableSetup& s) override {
+    block_ = s.create_block("normal_cross_edge", ElementKind::halfedge, 3);
+    const Mesh& m = s.mesh();
+    corners_ = interior_corners(m);
+    std::vector<char> used(m.num_halfedges(), 0);
+    for (const auto& c : corners_) used[c.halfedge] = 1;
+    const auto& b = s.variables().block(block_);
+    for (int h = 0; h < m.num_halfedges(); ++h)
+      if (!used[h])
+        for (int i = 0; i < 3; ++i) s.fix(b.index(h, i));
+  }
+  void declare_rows(RowSetup& s) override {
+    const auto& b = s.variables().block(block_);
+    const auto& n = s.variables().block(s.require_block("face_normal"));
+    offset_ = b.offset;
+    normal_offset_ = n.offset;
+    for (const auto& c : corners_)
+      for (int k = 0; k < 3; ++k) {
+        const int a = (k + 1) % 3, d = (k + 2) % 3;
+        s.add_row({b.index(c.halfedge, k), n.index(c.face, a), n.index(c.face, d), 3 * c.prev + a,
+                   3 * c.prev + d, 3 * c.next + a, 3 * c.next + d},
+                  s.mesh().to(c.halfedge));
+      }
+  }
+  void initialize(const Context& ctx, std::span<double> x) override {
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    for (const auto& c : corners_) {
+      const Eigen::Map<const Vec3> n(x.data() + normal_offset_ + 3 * c.face);
+      const Vec3 v = n.cross(p[c.prev] - p[c.next]);
+      for (int i = 0; i < 3; ++i) x[offset_ + 3 * c.halfedge + i] = v[i];
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = ctx.positions();
+    for (int r = begin; r < end; ++r) {
+      const Corner& c = corners_[r / 3];
+      const int k = r % 3, a = (k + 1) % 3, d = (k + 2) % 3;
+      const double* n = ctx.x + normal_offset_ + 3 * c.face;
+      const Vec3 e = p[c.prev] - p[c.next];
+      // (n x e)_k = n_a e_d - n_d e_a
+      out.residual(r) = ctx.x[offset_ + 3 * c.halfedge + k] - (n[a] * e[d] - n[d] * e[a]);
+      double* g = out.gradient(r);
+      g[0] = 1.0;
+      g[1] = -e[d];
+      g[2] = e[a];
+      g[3] = n[d];   // d/d p_a
+      g[4] = -n[a];  // d/d p_d
+      g[5] = -n[d];  // d/d q_a
+      g[6] = n[a];   // d/d q_d
+    }
+  }
+
+ private:
+  int block_ = -1, offset_ = 0, normal_offset_ = 0;
+  std::vector<Corner> corners_;
+};
+
+class MeanCurvatureVector final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    const auto& b = s.variables().block(s.require_block("normal_cross_edge"));
+    std::vector<int> support;
+    for (int k = 0; k < m.num_vertices(); ++k) {
+      if (m.is_boundary_vertex(k) || m.is_isolated_vertex(k)) continue;
+      const int first = static_cast<int>(corner_halfedges_.size());
+      for (int out : m.vertex_out_halfedges(k))
+        if (m.face(out) >= 0) corner_halfedges_.push_back(m.prev(out));
+      vertex_start_.push_back(first);
+      for (int c = 0; c < 3; ++c) {
+        support.clear();
+        for (int i = first; i < static_cast<int>(corner_halfedges_.size()); ++i)
+          support.push_back(b.index(corner_halfedges_[i], c));
+        s.add_row(support, k);
+      }
+    }
+    vertex_start_.push_back(static_cast<int>(corner_halfedges_.size()));
+    offset_ = b.offset;
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int k = r / 3, c = r % 3;
+      double sum = 0.0;
+      double* g = out.gradient(r);
+      for (int i = vertex_start_[k], j = 0; i < vertex_start_[k + 1]; ++i, ++j) {
+        sum += ctx.x[offset_ + 3 * corner_halfedges_[i] + c];
+        g[j] = 0.5;
+      }
+      out.residual(r) = 0.5 * sum;
+    }
+  }
+
+ private:
+  int offset_ = 0;
+  std::vector<int> corner_halfedges_, vertex_start_;
+};
+
+void register_minimal(Registry* r) {
+  r->add_term({"normal_cross_edge", RowClass::hard,
+               "c_h = n_f x (v_prev - v_next) per corner of an interior vertex (thesis 4.9, 5.1)",
+               {},
+               [](const nlohmann::json&) { return std::make_unique<NormalCrossEdge>(); }});
+  r->add_term({"mean_curvature_vector", RowClass::target,
+               "integrated mean curvature normal 1/2 sum c_h = 0 per interior vertex (thesis 5.1, version H(v))",
+               {},
+               [](const nlohmann::json&) { return std::make_unique<MeanCurvatureVector>(); }});
+  r->add_class({"minimal",
+                "minimal surface with the boundary fixed: the mean curvature vector vanishes (thesis 5.1)",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "face_normals", "weight": 1},
+                    {"term": "normal_cross_edge", "weight": 1},
+                    {"term": "mean_curvature_vector",
+                     "weight": {"from": 1e-3, "to": 1, "iterations": 10, "ramp": "log"}},
+                    {"term": "fairness_laplacian",
+                     "weight": {"from": 1e-3, "to": 1e-5, "iterations": 10, "ramp": "log"}}
+                  ],
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-10, "step_tol": 1e-9},
+                  "solver": {"eps": 1e-3}
+                })"),
+                {}});
+}
+
+}  // namespace
+
+KAPPA_PLUGIN("minimal", "0.1.0", register_minimal)
