@@ -1,0 +1,207 @@
+// SVG line plots: axes with ticks and grid, labels, title, legend, one path per series.
+#include <kappa/error.h>
+#include <kappa/svg_plot.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace kappa {
+namespace {
+
+constexpr const char* kPalette[] = {"#2166ac", "#d6604d", "#1b9e77", "#7570b3", "#e6ab02",
+                                    "#66a61e", "#a6761d", "#e7298a", "#666666", "#17a3b8"};
+
+std::string escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// The smallest of 1, 2, 5 times a power of ten that is >= x (x > 0).
+double nice_step(double x) {
+  const double p = std::pow(10.0, std::floor(std::log10(x)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * p >= x * (1 - 1e-12)) return m * p;
+  return 10 * p;
+}
+
+// An axis: data interval [lo, hi] (in log10 units for a log axis) and its ticks.
+struct Axis {
+  double lo = 0, hi = 1;
+  std::vector<double> ticks;   // major, in axis units
+  std::vector<double> minor;   // log axes only
+  bool log = false;
+};
+
+Axis linear_axis(double lo, double hi) {
+  Axis a;
+  if (!(lo <= hi)) lo = 0, hi = 1;  // no data
+  if (lo == hi) {
+    const double d = lo == 0 ? 1.0 : 0.1 * std::abs(lo);
+    lo -= d, hi += d;
+  }
+  const double step = nice_step((hi - lo) / 5);
+  // The tolerance keeps a bound that lies on a tick (up to rounding) from adding a tick.
+  const long k0 = std::lround(std::floor(lo / step + 1e-9));
+  const long k1 = std::lround(std::ceil(hi / step - 1e-9));
+  a.lo = k0 * step, a.hi = k1 * step;
+  for (long k = k0; k <= k1; ++k) a.ticks.push_back(k * step);
+  return a;
+}
+
+Axis log_axis(double lo, double hi) {  // lo, hi: positive data bounds
+  Axis a;
+  a.log = true;
+  if (!(lo <= hi)) lo = 1, hi = 10;
+  const double d0 = std::floor(std::log10(lo) + 1e-12), d1 = std::ceil(std::log10(hi) - 1e-12);
+  a.lo = d0, a.hi = std::max(d1, d0 + 1);
+  const int decades = static_cast<int>(a.hi - a.lo);
+  const int stride = std::max(1, (decades + 7) / 8);
+  for (int k = 0; k <= decades; k += stride) a.ticks.push_back(a.lo + k);
+  if (decades <= 6)
+    for (int k = 0; k < decades; ++k)
+      for (int m = 2; m <= 9; ++m) a.minor.push_back(a.lo + k + std::log10(double(m)));
+  return a;
+}
+
+std::string tick_label(double v, double step) {
+  if (std::abs(v) < 1e-9 * step) v = 0;
+  return fmt::format("{:.6g}", v);
+}
+
+std::string num(double v) { return fmt::format("{:.2f}", v); }
+
+}  // namespace
+
+std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& series) {
+  if (o.width < 200 || o.height < 200)
+    throw InputError(fmt::format("svg_line_plot: size {}x{} is below 200x200", o.width, o.height));
+  for (const Series& s : series)
+    if (s.x.size() != s.y.size())
+      throw InputError(fmt::format("svg_line_plot: series '{}' has {} x and {} y values", s.name,
+                                   s.x.size(), s.y.size()));
+  auto drawable = [&](double x, double y) {
+    return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
+  };
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const Series& s : series)
+    for (size_t i = 0; i < s.x.size(); ++i)
+      if (drawable(s.x[i], s.y[i])) {
+        x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
+        y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
+      }
+  const Axis ax = linear_axis(x0, x1);
+  const Axis ay = o.log_y ? log_axis(y0, y1) : linear_axis(y0, y1);
+
+  // Plot area in pixels.
+  const double left = 78, right = o.width - 20.0, top = o.title.empty() ? 20.0 : 42.0,
+               bottom = o.height - 52.0;
+  auto px = [&](double x) { return left + (x - ax.lo) / (ax.hi - ax.lo) * (right - left); };
+  auto py = [&](double y) {
+    const double u = o.log_y ? std::log10(y) : y;
+    return bottom - (u - ay.lo) / (ay.hi - ay.lo) * (bottom - top);
+  };
+  auto py_axis = [&](double u) { return bottom - (u - ay.lo) / (ay.hi - ay.lo) * (bottom - top); };
+
+  std::string svg;
+  svg += fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}\" height=\"{1}\" viewBox=\"0 0 {0} {1}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n",
+      o.width, o.height);
+  svg += fmt::format("<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"white\"/>\n", o.width, o.height);
+  if (!o.title.empty())
+    svg += fmt::format("<text x=\"{}\" y=\"26\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+                       num(0.5 * (left + right)), escape(o.title));
+
+  // Grid and ticks.
+  svg += "<g stroke=\"#dddddd\" stroke-width=\"1\">\n";
+  for (double t : ax.ticks)
+    svg += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\"/>\n", num(px(t)), num(top), num(bottom));
+  for (double t : ay.ticks)
+    svg += fmt::format("<line x1=\"{1}\" y1=\"{0}\" x2=\"{2}\" y2=\"{0}\"/>\n", num(py_axis(t)), num(left), num(right));
+  svg += "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n";
+  for (double t : ax.ticks)
+    svg += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\"/>\n", num(px(t)), num(bottom), num(bottom + 5));
+  for (double t : ay.ticks)
+    svg += fmt::format("<line x1=\"{1}\" y1=\"{0}\" x2=\"{2}\" y2=\"{0}\"/>\n", num(py_axis(t)), num(left - 5), num(left));
+  for (double t : ay.minor)
+    svg += fmt::format("<line x1=\"{1}\" y1=\"{0}\" x2=\"{2}\" y2=\"{0}\"/>\n", num(py_axis(t)), num(left - 3), num(left));
+  svg += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\"/>\n", num(left), num(top),
+                     num(right - left), num(bottom - top));
+  svg += "</g>\n";
+
+  // Tick labels.
+  const double xstep = ax.ticks.size() > 1 ? ax.ticks[1] - ax.ticks[0] : 1.0;
+  for (double t : ax.ticks)
+    svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", num(px(t)), num(bottom + 19),
+                       escape(tick_label(t, xstep)));
+  const double ystep = ay.ticks.size() > 1 ? ay.ticks[1] - ay.ticks[0] : 1.0;
+  for (double t : ay.ticks) {
+    if (o.log_y)
+      svg += fmt::format(
+          "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">10<tspan dy=\"-6\" font-size=\"9\">{}</tspan></text>\n",
+          num(left - 8), num(py_axis(t) + 4), static_cast<long>(std::lround(t)));
+    else
+      svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>\n", num(left - 8),
+                         num(py_axis(t) + 4), escape(tick_label(t, ystep)));
+  }
+  if (!o.x_label.empty())
+    svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", num(0.5 * (left + right)),
+                       num(o.height - 12.0), escape(o.x_label));
+  if (!o.y_label.empty())
+    svg += fmt::format(
+        "<text x=\"16\" y=\"{0}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {0})\">{1}</text>\n",
+        num(0.5 * (top + bottom)), escape(o.y_label));
+
+  // Series.
+  auto colour = [&](size_t i) {
+    return series[i].colour.empty() ? std::string(kPalette[i % std::size(kPalette)]) : series[i].colour;
+  };
+  for (size_t i = 0; i < series.size(); ++i) {
+    const Series& s = series[i];
+    std::string d;
+    for (size_t k = 0; k < s.x.size(); ++k) {
+      if (!drawable(s.x[k], s.y[k])) continue;
+      d += fmt::format("{}{},{}", d.empty() ? "M" : " L", num(px(s.x[k])), num(py(s.y[k])));
+    }
+    svg += fmt::format(
+        "<path class=\"series\" d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.8\" "
+        "stroke-linejoin=\"round\"><title>{}</title></path>\n",
+        d, escape(colour(i)), escape(s.name));
+  }
+
+  // Legend.
+  if (o.legend && !series.empty()) {
+    size_t longest = 0;
+    for (const Series& s : series) longest = std::max(longest, s.name.size());
+    const double w = 42 + 7.0 * longest, h = 8 + 18.0 * series.size();
+    const double lx = right - 10 - w, ly = top + 10;
+    svg += fmt::format(
+        "<g><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"white\" fill-opacity=\"0.9\" "
+        "stroke=\"#999999\"/>\n",
+        num(lx), num(ly), num(w), num(h));
+    for (size_t i = 0; i < series.size(); ++i) {
+      const double y = ly + 15 + 18.0 * i;
+      svg += fmt::format("<line x1=\"{0}\" y1=\"{2}\" x2=\"{1}\" y2=\"{2}\" stroke=\"{3}\" stroke-width=\"2.5\"/>\n",
+                         num(lx + 8), num(lx + 30), num(y - 4), escape(colour(i)));
+      svg += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", num(lx + 36), num(y), escape(series[i].name));
+    }
+    svg += "</g>\n";
+  }
+  svg += "</svg>\n";
+  return svg;
+}
+
+}  // namespace kappa
