@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -39,7 +40,7 @@ using Rgb = std::array<unsigned char, 3>;
 constexpr Rgb kNoFieldColor{200, 200, 200};
 constexpr Rgb kNanColor{105, 105, 105};
 constexpr Rgb kEdgeColor{30, 30, 30};
-constexpr double kAmbient = 0.28, kDiffuse = 0.72;
+constexpr double kAmbient = 0.35, kDiffuse = 0.65;
 
 // ---------------------------------------------------------------------------------
 // Camera
@@ -234,9 +235,12 @@ void draw_bar(Image& img, const BarLayout& b, const RenderOptions& o) {
     cv.text(b.labels[i], x1 + 1 + 3 * s + 3 * s, ticks[i] - (7 * s) / 2, s, ink);
   }
   if (!o.field_name.empty()) {
-    const int w = text_width(o.field_name, s);
+    std::string name = o.field_name;  // all uppercase: the font's 'e' is for numbers only
+    for (char& ch : name)
+      if (ch >= 'a' && ch <= 'z') ch = static_cast<char>(ch - 'a' + 'A');
+    const int w = text_width(name, s);
     const int x = std::max(0, std::min(x0, img.width - 6 * s - w));
-    cv.text(o.field_name, x, y0 - 7 * s - 6 * s, s, ink);
+    cv.text(name, x, y0 - 7 * s - 6 * s, s, ink);
   }
 }
 
@@ -403,7 +407,7 @@ Image render_mesh(const PolygonSoup& mesh, std::span<const double> field, bool f
   sc.map = o.colormap;
   sc.draw_edges = o.draw_edges;
   sc.edge_half_width = 0.6 * ss;
-  sc.light = (-0.3 * cam.right + 0.45 * cam.up + cam.back).normalized();
+  sc.light = (-0.25 * cam.right + 0.35 * cam.up + cam.back).normalized();
 
   if (std::isfinite(min_x) && area_w > 0) {
     // Fit: the projected extent fills the drawing area minus a margin on each side.
@@ -539,7 +543,9 @@ void write_png(const std::string& path, const Image& image) {
   if (!stbi_write_png_to_func(sink, &bytes, image.width, image.height, 3, image.rgb.data(),
                               image.width * 3))
     throw InputError(fmt::format("write_png: '{}': PNG encoding failed", path));
-  const std::string tmp = fmt::format("{}.tmp{}", path, static_cast<long>(::getpid()));
+  // Unique per process and call, so concurrent writers never share a temporary.
+  static std::atomic<unsigned long> counter{0};
+  const std::string tmp = fmt::format("{}.tmp{}-{}", path, static_cast<long>(::getpid()), counter++);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));

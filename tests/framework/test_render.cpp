@@ -307,7 +307,8 @@ TEST_CASE("write_png") {
   CHECK(be32(20) == 77u);
   CHECK(bytes[24] == 8);  // bit depth
   CHECK(bytes[25] == 2);  // colour type RGB
-  CHECK(!std::filesystem::exists(path + ".tmp" + std::to_string(::getpid())));
+  for (const auto& e : std::filesystem::directory_iterator("/tmp"))  // no temporary left behind
+    CHECK(e.path().string().find(path + ".tmp") == std::string::npos);
   std::filesystem::remove(path);
   CHECK_THROWS_AS(write_png("/nonexistent-dir-kappa/x.png", im), InputError);
   CHECK_THROWS_AS(write_png(path, Image{}), InputError);
