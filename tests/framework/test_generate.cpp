@@ -175,6 +175,10 @@ TEST_CASE("generate: surfaces of revolution lie on their profiles") {
       widest = std::max(widest, radius_xy(p));
     }
     CHECK(widest == doctest::Approx(1.95).epsilon(1e-12));  // ring 5 is at z = 0
+    // The end circles are exactly those of the cylinder of the same radius and height.
+    GeneratedMesh cyl = gen("cylinder", {{"radius", 1.5}, {"height", 2}});
+    for (size_t v = 0; v < m.soup.points.size(); ++v)
+      if (m.boundary[v]) REQUIRE(m.soup.points[v] == cyl.soup.points[v]);
     check_away_from_axis(m);
   }
   SUBCASE("hyperboloid through the end circles") {
@@ -370,6 +374,11 @@ TEST_CASE("generate: kink_buckle (thesis 5.17/5.18: 561 vertices, 1584 edges, 10
       // The bump is confined to the disc of radius 0.4 around (s, y) = (0.5, 0).
       const double s = p.x() / std::cos(beta);
       if (std::hypot(s - 0.5, p.y()) > 0.4 + 1e-9) CHECK(std::abs(height) < 1e-12);
+      // Bump profile buckle (1 - t^2)^3, t = rho / rho0, over the half's plane (the
+      // bump moves points along n_plus, so their in-plane coordinates are the grid's).
+      const Vec3 e_plus(std::cos(beta), 0, std::sin(beta));
+      const double t2 = (std::pow(p.dot(e_plus) - 0.5, 2) + p.y() * p.y()) / (0.4 * 0.4);
+      CHECK(std::abs(height - (t2 < 1 ? 0.1 * std::pow(1 - t2, 3) : 0.0)) < 1e-12);
     }
   }
   CHECK(crease_vertices == 17);
@@ -483,10 +492,36 @@ TEST_CASE("generate: perturbation is deterministic and moves interior vertices o
   spec.perturb = 0;  // amplitude 0 is exactly the plain mesh, whatever the seed
   CHECK(same_bytes(kappa::generate(spec), plain));
 
+  // Along the analytic normal: radial on the sphere, (cos, sin, -sinh(z/a)) on the catenoid.
+  ShapeSpec sphere = spec_of("sphere");
+  sphere.perturb = 0.02;
+  const GeneratedMesh s1 = kappa::generate(sphere), s0 = gen("sphere");
+  for (size_t v = 0; v < s0.soup.points.size(); ++v) {
+    const Vec3 d = s1.soup.points[v] - s0.soup.points[v];
+    CHECK(d.cross(s0.soup.points[v]).norm() < 1e-15);
+    CHECK(std::abs(s1.soup.points[v].norm() - 1) <= 0.02);
+  }
+  ShapeSpec catenoid = spec_of("catenoid");
+  catenoid.perturb = 0.02;
+  const GeneratedMesh c1 = kappa::generate(catenoid), c0 = gen("catenoid");
+  for (size_t v = 0; v < c0.soup.points.size(); ++v) {
+    const Vec3& p = c0.soup.points[v];
+    const Vec3 n = Vec3(p.x() / radius_xy(p), p.y() / radius_xy(p), -std::sinh(p.z() / 0.84834)).normalized();
+    CHECK((c1.soup.points[v] - p).cross(n).norm() < 1e-15);
+  }
+
   // Shapes with mesh-normal fallback (crease of kink_buckle) perturb and stay valid.
   ShapeSpec kink = spec_of("kink_buckle");
   kink.perturb = 0.01;
   const GeneratedMesh k = kappa::generate(kink), k0 = gen("kink_buckle");
+  CHECK(topology(k.soup).oriented);
+  ShapeSpec blend = spec_of("cone_sector", {{"flat", 0.5}});
+  blend.perturb = 0.01;
+  const GeneratedMesh bl = kappa::generate(blend), bl0 = gen("cone_sector", {{"flat", 0.5}});
+  double moved = 0;
+  for (size_t v = 0; v < bl.soup.points.size(); ++v) moved = std::max(moved, (bl.soup.points[v] - bl0.soup.points[v]).norm());
+  CHECK(moved > 0.005);
+  CHECK(moved <= 0.01);
   for (size_t v = 0; v < k.soup.points.size(); ++v) {
     const Vec3 d = k.soup.points[v] - k0.soup.points[v];
     if (k0.soup.points[v].x() == 0 && !k0.boundary[v]) {
