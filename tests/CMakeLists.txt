@@ -1,6 +1,6 @@
 # One doctest suite per folder, mirroring the source tree; plugin suites are declared
 # by each plugin's kappa_add_plugin(... TESTS ...).
-foreach(suite framework solvers apps)
+foreach(suite framework solvers plugins apps)
   file(GLOB suite_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
   if(suite_sources)
     kappa_add_test(${suite} ${suite_sources})

@@ -2,6 +2,5 @@
 #include "commands.h"
 
 namespace kappa::cli {
-void add_gen(CLI::App&, GlobalOptions&) {}
 void add_bench(CLI::App&, GlobalOptions&) {}
 }  // namespace kappa::cli

@@ -83,7 +83,7 @@ class RowSetupImpl final : public RowSetup {
     if (id < 0) {
       std::string have;
       for (const auto& b : vars_.blocks()) have += (have.empty() ? "" : ", ") + b.name;
-      throw RecipeError(fmt::format(
+      throw MissingBlockError(name, fmt::format(
           "term '{}' needs the variable block '{}', which no earlier term creates (blocks: {}); "
           "add the term that creates it before '{}'",
           owner_, name, have, owner_));

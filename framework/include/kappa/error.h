@@ -17,6 +17,12 @@ struct InputError : Error {
 struct RecipeError : Error {
   using Error::Error;
 };
+// A term needs a variable block that no earlier term creates.
+struct MissingBlockError : RecipeError {
+  MissingBlockError(std::string block_name, const std::string& message)
+      : RecipeError(message), block(std::move(block_name)) {}
+  std::string block;
+};
 // A plugin that cannot be loaded, has the wrong ABI, or registers a duplicate name.
 struct PluginError : Error {
   using Error::Error;

@@ -34,6 +34,9 @@ struct Job {
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
 // {"generate": shape, ...shape parameters, "quad", "perturb", "seed"}.
 // Relative paths are relative to base_dir.
+// {"generate": SHAPE, params..., "quad", "perturb", "perturb_mode", "seed"} as a ShapeSpec.
+struct ShapeSpec;
+ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
 Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings);
 
