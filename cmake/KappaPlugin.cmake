@@ -23,6 +23,7 @@ function(kappa_add_test name)
   set(target kappa_test_${name})
   add_executable(${target} ${ARGN})
   target_link_libraries(${target} PRIVATE kappa::framework kappa_doctest_main)
+  target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
   target_compile_definitions(${target} PRIVATE
     KAPPA_TEST_PLUGIN_DIR="${KAPPA_PLUGIN_OUTPUT_DIR}"
     KAPPA_SHARED_DATA_DIR="${KAPPA_SHARED_DATA_DIR}"

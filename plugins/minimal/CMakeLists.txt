@@ -1,1 +1,1 @@
-kappa_add_plugin(minimal SOURCES minimal.cpp)
+kappa_add_plugin(minimal SOURCES minimal.cpp TESTS test_minimal.cpp)

@@ -1,0 +1,121 @@
+// Generic checks for every registered term (DESIGN.md 2): finite-difference gradients
+// and exact quadratic rows, on small meshes of several kinds. A new plugin's terms are
+// covered without a new test; a term that needs blocks of other terms gets them
+// automatically (the providers are found by setting each term up alone).
+#include <doctest/doctest.h>
+
+#include <kappa/term_check.h>
+
+#include "test_meshes.h"
+#include "test_plugins.h"
+
+#include <map>
+
+using namespace kappa;
+
+namespace {
+
+Mesh build(const PolygonSoup& s) { return Mesh::build(s, "test mesh"); }
+
+// Which term creates each block, found by setting every term up alone on `mesh`.
+std::map<std::string, std::string> block_providers(const Mesh& mesh) {
+  std::map<std::string, std::string> providers;
+  const auto& reg = test::plugins().registry;
+  for (const auto& [name, info] : reg.terms()) {
+    Problem p(mesh);
+    p.add_term(name, info.row_class, info.create(Registry::resolve_params(info.params, {}, name)));
+    try {
+      p.setup();
+    } catch (const Error&) {
+    }
+    for (const auto& b : p.variables().blocks())
+      if (b.owner == name) providers.emplace(b.name, name);
+  }
+  return providers;
+}
+
+// A problem with `term` and whatever it needs, or null if the term rejects the mesh.
+std::unique_ptr<Problem> problem_for(const std::string& term, const Mesh& mesh,
+                                     const std::map<std::string, std::string>& providers, std::string& why) {
+  const auto& reg = test::plugins().registry;
+  std::vector<std::string> names{term};
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    auto p = std::make_unique<Problem>(mesh);
+    for (const auto& n : names) {
+      const TermInfo* info = reg.find_term(n);
+      p->add_term(n, info->row_class, info->create(Registry::resolve_params(info->params, {}, n)));
+    }
+    try {
+      p->setup();
+      return p;
+    } catch (const MissingBlockError& e) {
+      auto it = providers.find(e.block);
+      REQUIRE_MESSAGE(it != providers.end(), "no term creates block " << e.block);
+      names.insert(names.begin(), it->second);
+    } catch (const InputError& e) {
+      why = e.what();
+      return nullptr;
+    }
+  }
+  FAIL("dependencies of " << term << " do not resolve");
+  return nullptr;
+}
+
+}  // namespace
+
+TEST_CASE("every registered term has exact gradients and at most quadratic rows") {
+  const auto& reg = test::plugins().registry;
+  REQUIRE(reg.terms().size() >= 6);
+  for (const auto& m : test::small_meshes()) {
+    const Mesh mesh = build(m.soup);
+    const auto providers = block_providers(mesh);
+    for (const auto& [name, info] : reg.terms()) {
+      std::string why;
+      auto p = problem_for(name, mesh, providers, why);
+      if (!p) {
+        MESSAGE("term " << name << " does not apply to " << m.name << ": " << why);
+        continue;
+      }
+      for (const auto& r : check_terms(*p)) {
+        CAPTURE(m.name);
+        CAPTURE(r.term);
+        CHECK(r.gradient_error < 1e-6);
+        CHECK(r.quadratic_error < 1e-9);
+      }
+    }
+  }
+}
+
+namespace {
+// Deliberately wrong terms: the checker must catch both kinds of mistake.
+class WrongGradient final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override { s.add_row({0, 1}); }
+  void evaluate(const Context& c, int, int, const RowOutput& out) const override {
+    out.residual(0) = c.x[0] * c.x[1];
+    out.gradient(0)[0] = c.x[1];
+    out.gradient(0)[1] = 1.1 * c.x[0];  // should be x[0]
+  }
+};
+class Cubic final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override { s.add_row({0}); }
+  void evaluate(const Context& c, int, int, const RowOutput& out) const override {
+    out.residual(0) = c.x[0] * c.x[0] * c.x[0];
+    out.gradient(0)[0] = 3 * c.x[0] * c.x[0];
+  }
+};
+}  // namespace
+
+TEST_CASE("the term checker detects wrong gradients and non-quadratic rows") {
+  Problem p(build(test::bump_triangles()));
+  p.add_term("wrong_gradient", RowClass::hard, std::make_unique<WrongGradient>());
+  p.add_term("cubic", RowClass::hard, std::make_unique<Cubic>());
+  p.setup();
+  const auto r = check_terms(p);
+  REQUIRE(r.size() == 2);
+  CHECK(r[0].gradient_error > 1e-3);
+  CHECK(r[0].quadratic_error < 1e-9);
+  CHECK(r[1].gradient_error < 1e-6);
+  CHECK(r[1].quadratic_error > 1e-3);
+}
