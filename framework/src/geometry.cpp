@@ -4,6 +4,7 @@
 
 #include "mesh_validate.h"
 
+#include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 

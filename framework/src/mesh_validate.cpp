@@ -4,6 +4,7 @@
 
 #include <kappa/error.h>
 
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 
 #include <algorithm>
