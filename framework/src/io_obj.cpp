@@ -1,6 +1,13 @@
 // OBJ reading (tinyobjloader, polygons kept as polygons) with a pre-scan of the text
 // for what tinyobjloader accepts silently (non-finite coordinates, indices out of
 // range), and OBJ writing.
+//
+// Two tinyobjloader limitations are worked around by the pre-scan: its number parser is
+// not correctly rounded (so "%.17g" would not read back exactly), and it rejects face
+// references with empty fields such as "197//". The scan therefore keeps the exactly
+// parsed coordinates and hands tinyobjloader a text whose face references are reduced
+// to their vertex part; tinyobjloader then supplies the faces (groups, relative
+// indices, line continuations), checked against the scan's counts.
 #include "io_formats.h"
 
 #include <fmt/format.h>
@@ -12,9 +19,16 @@ namespace kappa::detail {
 
 namespace {
 
+struct ObjScan {
+  std::vector<Vec3> points;  // parsed with from_chars: exact
+  long long num_f = 0;
+  std::string text;          // the file with face references reduced to vertex indices
+};
+
 // Checks the v and f records of an OBJ text; throws naming the line.
-// Returns the number of f records and of v records.
-std::pair<long long, long long> scan_obj(const std::string& path, const std::string& text) {
+ObjScan scan_obj(const std::string& path, const std::string& text) {
+  ObjScan scan;
+  scan.text.reserve(text.size());
   long long num_v = 0, num_f = 0;
   struct ForwardRef {
     int line;
@@ -31,9 +45,14 @@ std::pair<long long, long long> scan_obj(const std::string& path, const std::str
     pos = end + 1;
     TextCursor cur(rec, 0, line, true);
     std::string_view tok;
-    if (!cur.next(tok)) continue;
+    if (!cur.next(tok)) {
+      scan.text.append(rec).push_back('\n');
+      continue;
+    }
     if (tok == "v") {
+      scan.text.append(rec).push_back('\n');
       const long long k = num_v++;
+      Vec3& p = scan.points.emplace_back();
       for (int c = 0; c < 3; ++c) {
         double x;
         if (!cur.next(tok))
@@ -45,8 +64,10 @@ std::pair<long long, long long> scan_obj(const std::string& path, const std::str
         if (!std::isfinite(x))
           throw InputError(fmt::format("{}: line {}: vertex {} has a non-finite coordinate {}",
                                        path, line, k, quoted(tok)));
+        p[c] = x;
       }
     } else if (tok == "f") {
+      scan.text.push_back('f');
       ++num_f;
       int corners = 0;
       long long max_index = 0;
@@ -65,11 +86,16 @@ std::pair<long long, long long> scan_obj(const std::string& path, const std::str
                                        "first vertex (only {} vertices precede this line)",
                                        path, line, idx, num_v));
         max_index = std::max(max_index, idx);
+        scan.text.push_back(' ');
+        scan.text.append(vpart);
       }
+      scan.text.push_back('\n');
       if (corners < 3)
         throw InputError(fmt::format("{}: line {}: face {} has {} vertices; a face needs at "
                                      "least 3", path, line, num_f - 1, corners));
       if (max_index > num_v) forward.push_back({line, max_index});
+    } else {
+      scan.text.append(rec).push_back('\n');
     }
   }
   for (const ForwardRef& r : forward)
@@ -77,29 +103,27 @@ std::pair<long long, long long> scan_obj(const std::string& path, const std::str
       throw InputError(fmt::format("{}: line {}: face refers to vertex {}, but the file has {} "
                                    "vertices (OBJ indices are 1-based)", path, r.line, r.index,
                                    num_v));
-  return {num_f, num_v};
+  scan.num_f = num_f;
+  return scan;
 }
 
 }  // namespace
 
 PolygonSoup read_obj(const std::string& path, const std::string& bytes) {
-  const auto [num_f, num_v] = scan_obj(path, bytes);
+  ObjScan scan = scan_obj(path, bytes);
+  const long long num_v = static_cast<long long>(scan.points.size()), num_f = scan.num_f;
 
   tinyobj::ObjReaderConfig config;
   config.triangulate = false;
   config.vertex_color = false;
   tinyobj::ObjReader reader;
   // An empty material text: a mtllib naming a missing file must not fail the read.
-  if (!reader.ParseFromString(bytes, "", config))
+  if (!reader.ParseFromString(scan.text, "", config))
     throw InputError(fmt::format("{}: {}", path, reader.Error().empty() ? "cannot parse OBJ"
                                                                         : reader.Error()));
   const auto& attrib = reader.GetAttrib();
   PolygonSoup soup;
   const size_t nv = attrib.vertices.size() / 3;
-  soup.points.resize(nv);
-  for (size_t v = 0; v < nv; ++v)
-    soup.points[v] = Vec3(attrib.vertices[3 * v], attrib.vertices[3 * v + 1],
-                          attrib.vertices[3 * v + 2]);
   for (const auto& shape : reader.GetShapes()) {
     size_t k = 0;
     for (const auto n : shape.mesh.num_face_vertices) {
@@ -112,6 +136,7 @@ PolygonSoup read_obj(const std::string& path, const std::string& bytes) {
     throw InputError(fmt::format("{}: tinyobjloader read {} vertices and {} faces, but the file "
                                  "has {} v and {} f records", path, nv, soup.num_faces(), num_v,
                                  num_f));
+  soup.points = std::move(scan.points);
   return soup;
 }
 

@@ -8,7 +8,8 @@
 // Binary ("OFF BINARY"): int32 counts, float32 coordinates, per face int32 n, n int32
 // indices and an int32 colour count followed by that many float32. Geomview's spec is
 // big-endian, but widespread writers (pmp-library) use little-endian and omit the
-// colour count; the variant whose records fill the file exactly is taken.
+// colour count; the variant whose records fill the file exactly is taken (failing
+// that, one followed only by padding).
 #include "io_formats.h"
 
 #include <fmt/format.h>
@@ -68,7 +69,11 @@ std::optional<PolygonSoup> parse_binary(std::string_view bytes, size_t start, bo
         return std::nullopt;
     }
   }
-  if (need_exact && in.remaining() != 0) return std::nullopt;
+  // Trailing bytes are tolerated only as padding (whitespace or zeros) when no variant
+  // fits exactly; anything else means this variant misread the data.
+  const std::string_view rest = bytes.substr(in.position());
+  if (need_exact ? !rest.empty() : rest.find_first_not_of(std::string_view("\0\n\r\t ", 5)) != std::string_view::npos)
+    return std::nullopt;
   return soup;
 }
 

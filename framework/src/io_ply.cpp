@@ -269,8 +269,9 @@ void check_fields(const std::string& path, const std::vector<Field>& fields, siz
       if (fields[j].name == f.name)
         throw InputError(fmt::format("{}: two {} fields are named {}", path, kind, quoted(f.name)));
     if (f.values.size() != count)
-      throw InputError(fmt::format("{}: {} field {} has {} values, but there are {} {}s", path,
-                                   kind, quoted(f.name), f.values.size(), count, kind));
+      throw InputError(fmt::format("{}: {} field {} has {} values, but the mesh has {} {}", path,
+                                   kind, quoted(f.name), f.values.size(), count,
+                                   std::string(kind) == "vertex" ? "vertices" : "faces"));
   }
 }
 
