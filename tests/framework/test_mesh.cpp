@@ -424,3 +424,19 @@ TEST_CASE("validation names the element at fault") {
     CHECK(build_error(s).starts_with("bad.off: face 1 has zero area"));
   }
 }
+
+TEST_CASE("an empty soup builds an empty mesh; points alone are isolated") {
+  const Mesh empty = Mesh::build(PolygonSoup{});
+  CHECK(empty.num_vertices() == 0);
+  CHECK(empty.num_faces() == 0);
+  CHECK(empty.num_halfedges() == 0);
+  CHECK(empty.min_face_degree() == 0);
+  PolygonSoup points;
+  points.points = {{0, 0, 0}, {1, 2, 3}};
+  std::vector<std::string> warnings;
+  const Mesh m = Mesh::build(points, "pts", &warnings);
+  CHECK(m.is_isolated_vertex(0));
+  CHECK(m.is_isolated_vertex(1));
+  CHECK(m.num_interior_vertices() == 0);
+  CHECK(warnings.size() == 1);
+}

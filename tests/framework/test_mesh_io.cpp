@@ -504,3 +504,70 @@ TEST_CASE("shared: known defects give the right error or warning") {
     MESSAGE("skipped: " << bunny << " is absent");
   }
 }
+
+TEST_CASE("shared: clean meshes load with the counts of SOURCES.md") {
+  struct Expect {
+    const char* file;
+    int v, f, loops, boundary, chi;
+  };
+  const Expect cases[] = {
+      {"open/camelhead.off", 11381, 22704, 1, 56, 1},        // CRLF
+      {"open/beetle.off", 19887, 38656, 11, 1136, -9},
+      {"open/camel_b.obj", 2032, 3576, 1, 486, 1},           // v/vt
+      {"open/Cylinder.off", 930, 1800, 2, 60, 0},
+      {"open/elephant-with-holes.off", 2798, 4463, 106, 1353, -110},
+      {"closed/amo.off", 90112, 180220, 0, 0, 2},            // binary little-endian
+      {"closed/fertility.off", 4494, 9000, 0, 0, -6},
+      {"closed/spot.obj", 2930, 5856, 0, 0, 2},
+      {"features/rocker-arm.off", 10044, 20088, 0, 0, 0},   // CRLF
+      {"features/block_original.obj", 8771, 17550, 0, 0, -4},  // v//vn, CRLF
+      {"features/mech-holes-shark.off", 5246, 10192, 4, 304, -2},
+      {"quad/halftunnel.off", 831, 784, 3, 96, -1},
+      {"quad/free_negshell_marc_anet.obj", 2520, 2304, 2, 432, 0},
+      {"quad/Gargoyle_quadriflow.obj", 4117, 4115, 0, 0, 2},
+  };
+  for (const Expect& c : cases) {
+    const std::string path = shared(c.file);
+    if (!fs::exists(path)) {
+      MESSAGE("skipped: " << path << " is absent");
+      continue;
+    }
+    CAPTURE(c.file);
+    const kappa::LoadedMesh lm = kappa::read_mesh(path);
+    CHECK(lm.mesh.num_vertices() == c.v);
+    CHECK(lm.mesh.num_faces() == c.f);
+    CHECK(lm.mesh.boundary_loops().size() == static_cast<size_t>(c.loops));
+    CHECK(boundary_edges(lm.mesh) == c.boundary);
+    CHECK(euler(lm.mesh) == c.chi);
+    CHECK(lm.warnings.empty());
+  }
+}
+
+TEST_CASE("writers: OBJ text and PLY header are as documented") {
+  TempDir dir;
+  PolygonSoup s;
+  s.points = {{0.1, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 1.0 / 3}};
+  s.add_face({0, 1, 2, 3});
+  const Mesh m = Mesh::build(s);
+  kappa::write_mesh(dir.file("q.obj"), m);
+  const std::string obj = read_bytes(dir.file("q.obj"));
+  CHECK(contains(obj, "\nv 0.10000000000000001 0 0\n"));
+  CHECK(contains(obj, "\nv 0 1 0.33333333333333331\n"));
+  CHECK(contains(obj, "\nf 1 2 3 4\n"));
+  kappa::Fields fields;
+  fields.add_vertex("quality", {1, 2, 3, 4});
+  fields.add_face("planarity", {0.5});
+  kappa::write_mesh(dir.file("q.ply"), m, fields);
+  const std::string ply = read_bytes(dir.file("q.ply"));
+  const std::string header = ply.substr(0, ply.find("end_header\n") + 11);
+  CHECK(contains(header, "format binary_little_endian 1.0\ncomment written by kappa\n"
+                         "element vertex 4\nproperty double x\n"
+                         "property double y\nproperty double z\nproperty double quality\n"
+                         "element face 1\nproperty list uchar int vertex_indices\n"
+                         "property double planarity\nend_header\n"));
+  // 4 vertices x 4 doubles, one face: 1 + 4 x 4 bytes + 1 double.
+  CHECK(ply.size() - header.size() == 4 * 4 * 8 + 1 + 16 + 8);
+  kappa::Fields bad_name;
+  bad_name.add_vertex("two words", {1, 2, 3, 4});
+  CHECK_THROWS_AS(kappa::write_mesh(dir.file("q.ply"), m, bad_name), kappa::InputError);
+}
