@@ -5,6 +5,9 @@
 #include <kappa/generate.h>
 #include <kappa/mesh_io.h>
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <cstdio>
 
 namespace kappa::cli {

@@ -99,6 +99,7 @@ void add_demo(CLI::App& app, GlobalOptions& g) {
   auto out = std::make_shared<std::string>("kappa-demo");
   auto* c = app.add_subcommand("demo", "built-in example: a cylinder optimised to a minimal surface (a catenoid)");
   c->add_option("-o,--out", *out, "folder for the results")->type_name("DIR");
+  c->add_flag("--verbose", g.verbose, "one line per iteration on stderr");
   c->final_callback([out, &g] {
     Session s;
     s.load(g.plugin_dirs);

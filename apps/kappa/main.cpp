@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   GlobalOptions g;
   app.add_option("--plugin-dir", g.plugin_dirs, "extra folder to load plugins from (repeatable)")->type_name("DIR");
+  app.add_flag("--verbose", g.verbose, "one line per iteration on stderr");
   add_demo(app, g);
   add_gen(app, g);
   add_optimize(app, g);

@@ -155,7 +155,7 @@ void register_minimal(Registry* r) {
                      "weight": {"from": 1e-3, "to": 1e-5, "iterations": 10, "ramp": "log"}}
                   ],
                   "stop": {"max_iterations": 100, "energy_rtol": 1e-10, "step_tol": 1e-9},
-                  "solver": {"eps": 1e-3}
+                  "solver": {"eps": {"piecewise": [[0, 1e-3], [15, 1e-4], [25, 1e-5]]}}
                 })"),
                 {}});
 }

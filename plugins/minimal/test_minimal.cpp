@@ -30,7 +30,7 @@ Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}) {
   nlohmann::json r = {{"mesh", {{"generate", "cylinder"}, {"radius", 1.0}, {"height", 1.0},
                                  {"segments", segments}, {"rings", rings}}},
                       {"class", "minimal"}};
-  r.update(extra);
+  if (extra.is_object()) r.update(extra);
   Job job = test::job(r);
   Result out;
   out.report = optimize(*job.problem, job.options);

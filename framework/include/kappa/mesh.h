@@ -6,6 +6,7 @@
 // of a face runs from() -> to() in the face's winding; boundary halfedges have
 // face() == -1. Connectivity is immutable; positions are plain data.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <span>
 #include <string>
 #include <vector>
