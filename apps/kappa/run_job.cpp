@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <unistd.h>
@@ -40,10 +41,12 @@ int run_job(Job& job, const RunSettings& settings) {
         "iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s", r.iteration, max_it,
         sci(r.energy.total), sci(r.energy.hard), sci(r.energy.fairness), sci(r.energy.target), r.step,
         r.time.total);
+    std::string metrics;
+    for (const auto& m : r.metrics) metrics += fmt::format("  {} {:.3e}", m.name, m.value);
     if (settings.verbose)
-      std::fprintf(stderr, "%s\n", line.c_str());
+      std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
     else if (tty)
-      std::fprintf(stderr, "\r%s\033[K", line.c_str());
+      std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
   };
   RunReport report = optimize(problem, job.options, progress);
   if (tty && !settings.verbose) std::fprintf(stderr, "\r\033[K");
@@ -77,6 +80,11 @@ int run_job(Job& job, const RunSettings& settings) {
               sci(report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),
               sci(report.best.fairness).c_str(), sci(report.best.target).c_str(),
               sci(report.best_max_target).c_str());
+  for (size_t k = 0; k < report.best_metrics.size(); ++k) {
+    const auto& m = report.best_metrics[k];
+    const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
+    std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
+  }
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,

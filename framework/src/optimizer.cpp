@@ -110,6 +110,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     const auto w0 = weights.at(0);
     report.initial = energies(problem, sums, w0);
     report.initial_max_target = max_target(problem, w0, vertex_scratch);
+    problem.metrics(0, report.initial_metrics);
   }
   best_sums = sums;
   report.best_iteration = 0;
@@ -179,6 +180,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     rec.step = problem.max_abs_step(dx);
     rec.max_target = max_target(problem, w, vertex_scratch);
     rec.min_area_ratio = min_area_ratio(problem);
+    problem.metrics(it + 1, rec.metrics);
     rec.term_energy.resize(new_sums.size());
     for (size_t t = 0; t < new_sums.size(); ++t) rec.term_energy[t] = w[t] * w[t] * new_sums[t];
 
@@ -234,6 +236,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   const auto w_last = weights.at(std::max(0, last - 1));
   report.best = energies(problem, sums, w_last);
   report.best_max_target = max_target(problem, w_last, vertex_scratch);
+  problem.metrics(last, report.best_metrics);
   report.solver = solver->stats();
   report.analyze_count = report.solver.analyze_count;
   report.seconds = seconds_since(t_start);

@@ -416,4 +416,15 @@ double Problem::max_abs_step(const std::vector<double>& dx) const {
   return s;
 }
 
+void Problem::metrics(int iteration, std::vector<Metric>& out) const {
+  out.clear();
+  const Context c = context(iteration);
+  for (const auto& t : terms_) t.term->metrics(c, out);
+}
+
+void Problem::term_fields(Fields& out) const {
+  const Context c = context(0);
+  for (const auto& t : terms_) t.term->fields(c, out);
+}
+
 }  // namespace kappa

@@ -275,6 +275,7 @@ Fields result_fields(const Problem& problem, const OptimizerOptions& options, co
   std::vector<double> d(p.size());
   for (size_t v = 0; v < p.size(); ++v) d[v] = (p[v] - input_positions[v]).norm();
   f.add_vertex("displacement", d);
+  problem.term_fields(f);
   return f;
 }
 
@@ -293,8 +294,10 @@ json history_json(const RunReport& r, const Mesh& mesh) {
                {"interior_vertices", mesh.num_interior_vertices()}};
   h["initial"] = energies_json(r.initial);
   h["initial"]["max_target"] = r.initial_max_target;
+  for (const auto& m : r.initial_metrics) h["initial"]["metrics"][m.name] = m.value;
   h["best"] = energies_json(r.best);
   h["best"]["max_target"] = r.best_max_target;
+  for (const auto& m : r.best_metrics) h["best"]["metrics"][m.name] = m.value;
   h["best_iteration"] = r.best_iteration;
   h["seconds"] = r.seconds;
   h["setup_seconds"] = r.setup_seconds;
@@ -321,6 +324,9 @@ json history_json(const RunReport& r, const Mesh& mesh) {
     json te = json::object();
     for (size_t t = 0; t < it.term_energy.size() && t < r.term_names.size(); ++t) te[r.term_names[t]] = it.term_energy[t];
     j["term_energy"] = te;
+    json mj = json::object();
+    for (const auto& m : it.metrics) mj[m.name] = m.value;
+    j["metrics"] = mj;
     its.push_back(j);
   }
   h["iterations"] = its;

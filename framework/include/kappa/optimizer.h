@@ -51,6 +51,7 @@ struct IterationRecord {
   double min_area_ratio = 0;
   PhaseTimes time;
   std::vector<double> term_energy;  // weighted, per term
+  std::vector<Metric> metrics;      // reported by the terms after the step
 };
 
 struct RunReport {
@@ -60,8 +61,10 @@ struct RunReport {
   int best_iteration = 0;  // 0: the initial state
   Energies initial;
   double initial_max_target = 0;
+  std::vector<Metric> initial_metrics;
   Energies best;
   double best_max_target = 0;
+  std::vector<Metric> best_metrics;
   double seconds = 0, setup_seconds = 0;
   std::vector<IterationRecord> iterations;
   std::vector<std::string> term_names;

@@ -71,6 +71,9 @@ class Problem {
   // x[free[k]] += dx[k].
   void apply_step(const std::vector<double>& dx, double scale = 1.0);
   double max_abs_step(const std::vector<double>& dx) const;
+  // Every term's metrics() and fields() at the current state.
+  void metrics(int iteration, std::vector<Metric>& out) const;
+  void term_fields(Fields& out) const;
 
   // Raw rows, for tests and diagnostics.
   const std::vector<double>& residuals() const { return residual_; }

@@ -13,6 +13,7 @@
 //   called concurrently on disjoint ranges: no locks, no allocation.
 // Weights are not the term's business: the optimizer multiplies every row of a term
 // by the term's weight (its schedule times the schedule of its row class).
+#include <kappa/fields.h>
 #include <kappa/geometry.h>
 #include <kappa/mesh.h>
 #include <kappa/variables.h>
@@ -84,6 +85,13 @@ class RowOutput {
   const std::int64_t* row_start_;  // relative to this term's first row
 };
 
+// A named quantity a term reports after every iteration (e.g. "planarity_max"); it goes
+// into the history ("metrics") and the progress line. Units: model units where it has any.
+struct Metric {
+  std::string name;
+  double value = 0;
+};
+
 class Term {
  public:
   virtual ~Term() = default;
@@ -94,6 +102,10 @@ class Term {
   virtual void initialize(const Context&, std::span<double> x) {}
   virtual void refresh(const Context&) {}
   virtual void evaluate(const Context&, int begin, int end, const RowOutput&) const = 0;
+  // Optional: quantities to report after each accepted step (constants are refreshed).
+  virtual void metrics(const Context&, std::vector<Metric>& out) const {}
+  // Optional: per-vertex / per-face fields of the result (written to the fields PLY).
+  virtual void fields(const Context&, Fields& out) const {}
 };
 
 }  // namespace kappa
