@@ -114,6 +114,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   }
   best_sums = sums;
   report.best_iteration = 0;
+  const double area_limit = std::min(options.min_area_ratio, 0.1 * min_area_ratio(problem));
   report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
@@ -185,7 +186,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     for (size_t t = 0; t < new_sums.size(); ++t) rec.term_energy[t] = w[t] * w[t] * new_sums[t];
 
     // Best iterate, compared under the weights of this iteration.
-    if (rec.energy.total <= energies(problem, best_sums, w).total) {
+    const double best_now = energies(problem, best_sums, w).total;
+    if (rec.energy.total <= best_now) {
       std::copy(problem.x().begin(), problem.x().end(), x_best.begin());
       best_sums = new_sums;
       report.best_iteration = it + 1;
@@ -195,11 +197,17 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     last_step = rec.step;
     last_rel = std::abs(rec.energy.total - e_cur.total) / std::max(e_cur.total, 1e-300);
     const bool settled = weights.settled(it) && weights.settled(it + 1);
-    if (rec.min_area_ratio < options.min_area_ratio) {
+    if (rec.min_area_ratio < area_limit) {
       report.reason = fmt::format(
           "stopped: the mesh is degenerating (smallest face area is {:.2g} of the mean, limit {:.2g}); "
-          "the best iterate is kept",
-          rec.min_area_ratio, options.min_area_ratio);
+          "the best iterate (iteration {}) is kept",
+          rec.min_area_ratio, area_limit, report.best_iteration);
+      stopped = true;
+    } else if (rec.energy.total > options.divergence_factor * best_now) {
+      report.reason = fmt::format(
+          "diverged: the energy {:.3g} exceeds {:g} times that of the best iterate ({:.3g}, iteration {}), "
+          "which is kept",
+          rec.energy.total, options.divergence_factor, best_now, report.best_iteration);
       stopped = true;
     } else if (rec.step < options.step_tol) {
       report.converged = true;

@@ -25,8 +25,12 @@ struct OptimizerOptions {
   // it is retried with eps * 10, at most max_retries times.
   double reject_factor = 1e3;
   int max_retries = 6;
-  // Stop when the smallest face area falls below this fraction of the mean (NUMERICS 8).
-  double min_area_ratio = 1e-4;
+  // Stop when the smallest face area falls below this fraction of the mean face area
+  // (NUMERICS 8), or below a tenth of the input's own ratio if that is lower.
+  double min_area_ratio = 1e-2;
+  // Stop as diverged when the energy exceeds this multiple of the best iterate's energy,
+  // both measured with the current weights.
+  double divergence_factor = 1e4;
   SolverOptions solver;
   // Schedules per row class, multiplied with each term's own weight.
   Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0)};
