@@ -10,3 +10,14 @@ if(TARGET kappa_test_apps AND TARGET kappa)
   target_compile_definitions(kappa_test_apps PRIVATE KAPPA_EXECUTABLE="$<TARGET_FILE:kappa>")
   add_dependencies(kappa_test_apps kappa)
 endif()
+
+# A deliberately incompatible plugin for the loader tests (not in the plugin folder).
+add_library(kappa_test_bad_abi_plugin MODULE support/bad_abi_plugin.cpp)
+target_link_libraries(kappa_test_bad_abi_plugin PRIVATE kappa::framework)
+set_target_properties(kappa_test_bad_abi_plugin PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test-plugins)
+if(TARGET kappa_test_plugins)
+  add_dependencies(kappa_test_plugins kappa_test_bad_abi_plugin)
+  target_compile_definitions(kappa_test_plugins PRIVATE
+    KAPPA_TEST_BAD_PLUGIN="$<TARGET_FILE:kappa_test_bad_abi_plugin>"
+    KAPPA_FRAMEWORK_LIBRARY="$<TARGET_FILE:kappa_framework>")
+endif()

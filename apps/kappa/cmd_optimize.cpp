@@ -84,11 +84,7 @@ void add_run(CLI::App& app, GlobalOptions& g) {
     Session s;
     s.load(g.plugin_dirs);
     const std::string base = fs::path(*file).parent_path().string();
-    // Outputs are relative to the recipe's folder, like its mesh.
-    if (r.contains("output") && r["output"].is_object())
-      for (auto it = r["output"].begin(); it != r["output"].end(); ++it)
-        if (it.value().is_string() && fs::path(it.value().get<std::string>()).is_relative() && !base.empty())
-          it.value() = (fs::path(base) / it.value().get<std::string>()).string();
+    // The mesh path is relative to the recipe's folder; outputs to the working folder.
     Job job = make_job(r, s.registry, base.empty() ? "." : base);
     const int code = run_job(job, {*verbose || g.verbose, *strict});
     if (code != 0) throw CLI::RuntimeError(code);

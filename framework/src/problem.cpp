@@ -319,8 +319,13 @@ void Problem::reinitialize() {
 std::vector<Vec3> Problem::model_positions() const { return model_positions(x_); }
 
 std::vector<Vec3> Problem::model_positions(const std::vector<double>& x) const {
+  // Vertices the run did not move come back bit for bit (no normalisation round-off).
   std::vector<Vec3> p(mesh_.num_vertices());
-  for (size_t v = 0; v < p.size(); ++v) p[v] = Vec3(x[3 * v], x[3 * v + 1], x[3 * v + 2]) * scale_ + center_;
+  for (size_t v = 0; v < p.size(); ++v) {
+    const bool unmoved = !x_initial_.empty() && x[3 * v] == x_initial_[3 * v] &&
+                         x[3 * v + 1] == x_initial_[3 * v + 1] && x[3 * v + 2] == x_initial_[3 * v + 2];
+    p[v] = unmoved ? mesh_.position(v) : Vec3(x[3 * v], x[3 * v + 1], x[3 * v + 2]) * scale_ + center_;
+  }
   return p;
 }
 

@@ -1,0 +1,53 @@
+#pragma once
+// Running the kappa executable from tests: exit status, stdout and stderr.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace kappa::test {
+
+struct CommandResult {
+  int status = -1;
+  std::string out, err;
+};
+
+inline std::string read_text(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A fresh temporary folder, removed at scope exit.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/kappa-test-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::string operator/(const std::string& name) const { return (path / name).string(); }
+};
+
+// Runs `kappa ARGS` in `dir` (arguments are passed through the shell: quote them).
+inline CommandResult kappa(const std::string& args, const TempDir& dir) {
+  const std::string out = dir / ".stdout", err = dir / ".stderr";
+  const std::string cmd = "cd '" + dir.path.string() + "' && '" + std::string(KAPPA_EXECUTABLE) + "' " + args +
+                          " > '" + out + "' 2> '" + err + "' < /dev/null";
+  CommandResult r;
+  const int s = std::system(cmd.c_str());
+  r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  r.out = read_text(out);
+  r.err = read_text(err);
+  return r;
+}
+
+}  // namespace kappa::test
