@@ -79,3 +79,21 @@ TEST_CASE("minimal: the same result with every linear solver") {
     CHECK(r.max_error == doctest::Approx(ref.max_error).epsilon(0.01));
   }
 }
+
+TEST_CASE("minimal: results do not depend on the model's units (internal normalisation)") {
+  auto run = [](double scale) {
+    Job job = test::job({{"mesh", {{"generate", "cylinder"}, {"radius", scale}, {"height", scale},
+                                   {"segments", 20}, {"rings", 11}, {"perturb", 0.03 * scale}, {"seed", 5}}},
+                         {"class", "minimal"}});
+    const RunReport r = optimize(*job.problem, job.options);
+    auto p = job.problem->model_positions();
+    for (auto& q : p) q /= scale;
+    return std::make_pair(r, p);
+  };
+  const auto [r1, p1] = run(1.0);
+  const auto [r2, p2] = run(1000.0);
+  CHECK(r1.iterations.size() == r2.iterations.size());
+  double diff = 0;
+  for (size_t v = 0; v < p1.size(); ++v) diff = std::max(diff, (p1[v] - p2[v]).norm());
+  CHECK(diff < 1e-8);
+}
