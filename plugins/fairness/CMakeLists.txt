@@ -1,1 +1,1 @@
-kappa_add_plugin(fairness SOURCES fairness.cpp)
+kappa_add_plugin(fairness SOURCES fairness.cpp TESTS test_fairness.cpp)

@@ -1,0 +1,96 @@
+// Each fairness term fairs: a bumpy flat grid with its boundary fixed flattens; an
+// in-plane jittered grid returns to regular spacing under tangential fairness.
+#include <doctest/doctest.h>
+
+#include <kappa/optimizer.h>
+
+#include "test_plugins.h"
+
+#include <cmath>
+
+using namespace kappa;
+
+namespace {
+double max_abs_z(const std::vector<Vec3>& p) {
+  double z = 0;
+  for (const auto& q : p) z = std::max(z, std::abs(q.z()));
+  return z;
+}
+
+nlohmann::json fair_recipe(const std::string& term, bool quad) {
+  nlohmann::json terms = {{{"term", "fixed_boundary"}}, {{"term", "face_normals"}}, {{"term", term}, {"weight", 1.0}}};
+  return {{"mesh", {{"generate", "saddle"}, {"a", 0.0}, {"n", 9}, {"quad", quad}, {"perturb", 0.05}, {"seed", 2}}},
+          {"terms", terms},
+          {"stop", {{"max_iterations", 40}}}};
+}
+}  // namespace
+
+TEST_CASE("fairness terms flatten a bumpy plane with a fixed boundary") {
+  for (const std::string term : {"fairness_laplacian", "fairness_squared_midpoint", "fairness_gauss_image"}) {
+    for (bool quad : {false, true}) {
+      CAPTURE(term);
+      CAPTURE(quad);
+      Job job = test::job(fair_recipe(term, quad));
+      const double before = max_abs_z(job.problem->model_positions());
+      REQUIRE(before > 0.01);
+      optimize(*job.problem, job.options);
+      const double after = max_abs_z(job.problem->model_positions());
+      MESSAGE(term << (quad ? " (quads)" : " (triangles)") << ": max |z| " << before << " -> " << after);
+      CHECK(after < (term == "fairness_squared_midpoint" ? 0.5 : 0.1) * before);
+    }
+  }
+}
+
+TEST_CASE("tangential fairness restores the spacing of an in-plane jittered grid, not its height") {
+  nlohmann::json r = {{"mesh", {{"generate", "saddle"}, {"a", 0.0}, {"n", 9}, {"quad", true}, {"perturb", 0.04},
+                                {"perturb_mode", "random"}, {"seed", 4}}},
+                      {"terms", {{{"term", "fixed_boundary"}}, {{"term", "fairness_tangential"}}}},
+                      {"stop", {{"max_iterations", 30}}}};
+  Job job = test::job(r);
+  auto spread = [&](const std::vector<Vec3>& p) {  // in-plane deviation from the regular grid
+    double d = 0;
+    const int n = 9;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Vec3& q = p[i * n + j];  // generator order: x outer, y inner
+        d = std::max(d, std::hypot(q.x() - (-0.5 + double(i) / (n - 1)), q.y() - (-0.5 + double(j) / (n - 1))));
+      }
+    return d;
+  };
+  const auto p0 = job.problem->model_positions();
+  optimize(*job.problem, job.options);
+  const auto p1 = job.problem->model_positions();
+  MESSAGE("in-plane deviation " << spread(p0) << " -> " << spread(p1));
+  CHECK(spread(p1) < 0.2 * spread(p0));
+  CHECK(max_abs_z(p1) > 0.5 * max_abs_z(p0));  // the height is not tangential
+}
+
+TEST_CASE("edge-length fairness equalises the edges of a face") {
+  nlohmann::json r = {{"mesh", {{"generate", "saddle"}, {"a", 0.0}, {"n", 7}, {"perturb", 0.05},
+                                {"perturb_mode", "random"}, {"seed", 9}}},
+                      {"terms", {{{"term", "fixed_boundary"}}, {{"term", "fairness_edge_length"}, {"weight", 1.0}},
+                                 {{"term", "fairness_laplacian"}, {"weight", 1e-3}}}},
+                      {"stop", {{"max_iterations", 40}}}};
+  Job job = test::job(r);
+  auto ratio = [&] {  // mean over faces of (longest / shortest edge)
+    const auto p = job.problem->model_positions();
+    const Mesh& m = job.problem->mesh();
+    double s = 0;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      double lo = 1e300, hi = 0;
+      for (size_t k = 0; k < fv.size(); ++k) {
+        const double l = (p[fv[k]] - p[fv[(k + 1) % fv.size()]]).norm();
+        lo = std::min(lo, l);
+        hi = std::max(hi, l);
+      }
+      s += hi / lo;
+    }
+    return s / m.num_faces();
+  };
+  const double before = ratio();
+  optimize(*job.problem, job.options);
+  const double after = ratio();
+  MESSAGE("mean longest/shortest edge per face " << before << " -> " << after);
+  CHECK(after < before);
+}
