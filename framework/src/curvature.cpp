@@ -1,0 +1,225 @@
+// Per-vertex curvature: the calibrated discrete shape operator (thesis (4.5)) and the
+// osculating paraboloid (thesis 2.2.4). See kappa/curvature.h and docs/curvature.md.
+#include <kappa/curvature.h>
+
+#include <kappa/error.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <Eigen/QR>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace kappa {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+bool is_interior(const Mesh& mesh, int v) { return !mesh.is_boundary_vertex(v) && !mesh.is_isolated_vertex(v); }
+
+// Any unit vector orthogonal to the unit vector n.
+Vec3 some_tangent(const Vec3& n) {
+  const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
+  return (a - a.dot(n) * n).normalized();
+}
+
+template <class F>
+void for_each_vertex(int nv, F&& f) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& r) {
+    for (int v = r.begin(); v != r.end(); ++v) f(v);
+  });
+}
+
+// The vertices within `rings` rings of v (v itself excluded), one-ring first.
+void gather_neighbourhood(const Mesh& mesh, int v, int rings, std::vector<int>& out) {
+  out.clear();
+  for (int j : mesh.vertex_neighbors(v)) out.push_back(j);
+  if (rings < 2) return;
+  const size_t first = out.size();
+  for (size_t k = 0; k < first; ++k)
+    for (int j : mesh.vertex_neighbors(out[k]))
+      if (j != v && std::find(out.begin(), out.end(), j) == out.end()) out.push_back(j);
+}
+
+}  // namespace
+
+Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex) {
+  Eigen::Matrix3d w = Eigen::Matrix3d::Zero();
+  if (!is_interior(mesh, vertex)) return w;
+  const double area = g.vertex_area[vertex];
+  if (!(area > 0)) return w;
+  const Vec3& vi = positions[vertex];
+  for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j
+    const int t = Mesh::twin(h);                      // t: v_j -> v_i
+    const int fs = mesh.face(t), ft = mesh.face(h);
+    if (fs < 0 || ft < 0) continue;  // cannot happen at an interior vertex
+    const Vec3 c = g.face_normal[fs].cross(g.face_normal[ft]);
+    w.noalias() += c * (vi - positions[mesh.to(h)]).transpose();
+  }
+  const Eigen::Matrix3d sym = 0.5 * (w + w.transpose());
+  return (kShapeOperatorCalibration / area) * sym;
+}
+
+std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions) {
+  const int nv = mesh.num_vertices();
+  if (static_cast<int>(positions.size()) != nv)
+    throw InputError("curvature_shape_operator: positions and mesh differ in vertex count");
+  GeometryCache g;
+  g.update(mesh, positions.data());
+  std::vector<VertexCurvature> out(nv);
+  for_each_vertex(nv, [&](int v) {
+    VertexCurvature& c = out[v];
+    if (!is_interior(mesh, v)) return;
+    const Vec3 n = g.vertex_normal[v];
+    if (n.squaredNorm() == 0 || !(g.vertex_area[v] > 0)) return;
+    const Eigen::Matrix3d w = shape_operator(mesh, positions.data(), g, v);
+    // W restricted to the tangent plane of n: the 2x2 matrix of P W P in (t1, t2).
+    const Vec3 t1 = some_tangent(n), t2 = n.cross(t1);
+    Eigen::Matrix2d m;
+    m(0, 0) = t1.dot(w * t1);
+    m(1, 1) = t2.dot(w * t2);
+    m(0, 1) = m(1, 0) = t1.dot(w * t2);
+    if (!m.allFinite()) return;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(m);
+    if (es.info() != Eigen::Success) return;
+    // Eigenvalues ascending. W's eigenvector e of the larger eigenvalue lies along the
+    // edges that carry that bending; the principal direction of k1 is across them.
+    const Vec3 e_big = (es.eigenvectors()(0, 1) * t1 + es.eigenvectors()(1, 1) * t2).normalized();
+    c.k1 = es.eigenvalues()(1);
+    c.k2 = es.eigenvalues()(0);
+    c.d1 = n.cross(e_big).normalized();
+    c.d2 = n.cross(c.d1);
+    c.normal = n;
+    c.valid = std::isfinite(c.k1) && std::isfinite(c.k2);
+  });
+  return out;
+}
+
+std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::vector<Vec3>& positions, int rings) {
+  const int nv = mesh.num_vertices();
+  if (static_cast<int>(positions.size()) != nv)
+    throw InputError("curvature_paraboloid: positions and mesh differ in vertex count");
+  if (rings != 1 && rings != 2) throw InputError("curvature_paraboloid: rings must be 1 or 2");
+  GeometryCache g;
+  g.update(mesh, positions.data());
+  std::vector<VertexCurvature> out(nv);
+  tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& r) {
+    std::vector<int> nb;
+    Eigen::Matrix<double, Eigen::Dynamic, 5> a;
+    Eigen::VectorXd z;
+    for (int v = r.begin(); v != r.end(); ++v) {
+      VertexCurvature& c = out[v];
+      if (!is_interior(mesh, v)) continue;
+      const Vec3 n = g.vertex_normal[v];
+      if (n.squaredNorm() == 0) continue;
+      gather_neighbourhood(mesh, v, mesh.valence(v) < 5 ? 2 : rings, nb);
+      if (nb.size() < 5) continue;
+      const Vec3 t1 = some_tangent(n), t2 = n.cross(t1);
+      const Vec3& p = positions[v];
+      // Scale by the mean neighbour distance so the least-squares matrix is well scaled;
+      // in scaled units the quadratic coefficients are a h, the linear ones unchanged.
+      double h = 0;
+      for (int j : nb) h += (positions[j] - p).norm();
+      h /= static_cast<double>(nb.size());
+      if (!(h > 0)) continue;
+      a.resize(static_cast<Eigen::Index>(nb.size()), 5);
+      z.resize(static_cast<Eigen::Index>(nb.size()));
+      for (size_t k = 0; k < nb.size(); ++k) {
+        const Vec3 q = (positions[nb[k]] - p) / h;
+        const double x = q.dot(t1), y = q.dot(t2);
+        a.row(static_cast<Eigen::Index>(k)) << x * x, x * y, y * y, x, y;
+        z(static_cast<Eigen::Index>(k)) = q.dot(n);
+      }
+      Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+      qr.setThreshold(1e-10);
+      if (qr.rank() < 5) continue;
+      const Eigen::Matrix<double, 5, 1> s = qr.solve(z);
+      const double ca = s(0) / h, cb = s(1) / h, cc = s(2) / h, fx = s(3), fy = s(4);
+      // Graph (x, y, f(x, y)) at the origin: X_x = (1, 0, fx), X_y = (0, 1, fy), upward
+      // unit normal N = (-fx, -fy, 1) / w, II = Hess(f) / w.
+      const double w = std::sqrt(1 + fx * fx + fy * fy);
+      Eigen::Matrix2d first, second;
+      first << 1 + fx * fx, fx * fy, fx * fy, 1 + fy * fy;
+      second << 2 * ca, cb, cb, 2 * cc;
+      second /= w;
+      if (!second.allFinite()) continue;
+      Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix2d> es(second, first);
+      if (es.info() != Eigen::Success) continue;
+      // The eigenvalues lambda of II u = lambda I u are the curvatures measured against
+      // the upward normal with the opposite sign of ours (a sphere below its tangent
+      // plane has lambda = -1/R): k = -lambda, so k1 = -lambda_min.
+      const Vec3 xu = t1 + fx * n, xv = t2 + fy * n;
+      const Vec3 normal = ((n - fx * t1 - fy * t2) / w).normalized();
+      const Vec3 d1 = (es.eigenvectors()(0, 0) * xu + es.eigenvectors()(1, 0) * xv).normalized();
+      c.k1 = -es.eigenvalues()(0);
+      c.k2 = -es.eigenvalues()(1);
+      c.normal = normal;
+      c.d1 = d1;
+      c.d2 = normal.cross(d1);
+      c.valid = std::isfinite(c.k1) && std::isfinite(c.k2) && d1.allFinite();
+    }
+  });
+  return out;
+}
+
+CurvatureSummary summarize(const std::vector<double>& values, const std::vector<VertexCurvature>& c) {
+  std::vector<double> x;
+  x.reserve(values.size());
+  double sum_abs = 0;
+  for (size_t v = 0; v < values.size() && v < c.size(); ++v)
+    if (c[v].valid && std::isfinite(values[v])) {
+      x.push_back(values[v]);
+      sum_abs += std::abs(values[v]);
+    }
+  CurvatureSummary s{kNaN, kNaN, kNaN, kNaN, static_cast<int>(x.size())};
+  if (x.empty()) return s;
+  std::sort(x.begin(), x.end());
+  const size_t m = x.size() / 2;
+  s.min = x.front();
+  s.max = x.back();
+  s.median = x.size() % 2 ? x[m] : 0.5 * (x[m - 1] + x[m]);
+  s.mean_abs = sum_abs / static_cast<double>(x.size());
+  return s;
+}
+
+const std::vector<std::string>& paraboloid_estimate_quantities() {
+  static const std::vector<std::string> names = {"H", "H-c", "K", "K-c", "willmore", "abs"};
+  return names;
+}
+
+double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
+                                  double parameter) {
+  const auto& names = paraboloid_estimate_quantities();
+  const auto it = std::find(names.begin(), names.end(), quantity);
+  if (it == names.end()) {
+    std::string valid;
+    for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
+    throw InputError("unknown estimate quantity '" + quantity + "'; valid: " + valid);
+  }
+  const int q = static_cast<int>(it - names.begin());
+  const auto c = curvature_paraboloid(mesh, positions, 1);
+  double sum = 0;
+  int count = 0;
+  for (const auto& k : c) {
+    if (!k.valid) continue;
+    double value = 0;
+    switch (q) {
+      case 0: value = std::abs(k.H()); break;
+      case 1: value = std::abs(k.H() - parameter); break;
+      case 2: value = std::abs(k.K()); break;
+      case 3: value = std::abs(k.K() - parameter); break;
+      case 4: value = 0.25 * (k.k1 - k.k2) * (k.k1 - k.k2); break;
+      default: value = std::abs(k.k1) + std::abs(k.k2); break;
+    }
+    sum += value;
+    ++count;
+  }
+  return count ? sum / count : kNaN;
+}
+
+}  // namespace kappa
