@@ -1,6 +1,7 @@
 // Running a job: progress line, outputs written atomically, the final statement.
 #include "commands.h"
 
+#include <kappa/curvature.h>
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
 
@@ -16,6 +17,26 @@ namespace kappa::cli {
 namespace {
 
 std::string sci(double v) { return fmt::format("{:.3e}", v); }
+
+// The recipe's "estimate" (default quantity "H"): quantity and parameter for
+// paraboloid_target_estimate; "parameter_from" names a term parameter of the recipe.
+std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
+  const auto e = recipe.value("estimate", nlohmann::json::object());
+  const std::string quantity = e.value("quantity", std::string("H"));
+  double parameter = e.value("parameter", 0.0);
+  if (e.contains("parameter_from") && !e.contains("parameter")) {
+    const auto key = e["parameter_from"].get<std::string>();
+    bool found = false;
+    for (const auto& t : recipe.value("terms", nlohmann::json::array()))
+      if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) {
+        parameter = t["params"][key].get<double>();
+        found = true;
+        break;
+      }
+    if (!found) throw RecipeError("'estimate.parameter_from': no term of this recipe has a number parameter '" + key + "'");
+  }
+  return {quantity, parameter};
+}
 
 }  // namespace
 
@@ -48,12 +69,16 @@ int run_job(Job& job, const RunSettings& settings) {
     else if (tty)
       std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
   };
+  const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
+  const double estimate_initial =
+      paraboloid_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
   RunReport report = optimize(problem, job.options, progress);
   if (tty && !settings.verbose) std::fprintf(stderr, "\r\033[K");
 
   const auto positions = problem.model_positions();
   for (const auto& p : positions)
     if (!p.allFinite()) throw SolverError("the result has non-finite coordinates; nothing was written");
+  const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
 
   std::vector<std::string> written;
   if (!job.outputs.mesh.empty()) {
@@ -68,6 +93,8 @@ int run_job(Job& job, const RunSettings& settings) {
     auto h = history_json(report, mesh);
     h["recipe"] = job.recipe;
     h["mesh_source"] = job.mesh_source;
+    h["paraboloid"] = {{"quantity", estimate_quantity}, {"parameter", estimate_parameter},
+                       {"initial", estimate_initial}, {"result", estimate_result}};
     write_file_atomically(job.outputs.history, h.dump(1) + "\n");
     written.push_back(job.outputs.history);
   }
@@ -85,6 +112,8 @@ int run_job(Job& job, const RunSettings& settings) {
     const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
+  std::printf("  target estimated by the osculating paraboloid: %s initial %s -> result %s\n",
+              estimate_quantity.c_str(), sci(estimate_initial).c_str(), sci(estimate_result).c_str());
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,

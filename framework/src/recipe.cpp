@@ -1,4 +1,5 @@
 // Recipe resolution: class fragments merged, every key checked, defaults filled.
+#include <kappa/curvature.h>
 #include <kappa/error.h>
 #include <kappa/recipe.h>
 
@@ -43,7 +44,7 @@ json overlay(json base, const json& over) {
 }
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
-                                           "stop", "output", "normalize", "description"};
+                                           "stop", "output", "normalize", "description", "estimate"};
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
 const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "cg_tolerance", "cg_max_iterations"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
@@ -74,6 +75,20 @@ json resolve_recipe(const json& in, const Registry& registry) {
   if (in.contains("class")) out["class"] = in["class"];
   if (in.contains("description")) out["description"] = in["description"];
   out["normalize"] = in.value("normalize", base.value("normalize", true));
+  // What the run reports as "target estimated by the osculating paraboloid":
+  // {"quantity": "H" | "H-c" | ..., "parameter": number | "parameter_from": term parameter}.
+  const json estimate = overlay(base.value("estimate", json::object()), in.value("estimate", json::object()));
+  check_keys(estimate, "estimate", {"quantity", "parameter", "parameter_from"});
+  check_type(estimate, "quantity", "estimate", [](const json& j) { return j.is_string(); }, "a string");
+  check_type(estimate, "parameter", "estimate", [](const json& j) { return j.is_number(); }, "a number");
+  check_type(estimate, "parameter_from", "estimate", [](const json& j) { return j.is_string(); }, "a string");
+  if (estimate.contains("quantity")) {
+    const auto& q = paraboloid_estimate_quantities();
+    if (std::find(q.begin(), q.end(), estimate["quantity"].get<std::string>()) == q.end())
+      throw RecipeError(fmt::format("unknown 'estimate.quantity' '{}'; valid: {}",
+                                    estimate["quantity"].get<std::string>(), join(q)));
+  }
+  if (!estimate.empty()) out["estimate"] = estimate;
 
   // Terms: the class's, then the recipe's entries override by name or are appended.
   json terms = base.value("terms", json::array());
