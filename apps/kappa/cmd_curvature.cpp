@@ -70,9 +70,9 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
     int rings = 1;
   };
   auto a = std::make_shared<Args>();
-  auto* c = app.add_subcommand(
-      "curvature",
-      "per-vertex principal curvatures k1 >= k2, directions d1 d2, H = (k1+k2)/2 and K = k1 k2 of a mesh\n"
+  auto* c = app.add_subcommand("curvature", "per-vertex principal curvatures, directions, H and K of a mesh");
+  c->footer(
+      "Per-vertex principal curvatures k1 >= k2, directions d1 d2, H = (k1+k2)/2 and K = k1 k2\n"
       "(calibrated discrete shape operator and/or osculating paraboloid; sign: a sphere with outward\n"
       "normals has H = +1/R; units: 1/model length). Prints min/median/max per method. With -o, writes a\n"
       "PLY with the vertex properties k1 k2 H K d1x d1y d1z d2x d2y d2z valid; with --method both the\n"

@@ -124,3 +124,49 @@ TEST_CASE("kappa curvature: errors") {
   CHECK(r.code != 0);
   fs::remove_all(dir);
 }
+
+TEST_CASE("every run reports the target estimated by the osculating paraboloid") {
+  const fs::path dir = temp_folder("kappa_curvature_cli_run");
+  auto write = [&](const std::string& name, const std::string& text) {
+    const std::string p = (dir / name).string();
+    FILE* f = std::fopen(p.c_str(), "w");
+    REQUIRE(f);
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+    return p;
+  };
+  const std::string history = (dir / "h.json").string();
+  const std::string recipe = write(
+      "r.json", R"({"mesh": {"generate": "cylinder", "segments": 20, "rings": 11}, "class": "minimal",
+                   "stop": {"max_iterations": 2}, "estimate": {"quantity": "H"},
+                   "output": {"history": ")" + history + R"("}})");
+  auto r = run_kappa("run \"" + recipe + "\"");
+  REQUIRE_MESSAGE(r.code == 0, r.out);
+  const auto at = r.out.find("target estimated by the osculating paraboloid: H initial ");
+  REQUIRE_MESSAGE(at != std::string::npos, r.out);
+  // The input is the unit cylinder: mean |H| = 1/2 up to the paraboloid's error.
+  const double initial = std::stod(r.out.substr(at + std::string("target estimated by the osculating paraboloid: H initial ").size()));
+  CHECK(initial == doctest::Approx(0.5).epsilon(0.03));
+  FILE* f = std::fopen(history.c_str(), "r");
+  REQUIRE(f);
+  std::string text;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), f)) > 0) text.append(buf.data(), n);
+  std::fclose(f);
+  CHECK(text.find("\"paraboloid\"") != std::string::npos);
+  CHECK(text.find("\"quantity\": \"H\"") != std::string::npos);
+
+  // Unknown quantities and missing parameters are recipe errors before the run.
+  const std::string bad = write("bad.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",
+                                               "estimate": {"quantity": "curliness"}})");
+  r = run_kappa("run \"" + bad + "\"");
+  CHECK(r.code != 0);
+  CHECK(r.out.find("curliness") != std::string::npos);
+  const std::string bad2 = write("bad2.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",
+                                                "estimate": {"quantity": "H-c", "parameter_from": "H"}})");
+  r = run_kappa("run \"" + bad2 + "\"");
+  CHECK(r.code != 0);
+  CHECK(r.out.find("parameter_from") != std::string::npos);
+  fs::remove_all(dir);
+}
