@@ -1,0 +1,1 @@
+kappa_add_plugin(shape_operator SOURCES shape_operator.cpp TESTS test_shape_operator.cpp)

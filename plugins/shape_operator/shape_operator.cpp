@@ -1,0 +1,662 @@
+// Plugin "shape_operator": the discrete extended shape operator, its eigen-decomposition
+// into principal curvatures and directions, curvature targets and the surface classes of
+// thesis chapter 5.1-5.4 built on them. See README.md beside this file.
+//
+// Conventions (DESIGN.md 4, NUMERICS 1-2, 5)
+// - All unknowns in normalised units (unit mean edge length); curvatures reported in
+//   fields() are converted back to model units (k_model = k / length_scale).
+// - Sign: a sphere with outward normals has H = (k1 + k2) / 2 = +1/R.
+// - For an interior edge e with halfedge h = 2e, c_e = n_face(h) x n_face(twin h). The
+//   halfedge g running v_j -> v_i carries c_g = +c_e if g == 2e, else -c_e. With it
+//       A_i W_i = 1/2 sym( sum_{g: v_j -> v_i} c_g (v_i - v_j)^T )      (thesis 4.5)
+//   where A_i is the barycentric cell area (sum of area(f)/deg(f)) and the factor 1/2 is
+//   the half edge length inside the cell (normal cycle, thesis 2.2.2). A fine sphere of
+//   radius R gives the tangent eigenvalues 1/R, a cylinder 1/R and 0.
+// - W is the *swapped* operator: its eigenvector along an edge carries the bending across
+//   it. Principal directions reported to users are rotated by 90 degrees in the tangent
+//   plane (d = n x a).
+// - Eigen relations on M_i = P W_i P + mu_i n_i n_i^T with P = I - n_i n_i^T, n_i the
+//   per-iteration vertex normal and mu_i = 1 + 2 max(|k1|, |k2|) frozen per iteration, so
+//   that the near-zero normal eigenvalue of W never mixes with a principal curvature.
+//
+// Blocks (boundary and isolated vertices carry none: their entries are fixed at 0)
+//   "normal_cross_normal"  edge,   3: c_e (edges with two faces and an interior end)
+//   "shape_operator"       vertex, 6: W as (xx, yy, zz, xy, xz, yz)
+//   "principal_curvature"  vertex, 2: (k1, k2), k1 >= k2 at initialisation
+//   "principal_direction"  vertex, 6: (a1, a2), eigenvectors of the swapped operator
+#include <kappa/kappa.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+
+namespace {
+
+using namespace kappa;
+using Mat3 = Eigen::Matrix3d;
+
+constexpr int kSymRow[6] = {0, 1, 2, 0, 0, 1};
+constexpr int kSymCol[6] = {0, 1, 2, 1, 2, 2};
+
+int sym_index(int a, int b) {
+  if (a == b) return a;
+  if (a > b) std::swap(a, b);
+  return a == 0 ? (b == 1 ? 3 : 4) : 5;
+}
+
+Mat3 sym_matrix(const double* w) {
+  Mat3 m;
+  m << w[0], w[3], w[4], w[3], w[1], w[5], w[4], w[5], w[2];
+  return m;
+}
+
+bool has_curvature(const Mesh& m, int v) { return !m.is_boundary_vertex(v) && !m.is_isolated_vertex(v); }
+
+std::vector<int> curvature_vertices(const Mesh& m) {
+  std::vector<int> v;
+  for (int i = 0; i < m.num_vertices(); ++i)
+    if (has_curvature(m, i)) v.push_back(i);
+  return v;
+}
+
+void fix_other_vertices(VariableSetup& s, int block) {
+  const Mesh& m = s.mesh();
+  const VariableBlock& b = s.variables().block(block);
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!has_curvature(m, v))
+      for (int i = 0; i < b.dimension; ++i) s.fix(b.index(v, i));
+}
+
+// Orthonormal t1, t2 with n (n unit).
+void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
+  const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
+  t1 = (a - a.dot(n) * n).normalized();
+  t2 = n.cross(t1);
+}
+
+// ---------------------------------------------------------------------------------------
+// normal_cross_normal (hard): c_e - n_face(2e) x n_face(2e+1) = 0, 3 rows per used edge
+// (thesis 4.4 and the cross-product constraint of 4.2; one unknown per edge, NUMERICS 1).
+class NormalCrossNormal final : public Term {
+ public:
+  void declare_variables(VariableSetup& s) override {
+    const Mesh& m = s.mesh();
+    block_ = s.create_block("normal_cross_normal", ElementKind::edge, 3);
+    const VariableBlock& b = s.variables().block(block_);
+    for (int e = 0; e < m.num_edges(); ++e) {
+      const int h = m.edge_halfedge(e);
+      const bool used = !m.is_boundary_edge(e) && (has_curvature(m, m.from(h)) || has_curvature(m, m.to(h)));
+      if (used)
+        edges_.push_back(e);
+      else
+        for (int i = 0; i < 3; ++i) s.fix(b.index(e, i));
+    }
+  }
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    const VariableBlock& c = s.variables().block(block_);
+    const VariableBlock& n = s.variables().block(s.require_block("face_normal"));
+    offset_ = c.offset;
+    normal_offset_ = n.offset;
+    for (int e : edges_) {
+      const int h = m.edge_halfedge(e);
+      const int fl = m.face(h), fr = m.face(Mesh::twin(h));
+      const int v = has_curvature(m, m.to(h)) ? m.to(h) : m.from(h);
+      for (int k = 0; k < 3; ++k) {
+        const int a = (k + 1) % 3, d = (k + 2) % 3;
+        s.add_row({c.index(e, k), n.index(fl, a), n.index(fl, d), n.index(fr, a), n.index(fr, d)}, v);
+      }
+    }
+  }
+  void initialize(const Context& ctx, std::span<double> x) override {
+    const Mesh& m = *ctx.mesh;
+    for (int e : edges_) {
+      const int h = m.edge_halfedge(e);
+      const Eigen::Map<const Vec3> nl(x.data() + normal_offset_ + 3 * m.face(h));
+      const Eigen::Map<const Vec3> nr(x.data() + normal_offset_ + 3 * m.face(Mesh::twin(h)));
+      const Vec3 c = nl.cross(nr);
+      for (int i = 0; i < 3; ++i) x[offset_ + 3 * e + i] = c[i];
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    const Mesh& m = *ctx.mesh;
+    for (int r = begin; r < end; ++r) {
+      const int e = edges_[r / 3], k = r % 3, a = (k + 1) % 3, d = (k + 2) % 3;
+      const int h = m.edge_halfedge(e);
+      const double* nl = ctx.x + normal_offset_ + 3 * m.face(h);
+      const double* nr = ctx.x + normal_offset_ + 3 * m.face(Mesh::twin(h));
+      out.residual(r) = ctx.x[offset_ + 3 * e + k] - (nl[a] * nr[d] - nl[d] * nr[a]);
+      double* g = out.gradient(r);
+      g[0] = 1.0;
+      g[1] = -nr[d];
+      g[2] = nr[a];
+      g[3] = nl[d];
+      g[4] = -nl[a];
+    }
+  }
+
+ private:
+  int block_ = -1, offset_ = 0, normal_offset_ = 0;
+  std::vector<int> edges_;
+};
+
+// ---------------------------------------------------------------------------------------
+// shape_operator (hard): A_i W_i - 1/4 sum_g (c_g e_g^T + e_g c_g^T) = 0, e_g = v_i - v_j,
+// 6 rows per interior vertex (thesis 4.5 with the calibrated area, DESIGN.md 4).
+class ShapeOperator final : public Term {
+ public:
+  void declare_variables(VariableSetup& s) override {
+    block_ = s.create_block("shape_operator", ElementKind::vertex, 6);
+    fix_other_vertices(s, block_);
+  }
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    const VariableBlock& w = s.variables().block(block_);
+    const VariableBlock& c = s.variables().block(s.require_block("normal_cross_normal"));
+    offset_ = w.offset;
+    cross_offset_ = c.offset;
+    vertices_ = curvature_vertices(m);
+    std::vector<int> support;
+    for (int v : vertices_) {
+      for (int k = 0; k < 6; ++k) {
+        support.assign({w.index(v, k), 3 * v, 3 * v + 1, 3 * v + 2});
+        for (int out : m.vertex_out_halfedges(v)) {
+          const int e = Mesh::edge(out), j = m.to(out);
+          for (int i = 0; i < 3; ++i) support.push_back(c.index(e, i));
+          for (int i = 0; i < 3; ++i) support.push_back(3 * j + i);
+        }
+        s.add_row(support, v);
+      }
+    }
+    area_.assign(vertices_.size(), 1.0);
+  }
+  void refresh(const Context& ctx) override {
+    for (size_t k = 0; k < vertices_.size(); ++k) area_[k] = ctx.geometry->vertex_area[vertices_[k]];
+  }
+  void initialize(const Context& ctx, std::span<double> x) override {
+    refresh(ctx);
+    const Mesh& m = *ctx.mesh;
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const int v = vertices_[k];
+      Mat3 s = Mat3::Zero();
+      for (int out : m.vertex_out_halfedges(v)) {
+        const Vec3 c = cross_of(m, x.data(), Mesh::twin(out));
+        const Vec3 e = p[v] - p[m.to(out)];
+        s += c * e.transpose();
+      }
+      const Mat3 w = (s + s.transpose()) / (4.0 * area_[k]);
+      for (int i = 0; i < 6; ++i) x[offset_ + 6 * v + i] = w(kSymRow[i], kSymCol[i]);
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    const Mesh& m = *ctx.mesh;
+    const Vec3* p = ctx.positions();
+    for (int r = begin; r < end; ++r) {
+      const int k = r / 6, entry = r % 6, v = vertices_[k];
+      const int a = kSymRow[entry], b = kSymCol[entry];
+      double* g = out.gradient(r);
+      double* gvi = g + 1;
+      gvi[0] = gvi[1] = gvi[2] = 0.0;
+      double sum = 0.0;
+      int j = 4;
+      for (int o : m.vertex_out_halfedges(v)) {
+        const int hin = Mesh::twin(o);
+        const double sign = (hin & 1) ? -1.0 : 1.0;
+        const double* c = ctx.x + cross_offset_ + 3 * Mesh::edge(hin);
+        const Vec3 e = p[v] - p[m.to(o)];
+        sum += sign * (c[a] * e[b] + c[b] * e[a]);
+        double* gc = g + j;
+        double* gvj = g + j + 3;
+        for (int i = 0; i < 6; ++i) gc[i] = 0.0;
+        gc[a] -= 0.25 * sign * e[b];
+        gc[b] -= 0.25 * sign * e[a];
+        gvi[b] -= 0.25 * sign * c[a];
+        gvi[a] -= 0.25 * sign * c[b];
+        gvj[b] += 0.25 * sign * c[a];
+        gvj[a] += 0.25 * sign * c[b];
+        j += 6;
+      }
+      g[0] = area_[k];
+      out.residual(r) = area_[k] * ctx.x[offset_ + 6 * v + entry] - 0.25 * sum;
+    }
+  }
+
+ private:
+  // c of halfedge g (sign convention above).
+  Vec3 cross_of(const Mesh&, const double* x, int g) const {
+    const Eigen::Map<const Vec3> c(x + cross_offset_ + 3 * Mesh::edge(g));
+    return (g & 1) ? Vec3(-c) : Vec3(c);
+  }
+  int block_ = -1, offset_ = 0, cross_offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<double> area_;
+};
+
+// ---------------------------------------------------------------------------------------
+// principal_curvature (hard): M_i a - k a = 0 for (a1, k1) and (a2, k2), 6 rows per
+// interior vertex (thesis 4.7 on the projected operator, NUMERICS 2). Owns the blocks
+// "principal_curvature" and "principal_direction" and initialises them from the 2x2
+// tangent-plane projection of W (thesis 4.1). fields(): k1, k2, H, K (model units) and
+// the un-swapped principal directions d1 = n x a1, d2 = n x a2 (components d1x ... d2z).
+class PrincipalCurvature final : public Term {
+ public:
+  void declare_variables(VariableSetup& s) override {
+    k_block_ = s.create_block("principal_curvature", ElementKind::vertex, 2);
+    a_block_ = s.create_block("principal_direction", ElementKind::vertex, 6);
+    fix_other_vertices(s, k_block_);
+    fix_other_vertices(s, a_block_);
+  }
+  void declare_rows(RowSetup& s) override {
+    const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
+    const VariableBlock& k = s.variables().block(k_block_);
+    const VariableBlock& a = s.variables().block(a_block_);
+    w_offset_ = w.offset;
+    k_offset_ = k.offset;
+    a_offset_ = a.offset;
+    vertices_ = curvature_vertices(s.mesh());
+    std::vector<int> support;
+    for (int v : vertices_)
+      for (int which = 0; which < 2; ++which)
+        for (int comp = 0; comp < 3; ++comp) {
+          support.clear();
+          for (int i = 0; i < 6; ++i) support.push_back(w.index(v, i));
+          for (int i = 0; i < 3; ++i) support.push_back(a.index(v, 3 * which + i));
+          support.push_back(k.index(v, which));
+          s.add_row(support, v);
+        }
+    normal_.assign(vertices_.size(), Vec3::UnitZ());
+    mu_.assign(vertices_.size(), 1.0);
+  }
+  void refresh(const Context& ctx) override { refresh_from(ctx, ctx.x); }
+  void initialize(const Context& ctx, std::span<double> x) override {
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const int v = vertices_[k];
+      const Vec3 n = ctx.geometry->vertex_normal[v];
+      Vec3 t[2];
+      tangent_basis(n, t[0], t[1]);
+      const Mat3 w = sym_matrix(x.data() + w_offset_ + 6 * v);
+      Eigen::Matrix2d b;
+      for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j) b(i, j) = t[i].dot(w * t[j]);
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(b);
+      // Ascending eigenvalues: k1 = the larger.
+      for (int which = 0; which < 2; ++which) {
+        const int col = 1 - which;
+        const Vec3 a = (es.eigenvectors()(0, col) * t[0] + es.eigenvectors()(1, col) * t[1]).normalized();
+        x[k_offset_ + 2 * v + which] = es.eigenvalues()(col);
+        for (int i = 0; i < 3; ++i) x[a_offset_ + 6 * v + 3 * which + i] = a[i];
+      }
+    }
+    refresh_from(ctx, x.data());
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int k = r / 6, which = (r % 6) / 3, row = r % 3, v = vertices_[k];
+      const Vec3& n = normal_[k];
+      const Mat3 p = Mat3::Identity() - n * n.transpose();
+      const Mat3 w = sym_matrix(ctx.x + w_offset_ + 6 * v);
+      const Eigen::Map<const Vec3> a(ctx.x + a_offset_ + 6 * v + 3 * which);
+      const double kappa = ctx.x[k_offset_ + 2 * v + which];
+      const Vec3 q = p * a;
+      const Mat3 m = p * w * p + mu_[k] * n * n.transpose();
+      out.residual(r) = m.row(row).dot(a) - kappa * a[row];
+      double* g = out.gradient(r);
+      for (int s = 0; s < 6; ++s) {
+        const int c = kSymRow[s], d = kSymCol[s];
+        g[s] = c == d ? p(row, c) * q[c] : p(row, c) * q[d] + p(row, d) * q[c];
+      }
+      for (int i = 0; i < 3; ++i) g[6 + i] = m(row, i) - (i == row ? kappa : 0.0);
+      g[9] = -a[row];
+    }
+  }
+  void metrics(const Context& ctx, std::vector<Metric>& out) const override {
+    if (vertices_.empty()) return;
+    double hmin = INFINITY, hmax = -INFINITY, kmin = INFINITY, kmax = -INFINITY;
+    const double s = 1.0 / ctx.length_scale;
+    for (int v : vertices_) {
+      const double k1 = ctx.x[k_offset_ + 2 * v] * s, k2 = ctx.x[k_offset_ + 2 * v + 1] * s;
+      hmin = std::min(hmin, 0.5 * (k1 + k2));
+      hmax = std::max(hmax, 0.5 * (k1 + k2));
+      kmin = std::min(kmin, k1 * k2);
+      kmax = std::max(kmax, k1 * k2);
+    }
+    out.push_back({"H_min", hmin});
+    out.push_back({"H_max", hmax});
+    out.push_back({"K_min", kmin});
+    out.push_back({"K_max", kmax});
+  }
+  void fields(const Context& ctx, Fields& out) const override {
+    const int nv = ctx.mesh->num_vertices();
+    const double s = 1.0 / ctx.length_scale;
+    std::vector<double> k1(nv, 0.0), k2(nv, 0.0), h(nv, 0.0), kg(nv, 0.0);
+    std::vector<std::vector<double>> d(6, std::vector<double>(nv, 0.0));
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const int v = vertices_[k];
+      k1[v] = ctx.x[k_offset_ + 2 * v] * s;
+      k2[v] = ctx.x[k_offset_ + 2 * v + 1] * s;
+      h[v] = 0.5 * (k1[v] + k2[v]);
+      kg[v] = k1[v] * k2[v];
+      const Vec3& n = ctx.geometry->vertex_normal[v];
+      for (int which = 0; which < 2; ++which) {
+        const Eigen::Map<const Vec3> a(ctx.x + a_offset_ + 6 * v + 3 * which);
+        const Vec3 dir = n.cross(a).normalized();
+        for (int i = 0; i < 3; ++i) d[3 * which + i][v] = dir[i];
+      }
+    }
+    out.add_vertex("k1", std::move(k1));
+    out.add_vertex("k2", std::move(k2));
+    out.add_vertex("H", std::move(h));
+    out.add_vertex("K", std::move(kg));
+    const char* names[6] = {"d1x", "d1y", "d1z", "d2x", "d2y", "d2z"};
+    for (int i = 0; i < 6; ++i) out.add_vertex(names[i], std::move(d[i]));
+  }
+
+ private:
+  void refresh_from(const Context& ctx, const double* x) {
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const int v = vertices_[k];
+      normal_[k] = ctx.geometry->vertex_normal[v];
+      mu_[k] = 1.0 + 2.0 * std::max(std::abs(x[k_offset_ + 2 * v]), std::abs(x[k_offset_ + 2 * v + 1]));
+    }
+  }
+  int k_block_ = -1, a_block_ = -1, w_offset_ = 0, k_offset_ = 0, a_offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<Vec3> normal_;
+  std::vector<double> mu_;
+};
+
+// ---------------------------------------------------------------------------------------
+// principal_direction (hard): |a1|^2 - 1, |a2|^2 - 1, a1 . a2, a1 . n_i, a2 . n_i = 0,
+// 5 rows per interior vertex, n_i the per-iteration vertex normal (thesis 4.2).
+class PrincipalDirection final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const VariableBlock& a = s.variables().block(s.require_block("principal_direction"));
+    a_offset_ = a.offset;
+    vertices_ = curvature_vertices(s.mesh());
+    for (int v : vertices_) {
+      const int a1 = a.index(v, 0), a2 = a.index(v, 3);
+      s.add_row({a1, a1 + 1, a1 + 2}, v);
+      s.add_row({a2, a2 + 1, a2 + 2}, v);
+      s.add_row({a1, a1 + 1, a1 + 2, a2, a2 + 1, a2 + 2}, v);
+      s.add_row({a1, a1 + 1, a1 + 2}, v);
+      s.add_row({a2, a2 + 1, a2 + 2}, v);
+    }
+    normal_.assign(vertices_.size(), Vec3::UnitZ());
+  }
+  void refresh(const Context& ctx) override {
+    for (size_t k = 0; k < vertices_.size(); ++k) normal_[k] = ctx.geometry->vertex_normal[vertices_[k]];
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int k = r / 5, kind = r % 5, v = vertices_[k];
+      const Eigen::Map<const Vec3> a1(ctx.x + a_offset_ + 6 * v), a2(ctx.x + a_offset_ + 6 * v + 3);
+      const Vec3& n = normal_[k];
+      double* g = out.gradient(r);
+      switch (kind) {
+        case 0:
+        case 1: {
+          const Eigen::Map<const Vec3>& a = kind == 0 ? a1 : a2;
+          out.residual(r) = a.squaredNorm() - 1.0;
+          for (int i = 0; i < 3; ++i) g[i] = 2.0 * a[i];
+          break;
+        }
+        case 2:
+          out.residual(r) = a1.dot(a2);
+          for (int i = 0; i < 3; ++i) {
+            g[i] = a2[i];
+            g[3 + i] = a1[i];
+          }
+          break;
+        default: {
+          const Eigen::Map<const Vec3>& a = kind == 3 ? a1 : a2;
+          out.residual(r) = a.dot(n);
+          for (int i = 0; i < 3; ++i) g[i] = n[i];
+        }
+      }
+    }
+  }
+
+ private:
+  int a_offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<Vec3> normal_;
+};
+
+// ---------------------------------------------------------------------------------------
+// curvature_trace (hard, optional): k1 + k2 - trace W_i = 0 per interior vertex (thesis 4.2).
+class CurvatureTrace final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
+    const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
+    w_offset_ = w.offset;
+    k_offset_ = k.offset;
+    vertices_ = curvature_vertices(s.mesh());
+    for (int v : vertices_) s.add_row({k.index(v, 0), k.index(v, 1), w.index(v, 0), w.index(v, 1), w.index(v, 2)}, v);
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int v = vertices_[r];
+      const double* w = ctx.x + w_offset_ + 6 * v;
+      out.residual(r) = ctx.x[k_offset_ + 2 * v] + ctx.x[k_offset_ + 2 * v + 1] - (w[0] + w[1] + w[2]);
+      double* g = out.gradient(r);
+      g[0] = g[1] = 1.0;
+      g[2] = g[3] = g[4] = -1.0;
+    }
+  }
+
+ private:
+  int w_offset_ = 0, k_offset_ = 0;
+  std::vector<int> vertices_;
+};
+
+// shape_operator_normal (hard, optional): W_i n_i = 0, 3 rows per interior vertex, n_i the
+// per-iteration vertex normal (thesis 4.2).
+class ShapeOperatorNormal final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
+    w_offset_ = w.offset;
+    vertices_ = curvature_vertices(s.mesh());
+    for (int v : vertices_)
+      for (int row = 0; row < 3; ++row) {
+        const int c1 = sym_index(row, 0), c2 = sym_index(row, 1), c3 = sym_index(row, 2);
+        s.add_row({w.index(v, c1), w.index(v, c2), w.index(v, c3)}, v);
+      }
+    normal_.assign(vertices_.size(), Vec3::UnitZ());
+  }
+  void refresh(const Context& ctx) override {
+    for (size_t k = 0; k < vertices_.size(); ++k) normal_[k] = ctx.geometry->vertex_normal[vertices_[k]];
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int k = r / 3, row = r % 3, v = vertices_[k];
+      const double* w = ctx.x + w_offset_ + 6 * v;
+      const Vec3& n = normal_[k];
+      double sum = 0.0;
+      double* g = out.gradient(r);
+      for (int c = 0; c < 3; ++c) {
+        sum += w[sym_index(row, c)] * n[c];
+        g[c] = n[c];
+      }
+      out.residual(r) = sum;
+    }
+  }
+
+ private:
+  int w_offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<Vec3> normal_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Targets: one row per interior vertex, scaled by the per-iteration cell area A_i.
+//   mean_curvature_target     A_i (k1 + k2 - 2 H)                    (thesis 5.1, 5.2)
+//   trace_target              A_i trace W_i                          (thesis 5.1, trace(W))
+//   gaussian_curvature_target A_i (k1 k2 - K) / kappa_ref            (thesis 5.3, 5.4)
+// H, K in model units (converted with length_scale); kappa_ref = max(median of
+// (|k1| + |k2|) / 2 over the interior vertices of the input, sqrt|K|, 1e-3), normalised
+// (NUMERICS 5), taken at the first initialisation and kept.
+class CurvatureTarget final : public Term {
+ public:
+  enum class Kind { mean, trace, gaussian };
+  CurvatureTarget(Kind kind, double value) : kind_(kind), value_(value) {}
+
+  void declare_rows(RowSetup& s) override {
+    vertices_ = curvature_vertices(s.mesh());
+    if (kind_ == Kind::trace) {
+      const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
+      offset_ = w.offset;
+      for (int v : vertices_) s.add_row({w.index(v, 0), w.index(v, 1), w.index(v, 2)}, v);
+    } else {
+      const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
+      offset_ = k.offset;
+      for (int v : vertices_) s.add_row({k.index(v, 0), k.index(v, 1)}, v);
+    }
+    area_.assign(vertices_.size(), 1.0);
+  }
+  void initialize(const Context& ctx, std::span<double> x) override {
+    if (kind_ == Kind::mean) target_ = 2.0 * value_ * ctx.length_scale;
+    if (kind_ == Kind::gaussian) {
+      target_ = value_ * ctx.length_scale * ctx.length_scale;
+      if (!have_reference_) {
+        std::vector<double> k;
+        for (int v : vertices_) k.push_back(0.5 * (std::abs(x[offset_ + 2 * v]) + std::abs(x[offset_ + 2 * v + 1])));
+        double median = 0.0;
+        if (!k.empty()) {
+          std::nth_element(k.begin(), k.begin() + k.size() / 2, k.end());
+          median = k[k.size() / 2];
+        }
+        reference_ = std::max({median, std::sqrt(std::abs(target_)), 1e-3});
+        have_reference_ = true;
+      }
+    }
+    refresh(ctx);
+  }
+  void refresh(const Context& ctx) override {
+    for (size_t k = 0; k < vertices_.size(); ++k) area_[k] = ctx.geometry->vertex_area[vertices_[k]];
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int v = vertices_[r];
+      const double a = area_[r];
+      double* g = out.gradient(r);
+      switch (kind_) {
+        case Kind::trace: {
+          const double* w = ctx.x + offset_ + 6 * v;
+          out.residual(r) = a * (w[0] + w[1] + w[2]);
+          g[0] = g[1] = g[2] = a;
+          break;
+        }
+        case Kind::mean: {
+          const double* k = ctx.x + offset_ + 2 * v;
+          out.residual(r) = a * (k[0] + k[1] - target_);
+          g[0] = g[1] = a;
+          break;
+        }
+        case Kind::gaussian: {
+          const double* k = ctx.x + offset_ + 2 * v;
+          const double s = a / reference_;
+          out.residual(r) = s * (k[0] * k[1] - target_);
+          g[0] = s * k[1];
+          g[1] = s * k[0];
+          break;
+        }
+      }
+    }
+  }
+  void metrics(const Context& ctx, std::vector<Metric>& out) const override {
+    if (kind_ == Kind::gaussian) out.push_back({"curvature_reference", reference_ / ctx.length_scale});
+  }
+
+ private:
+  Kind kind_;
+  double value_, target_ = 0.0, reference_ = 1.0;
+  bool have_reference_ = false;
+  int offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<double> area_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Surface classes (thesis 5.1-5.4). Default weights follow NUMERICS 7: hard rows 1, the
+// shape-operator and eigen rows 1/2; the target ramps geometrically 1e-5 -> 1e-2 over 30
+// iterations; Laplacian fairness 1e-3 -> `fair_to` over 30 iterations; tangential
+// fairness 1e-2 constant (NUMERICS 4); eps held at 1e-3 (NUMERICS 3).
+nlohmann::json class_recipe(const nlohmann::json& target, double fair_to, int max_iterations) {
+  nlohmann::json terms = nlohmann::json::parse(R"([
+    {"term": "fixed_boundary"},
+    {"term": "face_normals", "weight": 1},
+    {"term": "normal_cross_normal", "weight": 1},
+    {"term": "shape_operator", "weight": 0.5},
+    {"term": "principal_curvature", "weight": 0.5},
+    {"term": "principal_direction", "weight": 1}
+  ])");
+  nlohmann::json t = target;
+  t["weight"] = {{"from", 1e-5}, {"to", 1e-2}, {"iterations", 30}, {"ramp", "log"}};
+  terms.push_back(t);
+  terms.push_back({{"term", "fairness_laplacian"},
+                   {"weight", {{"from", 1e-3}, {"to", fair_to}, {"iterations", 30}, {"ramp", "log"}}}});
+  terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
+  return {{"terms", terms},
+          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
+          {"solver", {{"eps", 1e-3}}}};
+}
+
+void register_shape_operator(Registry* r) {
+  r->add_term({"normal_cross_normal", RowClass::hard,
+               "c_e = n_left x n_right per interior edge (thesis 4.4, one unknown per edge)", {},
+               [](const nlohmann::json&) { return std::make_unique<NormalCrossNormal>(); }});
+  r->add_term({"shape_operator", RowClass::hard,
+               "A_i W_i = 1/2 sym(sum c_g (v_i - v_j)^T), barycentric A_i (thesis 4.5, calibrated; H > 0 on spheres)",
+               {},
+               [](const nlohmann::json&) { return std::make_unique<ShapeOperator>(); }});
+  r->add_term({"principal_curvature", RowClass::hard,
+               "(P W P + mu n n^T) a = k a for (a1, k1), (a2, k2) (thesis 4.7, NUMERICS 2)", {},
+               [](const nlohmann::json&) { return std::make_unique<PrincipalCurvature>(); }});
+  r->add_term({"principal_direction", RowClass::hard,
+               "|a1| = |a2| = 1, a1 . a2 = 0, a . n_i = 0 (thesis 4.2)", {},
+               [](const nlohmann::json&) { return std::make_unique<PrincipalDirection>(); }});
+  r->add_term({"curvature_trace", RowClass::hard, "k1 + k2 = trace W_i (thesis 4.2, optional)", {},
+               [](const nlohmann::json&) { return std::make_unique<CurvatureTrace>(); }});
+  r->add_term({"shape_operator_normal", RowClass::hard, "W_i n_i = 0 (thesis 4.2, optional)", {},
+               [](const nlohmann::json&) { return std::make_unique<ShapeOperatorNormal>(); }});
+  r->add_term({"mean_curvature_target", RowClass::target,
+               "A_i (k1 + k2 - 2 H) per interior vertex (thesis 5.1 version k1 + k2, 5.2)",
+               {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}},
+               [](const nlohmann::json& p) {
+                 return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::mean, p.at("H").get<double>());
+               }});
+  r->add_term({"trace_target", RowClass::target, "A_i trace W_i per interior vertex (thesis 5.1 version trace(W))",
+               {},
+               [](const nlohmann::json&) { return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::trace, 0.0); }});
+  r->add_term({"gaussian_curvature_target", RowClass::target,
+               "A_i (k1 k2 - K) / kappa_ref per interior vertex (thesis 5.3, 5.4; NUMERICS 5)",
+               {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}},
+               [](const nlohmann::json& p) {
+                 return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::gaussian, p.at("K").get<double>());
+               }});
+
+  r->add_class({"minimal-curvature",
+                "minimal surface, boundary fixed: (k1 + k2) A_i = 0 per interior vertex (thesis 5.1, version k1 + k2)",
+                class_recipe({{"term", "mean_curvature_target"}, {"params", {{"H", 0.0}}}}, 1e-5, 60),
+                {}});
+  r->add_class({"minimal-trace",
+                "minimal surface, boundary fixed: A_i trace W_i = 0 per interior vertex (thesis 5.1, version trace(W))",
+                class_recipe({{"term", "trace_target"}}, 1e-5, 60), {}});
+  r->add_class({"cmc", "constant mean curvature H = c, boundary fixed (thesis 5.2)",
+                class_recipe({{"term", "mean_curvature_target"}}, 1e-4, 120),
+                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
+  r->add_class({"developable", "developable surface, boundary fixed: k1 k2 = 0 (thesis 5.3)",
+                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, 1e-5, 70), {}});
+  r->add_class({"cgc", "constant Gaussian curvature k1 k2 = K, boundary fixed (thesis 5.4)",
+                class_recipe({{"term", "gaussian_curvature_target"}}, 1e-4, 80),
+                {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
+}
+
+}  // namespace
+
+KAPPA_PLUGIN("shape_operator", "0.1.0", register_shape_operator)
