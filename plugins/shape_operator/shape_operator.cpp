@@ -75,6 +75,22 @@ void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
   t2 = n.cross(t1);
 }
 
+// Eigen-decomposition of the 2x2 projection of w onto the tangent plane of the unit n:
+// k[0] >= k[1] and unit tangent eigenvectors a[0], a[1] (thesis 4.1, NUMERICS 2).
+void tangent_eigen(const Mat3& w, const Vec3& n, double k[2], Vec3 a[2]) {
+  Vec3 t[2];
+  tangent_basis(n, t[0], t[1]);
+  Eigen::Matrix2d b;
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) b(i, j) = t[i].dot(w * t[j]);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(b);
+  for (int which = 0; which < 2; ++which) {
+    const int col = 1 - which;  // ascending eigenvalues
+    k[which] = es.eigenvalues()(col);
+    a[which] = (es.eigenvectors()(0, col) * t[0] + es.eigenvectors()(1, col) * t[1]).normalized();
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // normal_cross_normal (hard): c_e - n_face(2e) x n_face(2e+1) = 0, 3 rows per used edge
 // (thesis 4.4 and the cross-product constraint of 4.2; one unknown per edge, NUMERICS 1).
@@ -223,6 +239,36 @@ class ShapeOperator final : public Term {
     }
   }
 
+  // k1 >= k2, H, K (model units) and the un-swapped principal directions d1 = n x a1,
+  // d2 = n x a2 of the 2x2 tangent-plane projection of W (the values principal_curvature
+  // initialises and, at convergence, holds).
+  void fields(const Context& ctx, Fields& out) const override {
+    const int nv = ctx.mesh->num_vertices();
+    const double s = 1.0 / ctx.length_scale;
+    std::vector<double> k1(nv, 0.0), k2(nv, 0.0), h(nv, 0.0), kg(nv, 0.0);
+    std::vector<std::vector<double>> d(6, std::vector<double>(nv, 0.0));
+    for (int v : vertices_) {
+      const Vec3& n = ctx.geometry->vertex_normal[v];
+      double k[2];
+      Vec3 a[2];
+      tangent_eigen(sym_matrix(ctx.x + offset_ + 6 * v), n, k, a);
+      k1[v] = k[0] * s;
+      k2[v] = k[1] * s;
+      h[v] = 0.5 * (k1[v] + k2[v]);
+      kg[v] = k1[v] * k2[v];
+      for (int which = 0; which < 2; ++which) {
+        const Vec3 dir = n.cross(a[which]).normalized();
+        for (int i = 0; i < 3; ++i) d[3 * which + i][v] = dir[i];
+      }
+    }
+    out.add_vertex("k1", std::move(k1));
+    out.add_vertex("k2", std::move(k2));
+    out.add_vertex("H", std::move(h));
+    out.add_vertex("K", std::move(kg));
+    const char* names[6] = {"d1x", "d1y", "d1z", "d2x", "d2y", "d2z"};
+    for (int i = 0; i < 6; ++i) out.add_vertex(names[i], std::move(d[i]));
+  }
+
  private:
   // c of halfedge g (sign convention above).
   Vec3 cross_of(const Mesh&, const double* x, int g) const {
@@ -273,20 +319,12 @@ class PrincipalCurvature final : public Term {
   void initialize(const Context& ctx, std::span<double> x) override {
     for (size_t k = 0; k < vertices_.size(); ++k) {
       const int v = vertices_[k];
-      const Vec3 n = ctx.geometry->vertex_normal[v];
-      Vec3 t[2];
-      tangent_basis(n, t[0], t[1]);
-      const Mat3 w = sym_matrix(x.data() + w_offset_ + 6 * v);
-      Eigen::Matrix2d b;
-      for (int i = 0; i < 2; ++i)
-        for (int j = 0; j < 2; ++j) b(i, j) = t[i].dot(w * t[j]);
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(b);
-      // Ascending eigenvalues: k1 = the larger.
+      double kk[2];
+      Vec3 a[2];
+      tangent_eigen(sym_matrix(x.data() + w_offset_ + 6 * v), ctx.geometry->vertex_normal[v], kk, a);
       for (int which = 0; which < 2; ++which) {
-        const int col = 1 - which;
-        const Vec3 a = (es.eigenvectors()(0, col) * t[0] + es.eigenvectors()(1, col) * t[1]).normalized();
-        x[k_offset_ + 2 * v + which] = es.eigenvalues()(col);
-        for (int i = 0; i < 3; ++i) x[a_offset_ + 6 * v + 3 * which + i] = a[i];
+        x[k_offset_ + 2 * v + which] = kk[which];
+        for (int i = 0; i < 3; ++i) x[a_offset_ + 6 * v + 3 * which + i] = a[which][i];
       }
     }
     refresh_from(ctx, x.data());
@@ -327,32 +365,6 @@ class PrincipalCurvature final : public Term {
     out.push_back({"K_min", kmin});
     out.push_back({"K_max", kmax});
   }
-  void fields(const Context& ctx, Fields& out) const override {
-    const int nv = ctx.mesh->num_vertices();
-    const double s = 1.0 / ctx.length_scale;
-    std::vector<double> k1(nv, 0.0), k2(nv, 0.0), h(nv, 0.0), kg(nv, 0.0);
-    std::vector<std::vector<double>> d(6, std::vector<double>(nv, 0.0));
-    for (size_t k = 0; k < vertices_.size(); ++k) {
-      const int v = vertices_[k];
-      k1[v] = ctx.x[k_offset_ + 2 * v] * s;
-      k2[v] = ctx.x[k_offset_ + 2 * v + 1] * s;
-      h[v] = 0.5 * (k1[v] + k2[v]);
-      kg[v] = k1[v] * k2[v];
-      const Vec3& n = ctx.geometry->vertex_normal[v];
-      for (int which = 0; which < 2; ++which) {
-        const Eigen::Map<const Vec3> a(ctx.x + a_offset_ + 6 * v + 3 * which);
-        const Vec3 dir = n.cross(a).normalized();
-        for (int i = 0; i < 3; ++i) d[3 * which + i][v] = dir[i];
-      }
-    }
-    out.add_vertex("k1", std::move(k1));
-    out.add_vertex("k2", std::move(k2));
-    out.add_vertex("H", std::move(h));
-    out.add_vertex("K", std::move(kg));
-    const char* names[6] = {"d1x", "d1y", "d1z", "d2x", "d2y", "d2z"};
-    for (int i = 0; i < 6; ++i) out.add_vertex(names[i], std::move(d[i]));
-  }
-
  private:
   void refresh_from(const Context& ctx, const double* x) {
     for (size_t k = 0; k < vertices_.size(); ++k) {
@@ -495,7 +507,7 @@ class ShapeOperatorNormal final : public Term {
 // ---------------------------------------------------------------------------------------
 // Targets: one row per interior vertex, scaled by the per-iteration cell area A_i.
 //   mean_curvature_target     A_i (k1 + k2 - 2 H)                    (thesis 5.1, 5.2)
-//   trace_target              A_i trace W_i                          (thesis 5.1, trace(W))
+//   trace_target              A_i (trace W_i - 2 H)                  (thesis 5.1 trace(W), 5.2)
 //   gaussian_curvature_target A_i (k1 k2 - K) / kappa_ref            (thesis 5.3, 5.4)
 // H, K in model units (converted with length_scale); kappa_ref = max(median of
 // (|k1| + |k2|) / 2 over the interior vertices of the input, sqrt|K|, 1e-3), normalised
@@ -519,7 +531,7 @@ class CurvatureTarget final : public Term {
     area_.assign(vertices_.size(), 1.0);
   }
   void initialize(const Context& ctx, std::span<double> x) override {
-    if (kind_ == Kind::mean) target_ = 2.0 * value_ * ctx.length_scale;
+    if (kind_ != Kind::gaussian) target_ = 2.0 * value_ * ctx.length_scale;
     if (kind_ == Kind::gaussian) {
       target_ = value_ * ctx.length_scale * ctx.length_scale;
       if (!have_reference_) {
@@ -547,7 +559,7 @@ class CurvatureTarget final : public Term {
       switch (kind_) {
         case Kind::trace: {
           const double* w = ctx.x + offset_ + 6 * v;
-          out.residual(r) = a * (w[0] + w[1] + w[2]);
+          out.residual(r) = a * (w[0] + w[1] + w[2] - target_);
           g[0] = g[1] = g[2] = a;
           break;
         }
@@ -586,15 +598,18 @@ class CurvatureTarget final : public Term {
 // shape-operator and eigen rows 1/2; the target ramps geometrically 1e-5 -> 1e-2 over 30
 // iterations; Laplacian fairness 1e-3 -> `fair_to` over 30 iterations; tangential
 // fairness 1e-2 constant (NUMERICS 4); eps held at 1e-3 (NUMERICS 3).
-nlohmann::json class_recipe(const nlohmann::json& target, double fair_to, int max_iterations) {
+// Classes whose target is a function of W alone (trace) leave out the eigen rows.
+nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fair_to, int max_iterations) {
   nlohmann::json terms = nlohmann::json::parse(R"([
     {"term": "fixed_boundary"},
     {"term": "face_normals", "weight": 1},
     {"term": "normal_cross_normal", "weight": 1},
-    {"term": "shape_operator", "weight": 0.5},
-    {"term": "principal_curvature", "weight": 0.5},
-    {"term": "principal_direction", "weight": 1}
+    {"term": "shape_operator", "weight": 0.5}
   ])");
+  if (eigen) {
+    terms.push_back({{"term", "principal_curvature"}, {"weight", 0.5}});
+    terms.push_back({{"term", "principal_direction"}, {"weight", 1}});
+  }
   nlohmann::json t = target;
   t["weight"] = {{"from", 1e-5}, {"to", 1e-2}, {"iterations", 30}, {"ramp", "log"}};
   terms.push_back(t);
@@ -630,9 +645,12 @@ void register_shape_operator(Registry* r) {
                [](const nlohmann::json& p) {
                  return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::mean, p.at("H").get<double>());
                }});
-  r->add_term({"trace_target", RowClass::target, "A_i trace W_i per interior vertex (thesis 5.1 version trace(W))",
-               {},
-               [](const nlohmann::json&) { return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::trace, 0.0); }});
+  r->add_term({"trace_target", RowClass::target,
+               "A_i (trace W_i - 2 H) per interior vertex (thesis 5.1 version trace(W), 5.2)",
+               {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}},
+               [](const nlohmann::json& p) {
+                 return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::trace, p.at("H").get<double>());
+               }});
   r->add_term({"gaussian_curvature_target", RowClass::target,
                "A_i (k1 k2 - K) / kappa_ref per interior vertex (thesis 5.3, 5.4; NUMERICS 5)",
                {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}},
@@ -642,18 +660,18 @@ void register_shape_operator(Registry* r) {
 
   r->add_class({"minimal-curvature",
                 "minimal surface, boundary fixed: (k1 + k2) A_i = 0 per interior vertex (thesis 5.1, version k1 + k2)",
-                class_recipe({{"term", "mean_curvature_target"}, {"params", {{"H", 0.0}}}}, 1e-5, 60),
+                class_recipe({{"term", "mean_curvature_target"}, {"params", {{"H", 0.0}}}}, true, 1e-5, 60),
                 {}});
   r->add_class({"minimal-trace",
                 "minimal surface, boundary fixed: A_i trace W_i = 0 per interior vertex (thesis 5.1, version trace(W))",
-                class_recipe({{"term", "trace_target"}}, 1e-5, 60), {}});
-  r->add_class({"cmc", "constant mean curvature H = c, boundary fixed (thesis 5.2)",
-                class_recipe({{"term", "mean_curvature_target"}}, 1e-4, 120),
+                class_recipe({{"term", "trace_target"}, {"params", {{"H", 0.0}}}}, false, 1e-5, 60), {}});
+  r->add_class({"cmc", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
+                class_recipe({{"term", "trace_target"}}, false, 1e-4, 120),
                 {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
   r->add_class({"developable", "developable surface, boundary fixed: k1 k2 = 0 (thesis 5.3)",
-                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, 1e-5, 70), {}});
+                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, true, 1e-5, 70), {}});
   r->add_class({"cgc", "constant Gaussian curvature k1 k2 = K, boundary fixed (thesis 5.4)",
-                class_recipe({{"term", "gaussian_curvature_target"}}, 1e-4, 80),
+                class_recipe({{"term", "gaussian_curvature_target"}}, true, 1e-4, 80),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
 }
 
