@@ -149,7 +149,7 @@ TEST_CASE("shape operator: z = x^2 - y^2 has k = +2 and -2 at the origin") {
 }
 
 TEST_CASE("minimal-curvature and minimal-trace reproduce the catenoid at 40 x 21") {
-  for (const char* cls : {"minimal-curvature", "minimal-trace"}) {
+  for (const std::string cls : {"minimal-curvature", "minimal-trace"}) {
     CAPTURE(cls);
     const Run r = run({{"mesh", {{"generate", "cylinder"}, {"segments", 40}, {"rings", 21}}}, {"class", cls}});
     const double e = catenoid_error(r);
@@ -157,4 +157,96 @@ TEST_CASE("minimal-curvature and minimal-trace reproduce the catenoid at 40 x 21
                 << r.report.reason << ")");
     CHECK(e <= 0.01);
   }
+}
+
+namespace {
+// Distance of p to the helicoid x = u cos v, y = u sin v, z = pitch v / (2 pi): for fixed v
+// the best u is the projection, so minimise over v near z / c by a fine 1D search.
+double helicoid_distance(const Vec3& p, double pitch) {
+  const double c = pitch / (2 * M_PI), v0 = p.z() / c;
+  double best = INFINITY;
+  for (int d = -800; d <= 800; ++d) {
+    const double v = v0 + 1e-3 * d;
+    best = std::min(best, std::hypot(-p.x() * std::sin(v) + p.y() * std::cos(v), p.z() - c * v));
+  }
+  return best;
+}
+}  // namespace
+
+TEST_CASE("minimal-curvature: a perturbed helicoid with fixed boundary returns to the helicoid") {
+  const nlohmann::json mesh = {{"generate", "helicoid"}, {"pitch", 4.0}, {"nu", 21}, {"nv", 37},
+                               {"perturb", 0.02},        {"seed", 3}};
+  Job start = test::job({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  double before = 0;
+  for (const auto& p : start.problem->model_positions()) before = std::max(before, helicoid_distance(p, 4.0));
+  const Run r = run({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  double after = 0;
+  for (const auto& p : r.positions) after = std::max(after, helicoid_distance(p, 4.0));
+  MESSAGE("helicoid (width 2): max distance " << before << " -> " << after << " after "
+                                              << r.report.iterations.size() << " iterations");
+  CHECK(before > 0.015);
+  CHECK(after <= 0.01);  // 0.5% of the width
+}
+
+TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylinder") {
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}}}, {"class", "developable"}});
+  double worst = 0;
+  for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
+  const auto& k = field(r.fields, "K");
+  const auto& k1 = field(r.fields, "k1");
+  const Mesh& m = r.job.problem->mesh();
+  double kmax = 0, k1min = INFINITY;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!m.is_boundary_vertex(v)) {
+      kmax = std::max(kmax, std::abs(k[v]));
+      k1min = std::min(k1min, k1[v]);
+    }
+  MESSAGE("developable: max |r - 1| = " << worst << ", max |k1 k2| = " << kmax << ", min k1 = " << k1min << " after "
+                                         << r.report.iterations.size() << " iterations (" << r.report.reason << ")");
+  CHECK(worst <= 0.02);
+  CHECK(kmax <= 1e-3);
+  CHECK(k1min > 0.9);  // the non-zero curvature of the unit cylinder is 1
+  // TODO(lead): also assert |K| <= 1e-3 from the osculating paraboloid estimator (curvature.h).
+}
+
+TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit sphere") {
+  const Run r = run({{"mesh", {{"generate", "sphere_cap"}, {"sphere_radius", 1.5}, {"cap_radius", 0.8}}},
+                     {"class", "cgc"},
+                     {"params", {{"K", 1.0}}}});
+  const auto [centre, radius] = fit_sphere(r.positions);
+  const auto& k = field(r.fields, "K");
+  const Mesh& m = r.job.problem->mesh();
+  double worst = 0;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!m.is_boundary_vertex(v)) worst = std::max(worst, std::abs(k[v] - 1.0));
+  MESSAGE("cgc K=1: sphere-fit R = " << radius << ", max |K - 1| (own k1 k2) = " << worst << " after "
+                                     << r.report.iterations.size() << " iterations");
+  CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
+  CHECK(worst <= 0.05);
+  // TODO(lead): also assert K within 5% of 1 from the osculating paraboloid estimator.
+}
+
+TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {
+  const Run r = run({{"mesh", {{"generate", "disc"}}}, {"class", "cmc"}, {"params", {{"H", 1.0}}}});
+  const auto [centre, radius] = fit_sphere(r.positions);
+  double rms = 0;
+  for (const auto& p : r.positions) rms += std::pow((p - centre).norm() - radius, 2);
+  rms = std::sqrt(rms / static_cast<double>(r.positions.size())) / radius;
+  const auto& h = field(r.fields, "H");
+  MESSAGE("cmc H=1: sphere-fit R = " << radius << ", rms " << 100 * rms << "%, centre z " << centre.z() << ", H[0] = "
+                                     << h[0] << " after " << r.report.iterations.size() << " iterations");
+  CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
+  CHECK(rms < 0.005);
+  CHECK(h[0] == doctest::Approx(1.0).epsilon(0.05));  // the centre vertex, DESIGN.md sign
+}
+
+TEST_CASE("re-initialisation: a 20 x 11 catenoid run ends where the run without it ends") {
+  const nlohmann::json mesh = {{"generate", "cylinder"}, {"segments", 20}, {"rings", 11}};
+  const Run plain = run({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  const Run re = run({{"mesh", mesh}, {"class", "minimal-curvature"}, {"stop", {{"reinitialize_at", {5, 20}}}}});
+  const double e0 = catenoid_error(plain), e1 = catenoid_error(re);
+  MESSAGE("minimal-curvature 20x11: max radial error " << 100 * e0 << "%, with re-initialisation at 5 and 20: "
+                                                       << 100 * e1 << "%");
+  CHECK(e0 <= 0.035);  // coarse mesh: discretisation error of the (k1 + k2) target
+  CHECK(e1 == doctest::Approx(e0).epsilon(0.1));
 }
