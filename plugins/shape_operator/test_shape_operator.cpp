@@ -1,0 +1,252 @@
+// The shape operator against analytic curvatures, and the surface classes of thesis
+// 5.1-5.4 against their known solutions.
+#include <doctest/doctest.h>
+
+#include <kappa/optimizer.h>
+
+#include "test_plugins.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+
+using namespace kappa;
+
+namespace {
+
+const nlohmann::json kOperatorTerms = nlohmann::json::parse(R"([
+  {"term": "face_normals"}, {"term": "normal_cross_normal"}, {"term": "shape_operator"},
+  {"term": "principal_curvature"}, {"term": "principal_direction"}
+])");
+
+// The initialised curvature fields (no iteration) of a generated mesh.
+Fields initial_fields(const nlohmann::json& mesh) {
+  Job job = test::job({{"mesh", mesh}, {"terms", kOperatorTerms}});
+  Fields f;
+  job.problem->term_fields(f);
+  return f;
+}
+
+const std::vector<double>& field(const Fields& f, const char* name) {
+  const Field* p = f.find_vertex(name);
+  REQUIRE(p != nullptr);
+  return p->values;
+}
+
+double quantile(std::vector<double> v, double q) {
+  REQUIRE(!v.empty());
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// Algebraic least-squares sphere through the points: returns (centre, radius).
+std::pair<Vec3, double> fit_sphere(const std::vector<Vec3>& p) {
+  Eigen::MatrixXd a(p.size(), 4);
+  Eigen::VectorXd b(p.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
+    b[i] = p[i].squaredNorm();
+  }
+  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
+  const Vec3 c = s.head<3>();
+  return {c, std::sqrt(s[3] + c.squaredNorm())};
+}
+
+double catenoid_neck(double radius, double height) {
+  double a = 0.85 * radius;
+  for (int i = 0; i < 100; ++i) {
+    const double u = 0.5 * height / a;
+    a -= (a * std::cosh(u) - radius) / (std::cosh(u) - u * std::sinh(u));
+  }
+  return a;
+}
+
+struct Run {
+  Job job;
+  RunReport report;
+  std::vector<Vec3> positions;
+  Fields fields;
+};
+
+Run run(const nlohmann::json& recipe) {
+  Run r{test::job(recipe), {}, {}, {}};
+  r.report = optimize(*r.job.problem, r.job.options);
+  r.positions = r.job.problem->model_positions();
+  r.job.problem->term_fields(r.fields);
+  return r;
+}
+
+std::vector<Vec3> interior(const Run& r) {
+  std::vector<Vec3> out;
+  const Mesh& m = r.job.problem->mesh();
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!m.is_boundary_vertex(v)) out.push_back(r.positions[v]);
+  return out;
+}
+
+double catenoid_error(const Run& r) {
+  const double a = catenoid_neck(1.0, 1.0);
+  double e = 0;
+  for (const auto& p : r.positions) {
+    const double exact = a * std::cosh(p.z() / a);
+    e = std::max(e, std::abs(std::hypot(p.x(), p.y()) - exact) / exact);
+  }
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("shape operator: an icosphere of radius 2 has k1 = k2 = 1/2 and H > 0") {
+  const Fields f = initial_fields({{"generate", "sphere"}, {"radius", 2.0}, {"subdivisions", 4}});
+  const auto& k1 = field(f, "k1");
+  const auto& k2 = field(f, "k2");
+  const auto& h = field(f, "H");
+  REQUIRE(k1.size() == 2562);
+  std::vector<double> err;
+  for (size_t v = 0; v < k1.size(); ++v) {
+    err.push_back(std::abs(k1[v] - 0.5) / 0.5);
+    err.push_back(std::abs(k2[v] - 0.5) / 0.5);
+  }
+  const double median = quantile(err, 0.5), p90 = quantile(err, 0.9);
+  MESSAGE("icosphere R=2: median relative error " << 100 * median << "%, p90 " << 100 * p90 << "%");
+  CHECK(median < 0.01);
+  CHECK(p90 < 0.02);
+  CHECK(*std::min_element(h.begin(), h.end()) > 0.0);
+}
+
+TEST_CASE("shape operator: a cylinder of radius 1/2 has |k1| = 2, k2 = 0, d1 around the axis") {
+  const Fields f =
+      initial_fields({{"generate", "cylinder"}, {"radius", 0.5}, {"height", 2.0}, {"segments", 40}, {"rings", 41}});
+  const auto& k1 = field(f, "k1");
+  const auto& k2 = field(f, "k2");
+  const auto& d1z = field(f, "d1z");
+  const auto& d2z = field(f, "d2z");
+  double big = 0, small = 0, axial = 0, around = 0;
+  for (size_t v = 40; v + 40 < k1.size(); ++v) {  // interior rings
+    big = std::max(big, std::abs(std::abs(k1[v]) - 2.0));
+    small = std::max(small, std::abs(k2[v]));
+    around = std::max(around, std::abs(d1z[v]));      // d1 (of k1 = 2) circumferential
+    axial = std::max(axial, 1.0 - std::abs(d2z[v]));  // d2 (of k2 = 0) along the axis
+  }
+  MESSAGE("cylinder R=0.5: max | |k1| - 2 | = " << big << ", max |k2| = " << small << ", max |d1.z| = " << around
+                                                << ", max 1 - |d2.z| = " << axial);
+  CHECK(big < 0.02);
+  CHECK(small < 0.04);
+  CHECK(around < 1e-6);
+  CHECK(axial < 1e-6);
+  CHECK(k1[100] > 0);  // normals point away from the axis: H > 0
+}
+
+TEST_CASE("shape operator: z = x^2 - y^2 has k = +2 and -2 at the origin") {
+  const Fields f = initial_fields({{"generate", "saddle"}, {"size", 0.5}, {"n", 41}, {"a", 1.0}});
+  const int centre = 20 * 41 + 20;
+  const double k1 = field(f, "k1")[centre], k2 = field(f, "k2")[centre];
+  MESSAGE("saddle at the origin: k1 = " << k1 << ", k2 = " << k2);
+  CHECK(k1 == doctest::Approx(2.0).epsilon(0.03));
+  CHECK(k2 == doctest::Approx(-2.0).epsilon(0.03));
+}
+
+TEST_CASE("minimal-curvature and minimal-trace reproduce the catenoid at 40 x 21") {
+  for (const std::string cls : {"minimal-curvature", "minimal-trace"}) {
+    CAPTURE(cls);
+    const Run r = run({{"mesh", {{"generate", "cylinder"}, {"segments", 40}, {"rings", 21}}}, {"class", cls}});
+    const double e = catenoid_error(r);
+    MESSAGE(cls << ": max radial error " << 100 * e << "% after " << r.report.iterations.size() << " iterations ("
+                << r.report.reason << ")");
+    CHECK(e <= 0.01);
+  }
+}
+
+namespace {
+// Distance of p to the helicoid x = u cos v, y = u sin v, z = pitch v / (2 pi): for fixed v
+// the best u is the projection, so minimise over v near z / c by a fine 1D search.
+double helicoid_distance(const Vec3& p, double pitch) {
+  const double c = pitch / (2 * M_PI), v0 = p.z() / c;
+  double best = INFINITY;
+  for (int d = -800; d <= 800; ++d) {
+    const double v = v0 + 1e-3 * d;
+    best = std::min(best, std::hypot(-p.x() * std::sin(v) + p.y() * std::cos(v), p.z() - c * v));
+  }
+  return best;
+}
+}  // namespace
+
+TEST_CASE("minimal-curvature: a perturbed helicoid with fixed boundary returns to the helicoid") {
+  const nlohmann::json mesh = {{"generate", "helicoid"}, {"pitch", 4.0}, {"nu", 21}, {"nv", 37},
+                               {"perturb", 0.02},        {"seed", 3}};
+  Job start = test::job({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  double before = 0;
+  for (const auto& p : start.problem->model_positions()) before = std::max(before, helicoid_distance(p, 4.0));
+  const Run r = run({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  double after = 0;
+  for (const auto& p : r.positions) after = std::max(after, helicoid_distance(p, 4.0));
+  MESSAGE("helicoid (width 2): max distance " << before << " -> " << after << " after "
+                                              << r.report.iterations.size() << " iterations");
+  CHECK(before > 0.015);
+  CHECK(after <= 0.01);  // 0.5% of the width
+}
+
+TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylinder") {
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}}}, {"class", "developable"}});
+  double worst = 0;
+  for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
+  const auto& k = field(r.fields, "K");
+  const auto& k1 = field(r.fields, "k1");
+  const Mesh& m = r.job.problem->mesh();
+  double kmax = 0, k1min = INFINITY;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!m.is_boundary_vertex(v)) {
+      kmax = std::max(kmax, std::abs(k[v]));
+      k1min = std::min(k1min, k1[v]);
+    }
+  MESSAGE("developable: max |r - 1| = " << worst << ", max |k1 k2| = " << kmax << ", min k1 = " << k1min << " after "
+                                         << r.report.iterations.size() << " iterations (" << r.report.reason << ")");
+  CHECK(worst <= 0.02);
+  CHECK(kmax <= 1e-3);
+  CHECK(k1min > 0.9);  // the non-zero curvature of the unit cylinder is 1
+  // TODO(lead): also assert |K| <= 1e-3 from the osculating paraboloid estimator (curvature.h).
+}
+
+TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit sphere") {
+  const Run r = run({{"mesh", {{"generate", "sphere_cap"}, {"sphere_radius", 1.5}, {"cap_radius", 0.8}}},
+                     {"class", "cgc"},
+                     {"params", {{"K", 1.0}}}});
+  const auto [centre, radius] = fit_sphere(r.positions);
+  const auto& k = field(r.fields, "K");
+  const Mesh& m = r.job.problem->mesh();
+  double worst = 0;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (!m.is_boundary_vertex(v)) worst = std::max(worst, std::abs(k[v] - 1.0));
+  MESSAGE("cgc K=1: sphere-fit R = " << radius << ", max |K - 1| (own k1 k2) = " << worst << " after "
+                                     << r.report.iterations.size() << " iterations");
+  CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
+  CHECK(worst <= 0.05);
+  // TODO(lead): also assert K within 5% of 1 from the osculating paraboloid estimator.
+}
+
+TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {
+  const Run r = run({{"mesh", {{"generate", "disc"}}}, {"class", "cmc"}, {"params", {{"H", 1.0}}}});
+  const auto [centre, radius] = fit_sphere(r.positions);
+  double rms = 0;
+  for (const auto& p : r.positions) rms += std::pow((p - centre).norm() - radius, 2);
+  rms = std::sqrt(rms / static_cast<double>(r.positions.size())) / radius;
+  const auto& h = field(r.fields, "H");
+  MESSAGE("cmc H=1: sphere-fit R = " << radius << ", rms " << 100 * rms << "%, centre z " << centre.z() << ", H[0] = "
+                                     << h[0] << " after " << r.report.iterations.size() << " iterations");
+  CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
+  CHECK(rms < 0.005);
+  CHECK(h[0] == doctest::Approx(1.0).epsilon(0.05));  // the centre vertex, DESIGN.md sign
+}
+
+TEST_CASE("re-initialisation: a 20 x 11 catenoid run ends where the run without it ends") {
+  const nlohmann::json mesh = {{"generate", "cylinder"}, {"segments", 20}, {"rings", 11}};
+  const Run plain = run({{"mesh", mesh}, {"class", "minimal-curvature"}});
+  const Run re = run({{"mesh", mesh}, {"class", "minimal-curvature"}, {"stop", {{"reinitialize_at", {5, 20}}}}});
+  const double e0 = catenoid_error(plain), e1 = catenoid_error(re);
+  MESSAGE("minimal-curvature 20x11: max radial error " << 100 * e0 << "%, with re-initialisation at 5 and 20: "
+                                                       << 100 * e1 << "%");
+  CHECK(e0 <= 0.035);  // coarse mesh: discretisation error of the (k1 + k2) target
+  CHECK(e1 == doctest::Approx(e0).epsilon(0.1));
+}
