@@ -18,6 +18,7 @@ namespace {
 
 struct OptimizeArgs {
   std::string input, class_name, output, solver, history, fields, report, recipe_out;
+  std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   int iterations = -1;
   std::vector<std::string> params;
   bool verbose = false, strict = false;
@@ -39,6 +40,10 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--iterations", a->iterations, "maximum number of iterations");
   c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg");
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");
+  c->add_option("--boundary", a->boundary, "boundary vertices (class planar): glide (default), fixed or free")
+      ->check(CLI::IsMember({"glide", "fixed", "free"}));
+  c->add_option("--reference", a->reference, "reference surface to stay close to (class planar); default: the input")
+      ->type_name("REF");
   c->add_option("--history", a->history, "write the convergence history as JSON")->type_name("H.json");
   c->add_option("--fields", a->fields, "write the result with per-vertex fields as PLY")->type_name("F.ply");
   c->add_option("--recipe-out", a->recipe_out, "write the resolved recipe as JSON")->type_name("R.json");
@@ -54,6 +59,9 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
       auto [k, v] = parse_param(p);
       r["params"][k] = v;
     }
+    // Shorthands for parameters; a class none of whose terms declares them rejects them.
+    if (!a->boundary.empty()) r["params"]["boundary"] = a->boundary;
+    if (!a->reference.empty()) r["params"]["reference"] = a->reference;
     if (!a->solver.empty()) r["solver"]["name"] = a->solver;
     if (a->iterations >= 0) r["stop"]["max_iterations"] = a->iterations;
     r["output"]["mesh"] = a->output.empty() ? default_output(a->input, a->class_name) : a->output;

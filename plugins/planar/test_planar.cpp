@@ -1,0 +1,203 @@
+// Class planar: the planarity measure, planarisation of the shared quad meshes, the
+// boundary modes, closeness to the input, mixed degrees and bad input (issue 5).
+#include <doctest/doctest.h>
+
+#include <kappa/closest_point.h>
+#include <kappa/mesh_io.h>
+#include <kappa/optimizer.h>
+
+#include "planarity.h"
+#include "test_plugins.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+using namespace kappa;
+
+namespace {
+
+double metric(const std::vector<Metric>& ms, const std::string& name) {
+  for (const auto& m : ms)
+    if (m.name == name) return m.value;
+  FAIL("no metric " << name);
+  return NAN;
+}
+
+struct PlanarRun {
+  RunReport report;
+  std::vector<Vec3> input, result;
+  double diagonal = 0, max_surface_distance = 0, max_displacement = 0;
+  int first_below_1e4 = -1;  // first iteration with planarity_max <= 1e-4
+};
+
+// Runs class planar; distances are measured against the input surface in model units.
+PlanarRun run_planar(const std::string& file, const nlohmann::json& extra = {}) {
+  nlohmann::json r = {{"mesh", {{"file", file}}}, {"class", "planar"}};
+  if (extra.is_object()) r.update(extra);
+  Job job = test::job(r);
+  PlanarRun out;
+  out.input = job.problem->mesh().positions();
+  out.report = optimize(*job.problem, job.options);
+  out.result = job.problem->model_positions();
+  const Mesh& mesh = job.problem->mesh();
+  ClosestPointTree tree(mesh, out.input);
+  out.diagonal = tree.bbox_diagonal();
+  for (size_t v = 0; v < out.result.size(); ++v) {
+    out.max_surface_distance = std::max(out.max_surface_distance, tree.closest(out.result[v]).distance);
+    out.max_displacement = std::max(out.max_displacement, (out.result[v] - out.input[v]).norm());
+  }
+  for (const auto& it : out.report.iterations)
+    if (out.first_below_1e4 < 0 && metric(it.metrics, "planarity_max") <= 1e-4) out.first_below_1e4 = it.iteration;
+  return out;
+}
+
+const char* kTutorial = "quad/inspired_mesh_quads_Conjugate.off";
+
+}  // namespace
+
+TEST_CASE("planarity of hand-made quads and polygons") {
+  using planar::quad_planarity;
+  const Vec3 a(0, 0, 0), b(1, 0, 0), c(1, 1, 0), d(0, 1, 0);
+  CHECK(quad_planarity(a, b, c, d) == 0.0);
+  // Lifting v1 and v3 by h puts the diagonals in the planes z = 0 and z = h: distance h,
+  // both of length sqrt(2) in plan; the lifted one has length sqrt(2) too.
+  for (double h : {1e-4, 1e-2, 0.3}) {
+    const double expected = h / std::sqrt(2.0);
+    CHECK(quad_planarity(a, Vec3(1, 0, h), c, Vec3(0, 1, h)) == doctest::Approx(expected).epsilon(1e-12));
+    // Scale and translation invariant.
+    const Vec3 t(3, -2, 7);
+    CHECK(quad_planarity(5 * a + t, 5 * Vec3(1, 0, h) + t, 5 * c + t, 5 * Vec3(0, 1, h) + t) ==
+          doctest::Approx(expected).epsilon(1e-12));
+  }
+  // A trapezoid and a planar quad in a tilted plane are planar.
+  CHECK(quad_planarity(Vec3(0, 0, 0), Vec3(4, 0, 0), Vec3(3, 1, 0), Vec3(1, 1, 0)) == doctest::Approx(0.0));
+  const Vec3 u = Vec3(1, 2, 3).normalized(), w = u.cross(Vec3(0, 0, 1)).normalized();
+  CHECK(quad_planarity(0 * u, u, u + w, w) < 1e-15);
+  // Triangles are planar; a regular hexagon with alternating heights +-h: the best plane
+  // is z = 0, the short diagonals have length sqrt(3) R.
+  const std::vector<Vec3> tri = {a, b, Vec3(0, 1, 5)};
+  CHECK(planar::polygon_planarity(tri) == 0.0);
+  std::vector<Vec3> hex, flat;
+  const double R = 2.0, h = 0.05;
+  for (int i = 0; i < 6; ++i) {
+    const double t = M_PI / 3 * i;
+    hex.emplace_back(R * std::cos(t), R * std::sin(t), i % 2 ? h : -h);
+    flat.emplace_back(R * std::cos(t), R * std::sin(t), 0.0);
+  }
+  CHECK(planar::polygon_planarity(hex) == doctest::Approx(h / (std::sqrt(3.0) * R)).epsilon(1e-9));
+  CHECK(planar::polygon_planarity(flat) < 1e-15);
+}
+
+TEST_CASE("planar: the tutorial mesh reaches planarity 1e-4 and stays on the input surface") {
+  if (!test::have_shared_data(kTutorial)) {
+    MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
+    return;
+  }
+  const PlanarRun r = run_planar(test::shared_data(kTutorial));
+  const double initial = metric(r.report.initial_metrics, "planarity_max");
+  const double final_max = metric(r.report.best_metrics, "planarity_max");
+  MESSAGE("planarity_max " << initial << " -> " << final_max << ", mean "
+                           << metric(r.report.best_metrics, "planarity_mean") << "; 1e-4 first at iteration "
+                           << r.first_below_1e4 << " of " << r.report.iterations.size() << "; "
+                           << r.report.seconds << " s; max distance to the input surface "
+                           << r.max_surface_distance / r.diagonal << " of the diagonal (vertex displacement "
+                           << r.max_displacement / r.diagonal << "); reference_distance_max "
+                           << metric(r.report.best_metrics, "reference_distance_max"));
+  CHECK(initial == doctest::Approx(1.37e-2).epsilon(0.01));
+  CHECK(r.first_below_1e4 > 0);
+  CHECK(r.first_below_1e4 <= 30);
+  CHECK(final_max <= 1e-4);
+  CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
+  CHECK(metric(r.report.best_metrics, "reference_distance_max") <= 0.01);
+}
+
+TEST_CASE("planar: a free boundary with closeness does not drift") {
+  if (!test::have_shared_data(kTutorial)) return;
+  const PlanarRun r = run_planar(test::shared_data(kTutorial), {{"params", {{"boundary", "free"}}}});
+  MESSAGE("free boundary: planarity_max " << metric(r.report.best_metrics, "planarity_max")
+                                          << ", max distance to the input surface "
+                                          << r.max_surface_distance / r.diagonal << " of the diagonal");
+  CHECK(metric(r.report.best_metrics, "planarity_max") <= 1e-4);
+  CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
+}
+
+TEST_CASE("planar: an already planar mesh stays put") {
+  const char* file = "quad/conical1.obj";
+  if (!test::have_shared_data(file)) return;
+  const PlanarRun r = run_planar(test::shared_data(file));
+  MESSAGE("conical1: planarity_max " << metric(r.report.initial_metrics, "planarity_max") << " -> "
+                                     << metric(r.report.best_metrics, "planarity_max") << ", displacement "
+                                     << r.max_displacement / r.diagonal << " of the diagonal");
+  CHECK(r.max_displacement <= 1e-4 * r.diagonal);
+}
+
+TEST_CASE("planar: a mixed-degree mesh improves for every degree, triangles are not penalised") {
+  const char* file = "quad/beast.obj";
+  if (!test::have_shared_data(file)) return;
+  Job job = test::job({{"mesh", {{"file", test::shared_data(file)}}}, {"class", "planar"},
+                       {"stop", {{"max_iterations", 10}}}});
+  const Mesh& m = job.problem->mesh();
+  const auto input = m.positions();
+  auto per_degree = [&](const std::vector<Vec3>& p) {
+    std::map<int, double> worst;
+    for (int f = 0; f < m.num_faces(); ++f)
+      worst[m.face_degree(f)] = std::max(worst[m.face_degree(f)], planar::face_planarity(m, p.data(), f));
+    return worst;
+  };
+  const auto before = per_degree(input);
+  optimize(*job.problem, job.options);
+  const auto after = per_degree(job.problem->model_positions());
+  REQUIRE(before.size() >= 3);
+  for (const auto& [deg, value] : before) {
+    MESSAGE("degree " << deg << ": max planarity " << value << " -> " << after.at(deg));
+    if (deg == 3) {
+      CHECK(after.at(deg) == 0.0);
+    } else {
+      CHECK(after.at(deg) < 0.1 * value);
+    }
+  }
+}
+
+TEST_CASE("planar: faces with every vertex fixed are refused at set-up, naming them") {
+  const auto path = (std::filesystem::temp_directory_path() / "kappa_test_twisted_quad.off").string();
+  {
+    std::ofstream o(path);
+    o << "OFF\n4 1 0\n0 0 0\n1 0 0.1\n1 1 0\n0 1 0.1\n4 0 1 2 3\n";
+  }
+  // Glide mode: all four vertices are corners (valence 2).
+  try {
+    test::job({{"mesh", path}, {"class", "planar"}});
+    FAIL("no error");
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    MESSAGE(what);
+    CHECK(what.find("cannot become planar") != std::string::npos);
+    CHECK(what.find("faces 0") != std::string::npos);
+  }
+  CHECK_THROWS_AS(test::job({{"mesh", path}, {"class", "planar"}, {"params", {{"boundary", "fixed"}}}}), InputError);
+  CHECK_NOTHROW(test::job({{"mesh", path}, {"class", "planar"}, {"params", {{"boundary", "free"}}}}));
+  std::filesystem::remove(path);
+}
+
+TEST_CASE("planar: bad input gets one clear error") {
+  for (const auto& [file, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"quad/cube_40k.obj", "non-manifold"}, {"quad/QuadMesh.off", "out of range"}}) {
+    if (!test::have_shared_data(file)) continue;
+    CAPTURE(file);
+    try {
+      test::job({{"mesh", test::shared_data(file)}, {"class", "planar"}});
+      FAIL("no error for " << file);
+    } catch (const InputError& e) {
+      MESSAGE(e.what());
+      CHECK(std::string(e.what()).find(expect) != std::string::npos);
+    }
+  }
+  CHECK_THROWS_AS(test::job({{"mesh", test::shared_data(kTutorial)}, {"class", "planar"},
+                             {"params", {{"reference", "/nonexistent/ref.obj"}}}}),
+                  Error);
+  CHECK_THROWS_AS(test::job({{"mesh", test::shared_data(kTutorial)}, {"class", "planar"},
+                             {"params", {{"boundary", "sliding"}}}}),
+                  RecipeError);
+}
