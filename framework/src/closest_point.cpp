@@ -24,6 +24,8 @@ struct ClosestPointTree::Impl {
   std::vector<Triangle> triangles;
   std::vector<int> face;       // per triangle
   std::vector<Vec3> normal;    // per triangle
+  std::vector<int> corner;     // 3 vertex indices per triangle
+  std::vector<Vec3> vertex_normal;
   Tree tree;
 };
 
@@ -39,9 +41,20 @@ ClosestPointTree::ClosestPointTree(const Mesh& mesh, const std::vector<Vec3>& p)
       I.triangles.emplace_back(point(a), point(b), point(c));
       I.face.push_back(f);
       I.normal.push_back(n.normalized());
+      I.corner.insert(I.corner.end(), {fv[0], fv[k], fv[k + 1]});
     }
   }
   if (I.triangles.empty()) throw InputError("closest points: every face of the reference mesh is degenerate");
+  // Area-weighted vertex normals, interpolated linearly over each triangle: the tangent
+  // plane then varies continuously over the surface (no jumps at its edges and vertices).
+  I.vertex_normal.assign(p.size(), Vec3::Zero());
+  for (size_t t = 0; t < I.face.size(); ++t) {
+    const Vec3 &a = p[I.corner[3 * t]], &b = p[I.corner[3 * t + 1]], &c = p[I.corner[3 * t + 2]];
+    const Vec3 n = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) I.vertex_normal[I.corner[3 * t + k]] += n;
+  }
+  for (auto& n : I.vertex_normal)
+    if (n.norm() > 0) n.normalize();
   I.tree.insert(I.triangles.cbegin(), I.triangles.cend());
   I.tree.build();
   I.tree.accelerate_distance_queries();
@@ -58,7 +71,16 @@ ClosestPoint ClosestPointTree::closest(const Vec3& q) const {
   const auto t = static_cast<size_t>(hit.second - I.triangles.cbegin());
   ClosestPoint r;
   r.point = Vec3(hit.first.x(), hit.first.y(), hit.first.z());
-  r.normal = I.normal[t];
+  // Barycentric coordinates of the closest point in triangle t.
+  const auto& tri = I.triangles[t];
+  const Vec3 a(tri[0].x(), tri[0].y(), tri[0].z()), b(tri[1].x(), tri[1].y(), tri[1].z()),
+      c(tri[2].x(), tri[2].y(), tri[2].z());
+  const Vec3 n = (b - a).cross(c - a);
+  const double nn = n.squaredNorm();
+  const double wa = (b - r.point).cross(c - r.point).dot(n) / nn, wb = (c - r.point).cross(a - r.point).dot(n) / nn;
+  const Vec3 smooth = wa * I.vertex_normal[I.corner[3 * t]] + wb * I.vertex_normal[I.corner[3 * t + 1]] +
+                      (1.0 - wa - wb) * I.vertex_normal[I.corner[3 * t + 2]];
+  r.normal = smooth.norm() > 1e-8 ? Vec3(smooth.normalized()) : I.normal[t];
   r.face = I.face[t];
   r.distance = (q - r.point).norm();
   return r;

@@ -174,7 +174,7 @@ class GlideBoundary final : public Term {
   }
 
  private:
-  static constexpr int kWindow = 6;
+  static constexpr int kWindow = 1;  // the two segments at the vertex and their neighbours
   struct Glider {
     int vertex, loop, segment;
   };

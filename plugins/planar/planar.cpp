@@ -147,13 +147,11 @@ void register_planar(Registry* r) {
                     {"term": "face_normals", "weight": 1},
                     {"term": "planarity"},
                     {"term": "closeness_reference", "weight": 0.1},
-                    {"term": "fairness_polyline",
-                     "weight": {"from": 1e-2, "to": 1e-6, "iterations": 8, "ramp": "log"}},
-                    {"term": "fairness_laplacian",
-                     "weight": {"from": 1e-3, "to": 1e-7, "iterations": 8, "ramp": "log"}}
+                    {"term": "fairness_polyline", "weight": 1e-3},
+                    {"term": "fairness_laplacian", "weight": 1e-4}
                   ],
                   "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10},
-                  "solver": {"eps": {"piecewise": [[0, 1e-3], [5, 1e-4], [10, 1e-5]]}}
+                  "solver": {"eps": 0.1}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
                  {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)"},

@@ -183,7 +183,7 @@ TEST_CASE("planar: faces with every vertex fixed are refused at set-up, naming t
 
 TEST_CASE("planar: bad input gets one clear error") {
   for (const auto& [file, expect] : std::vector<std::pair<std::string, std::string>>{
-           {"quad/cube_40k.obj", "non-manifold"}, {"quad/QuadMesh.off", "out of range"}}) {
+           {"quad/cube_40k.obj", "non-manifold"}, {"quad/QuadMesh.off", "0-based"}}) {
     if (!test::have_shared_data(file)) continue;
     CAPTURE(file);
     try {

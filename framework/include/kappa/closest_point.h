@@ -12,7 +12,7 @@ namespace kappa {
 
 struct ClosestPoint {
   Vec3 point = Vec3::Zero();   // closest point on the surface
-  Vec3 normal = Vec3::UnitZ(); // unit normal of the fan triangle that contains it
+  Vec3 normal = Vec3::UnitZ(); // unit; vertex normals interpolated over the fan triangle
   int face = -1;               // face of the mesh the triangle belongs to
   double distance = 0;
 };
