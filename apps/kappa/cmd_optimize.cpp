@@ -41,6 +41,8 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");
   c->add_option("--history", a->history, "write the convergence history as JSON")->type_name("H.json");
   c->add_option("--fields", a->fields, "write the result with per-vertex fields as PLY")->type_name("F.ply");
+  c->add_option("--report", a->report, "write a report folder (index.html, pictures, plot, history)")
+      ->type_name("DIR");
   c->add_option("--recipe-out", a->recipe_out, "write the resolved recipe as JSON")->type_name("R.json");
   c->add_flag("--verbose", a->verbose, "one line per iteration on stderr, even when not a terminal");
   c->add_flag("--strict", a->strict, "exit with status 3 if the run does not converge");
@@ -59,6 +61,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     r["output"]["mesh"] = a->output.empty() ? default_output(a->input, a->class_name) : a->output;
     if (!a->history.empty()) r["output"]["history"] = a->history;
     if (!a->fields.empty()) r["output"]["fields"] = a->fields;
+    if (!a->report.empty()) r["output"]["report"] = a->report;
     Job job = make_job(r, s.registry, ".");
     if (!a->recipe_out.empty()) write_file_atomically(a->recipe_out, job.recipe.dump(2) + "\n");
     const int code = run_job(job, {a->verbose || g.verbose, a->strict});
@@ -112,7 +115,8 @@ void add_demo(CLI::App& app, GlobalOptions& g) {
     r["class"] = "minimal";
     r["output"] = {{"mesh", (fs::path(*out) / "catenoid.obj").string()},
                    {"fields", (fs::path(*out) / "catenoid_fields.ply").string()},
-                   {"history", (fs::path(*out) / "history.json").string()}};
+                   {"history", (fs::path(*out) / "history.json").string()},
+                   {"report", (fs::path(*out) / "report").string()}};
     Job job = make_job(r, s.registry, ".");
     write_mesh((fs::path(*out) / "cylinder.obj").string(), job.problem->mesh());
     write_file_atomically((fs::path(*out) / "recipe.json").string(), job.recipe.dump(2) + "\n");
@@ -127,6 +131,7 @@ void add_demo(CLI::App& app, GlobalOptions& g) {
     }
     std::printf("  max relative radial error against the catenoid a cosh(z/a), a = %.5f: %.3f%%\n", a, 100 * err);
     std::printf("results in %s\n", fs::absolute(*out).lexically_normal().c_str());
+    std::printf("report: %s\n", (fs::absolute(*out) / "report" / "index.html").lexically_normal().c_str());
   });
 }
 

@@ -40,6 +40,7 @@ void add_plugins(CLI::App& app, GlobalOptions& g);
 void add_demo(CLI::App& app, GlobalOptions& g);
 void add_gen(CLI::App& app, GlobalOptions& g);
 void add_bench(CLI::App& app, GlobalOptions& g);
+void add_render(CLI::App& app, GlobalOptions& g);
 
 // "KEY=VALUE" -> (KEY, VALUE parsed as JSON if it is valid JSON, else as a string).
 std::pair<std::string, nlohmann::json> parse_param(const std::string& s);

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   add_run(app, g);
   add_plugins(app, g);
   add_bench(app, g);
+  add_render(app, g);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,12 +3,14 @@
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/report.h>
 
 #include <fmt/format.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <unistd.h>
 
 namespace kappa::cli {
@@ -26,12 +28,19 @@ int run_job(Job& job, const RunSettings& settings) {
   for (const auto& w : job.warnings) std::fprintf(stderr, "kappa: warning: %s\n", w.c_str());
 
   // Refuse early if an output folder does not exist, before spending the time.
-  for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history}) {
+  for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history, &job.outputs.report}) {
     if (p->empty()) continue;
     const auto dir = std::filesystem::path(*p).parent_path();
     std::error_code ec;
     if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
       throw InputError(fmt::format("cannot write '{}': folder '{}' does not exist", *p, dir.string()));
+  }
+
+  if (!job.outputs.report.empty()) {
+    std::error_code ec;
+    if (std::filesystem::exists(job.outputs.report, ec) && !std::filesystem::is_directory(job.outputs.report, ec))
+      throw InputError(fmt::format("cannot write the report into '{}': it exists and is not a folder",
+                                   job.outputs.report));
   }
 
   const bool tty = isatty(fileno(stderr));
@@ -48,7 +57,17 @@ int run_job(Job& job, const RunSettings& settings) {
     else if (tty)
       std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
   };
-  RunReport report = optimize(problem, job.options, progress);
+  // A report needs the initial state and snapshots of a few iterations.
+  std::optional<ReportBuilder> report_builder;
+  if (!job.outputs.report.empty()) {
+    report_builder.emplace(problem, job.options);
+    report_builder->capture_initial(problem);
+  }
+  auto on_iteration = [&](const IterationRecord& r, const Problem& p) {
+    progress(r, p);
+    if (report_builder) report_builder->on_iteration(r, p);
+  };
+  RunReport report = optimize(problem, job.options, on_iteration);
   if (tty && !settings.verbose) std::fprintf(stderr, "\r\033[K");
 
   const auto positions = problem.model_positions();
@@ -64,12 +83,28 @@ int run_job(Job& job, const RunSettings& settings) {
     write_mesh(job.outputs.fields, mesh, positions, result_fields(problem, job.options, report, input));
     written.push_back(job.outputs.fields);
   }
-  if (!job.outputs.history.empty()) {
+  auto history = [&] {
     auto h = history_json(report, mesh);
     h["recipe"] = job.recipe;
     h["mesh_source"] = job.mesh_source;
-    write_file_atomically(job.outputs.history, h.dump(1) + "\n");
+    return h;
+  };
+  if (!job.outputs.history.empty()) {
+    write_file_atomically(job.outputs.history, history().dump(1) + "\n");
     written.push_back(job.outputs.history);
+  }
+  std::string report_index;
+  if (report_builder) {
+    report_builder->capture_result(problem, report);
+    ReportInputs in;
+    in.title = fmt::format("{} on {}", job.recipe.value("class", std::string("custom recipe")), job.mesh_source);
+    in.description = job.recipe.value("description", std::string());
+    in.history = history();
+    in.result_fields = result_fields(problem, job.options, report, input);
+    // Filled by the curvature estimation once it exists; shown as n/a until then.
+    in.extra_rows.push_back({"target estimated with osculating paraboloid", std::nullopt, std::nullopt});
+    report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
+    written.push_back(job.outputs.report + "/");
   }
 
   const std::string cls = job.recipe.value("class", std::string("custom recipe"));
@@ -94,6 +129,7 @@ int run_job(Job& job, const RunSettings& settings) {
     for (const auto& p : written) w += (w.empty() ? "" : ", ") + p;
     std::printf("  wrote %s\n", w.c_str());
   }
+  if (!report_index.empty()) std::printf("  report %s\n", report_index.c_str());
   return settings.strict && !report.converged ? 3 : 0;
 }
 

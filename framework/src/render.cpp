@@ -529,6 +529,14 @@ Image render_mesh(const PolygonSoup& mesh, std::span<const double> field, bool f
   return img;
 }
 
+void draw_bitmap_text(Image& image, const std::string& text, int x, int y, int scale,
+                      std::array<unsigned char, 3> colour) {
+  if (image.rgb.size() != 3 * static_cast<size_t>(std::max(0, image.width)) * std::max(0, image.height)) return;
+  Canvas{image}.text(text, x, y, std::max(1, scale), colour);
+}
+
+int bitmap_text_width(const std::string& text, int scale) { return text_width(text, std::max(1, scale)); }
+
 void write_png(const std::string& path, const Image& image) {
   if (image.width < 1 || image.height < 1 ||
       image.rgb.size() != 3 * static_cast<size_t>(image.width) * image.height)

@@ -205,3 +205,180 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
 }
 
 }  // namespace kappa
+
+// ---------------------------------------------------------------------------------
+// Raster version
+
+namespace kappa {
+namespace {
+
+using Rgb = std::array<unsigned char, 3>;
+
+Rgb parse_colour(const std::string& c, size_t index) {
+  auto hex = [](char ch) -> int {
+    if (ch >= '0' && ch <= '9') return ch - '0';
+    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
+    return -1;
+  };
+  const std::string s = c.size() == 7 && c[0] == '#' ? c : std::string(kPalette[index % std::size(kPalette)]);
+  Rgb out{};
+  for (int k = 0; k < 3; ++k) {
+    const int hi = hex(s[1 + 2 * k]), lo = hex(s[2 + 2 * k]);
+    if (hi < 0 || lo < 0) return parse_colour(kPalette[index % std::size(kPalette)], index);
+    out[k] = static_cast<unsigned char>(16 * hi + lo);
+  }
+  return out;
+}
+
+struct Raster {
+  Image& img;
+  void blend(int x, int y, Rgb c, double a) {
+    if (x < 0 || y < 0 || x >= img.width || y >= img.height || a <= 0) return;
+    a = std::min(a, 1.0);
+    unsigned char* p = &img.rgb[3 * (static_cast<size_t>(y) * img.width + x)];
+    for (int k = 0; k < 3; ++k) p[k] = static_cast<unsigned char>(std::lround(p[k] * (1 - a) + c[k] * a));
+  }
+  void fill(int x0, int y0, int x1, int y1, Rgb c) {  // [x0, x1) x [y0, y1)
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) blend(x, y, c, 1.0);
+  }
+  // A polyline of width `w` pixels, anti-aliased by the distance of each pixel centre to
+  // the nearest segment; each pixel is blended once with its largest coverage.
+  void polyline(const std::vector<std::array<double, 2>>& pts, double w, Rgb c) {
+    if (pts.empty()) return;
+    std::vector<float> cover(static_cast<size_t>(img.width) * img.height, 0.0f);
+    const double r = 0.5 * w;
+    auto segment = [&](std::array<double, 2> a, std::array<double, 2> b) {
+      const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a[0], b[0]) - r - 1)));
+      const int x1 = std::min(img.width - 1, static_cast<int>(std::ceil(std::max(a[0], b[0]) + r + 1)));
+      const int y0 = std::max(0, static_cast<int>(std::floor(std::min(a[1], b[1]) - r - 1)));
+      const int y1 = std::min(img.height - 1, static_cast<int>(std::ceil(std::max(a[1], b[1]) + r + 1)));
+      const double dx = b[0] - a[0], dy = b[1] - a[1], len2 = dx * dx + dy * dy;
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          const double px = x + 0.5 - a[0], py = y + 0.5 - a[1];
+          const double t = len2 > 0 ? std::clamp((px * dx + py * dy) / len2, 0.0, 1.0) : 0.0;
+          const double d = std::hypot(px - t * dx, py - t * dy);
+          const float cv = static_cast<float>(std::clamp(r + 0.5 - d, 0.0, 1.0));
+          float& slot = cover[static_cast<size_t>(y) * img.width + x];
+          slot = std::max(slot, cv);
+        }
+    };
+    if (pts.size() == 1) segment(pts[0], pts[0]);
+    for (size_t i = 1; i < pts.size(); ++i) segment(pts[i - 1], pts[i]);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) blend(x, y, c, cover[static_cast<size_t>(y) * img.width + x]);
+  }
+};
+
+std::string upper(std::string s) {
+  for (char& ch : s)
+    if (ch >= 'a' && ch <= 'z') ch = static_cast<char>(ch - 'a' + 'A');
+  return s;
+}
+
+}  // namespace
+
+Image raster_line_plot(const PlotOptions& o, const std::vector<Series>& series) {
+  if (o.width < 200 || o.height < 200)
+    throw InputError(fmt::format("raster_line_plot: size {}x{} is below 200x200", o.width, o.height));
+  for (const Series& s : series)
+    if (s.x.size() != s.y.size())
+      throw InputError(fmt::format("raster_line_plot: series '{}' has {} x and {} y values", s.name,
+                                   s.x.size(), s.y.size()));
+  auto drawable = [&](double x, double y) {
+    return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
+  };
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const Series& s : series)
+    for (size_t i = 0; i < s.x.size(); ++i)
+      if (drawable(s.x[i], s.y[i])) {
+        x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
+        y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
+      }
+  const Axis ax = linear_axis(x0, x1);
+  const Axis ay = o.log_y ? log_axis(y0, y1) : linear_axis(y0, y1);
+
+  Image img;
+  img.width = o.width, img.height = o.height;
+  img.rgb.assign(3 * static_cast<size_t>(o.width) * o.height, 255);
+  Raster rs{img};
+  const int s = std::max(1, std::min(o.width, o.height) / 220);  // font scale
+  const Rgb ink{20, 20, 20}, grid{221, 221, 221};
+
+  const double ystep = ay.ticks.size() > 1 ? ay.ticks[1] - ay.ticks[0] : 1.0;
+  auto ylabel = [&](double t) {
+    return o.log_y ? fmt::format("1e{}", static_cast<long>(std::lround(t))) : tick_label(t, ystep);
+  };
+  int label_w = 0;
+  for (double t : ay.ticks) label_w = std::max(label_w, bitmap_text_width(ylabel(t), s));
+  const int left = label_w + 12 * s, right = o.width - 10 * s;
+  const int top = (o.title.empty() ? 8 : 20) * s + (o.y_label.empty() ? 0 : 12 * s);
+  const int bottom = o.height - (o.x_label.empty() ? 16 : 28) * s;
+  auto px = [&](double x) { return left + (x - ax.lo) / (ax.hi - ax.lo) * (right - left); };
+  auto py_axis = [&](double u) { return bottom - (u - ay.lo) / (ay.hi - ay.lo) * (bottom - top); };
+  auto py = [&](double y) { return py_axis(o.log_y ? std::log10(y) : y); };
+  auto ipx = [](double v) { return static_cast<int>(std::lround(v)); };
+
+  if (!o.title.empty()) {
+    const std::string t = upper(o.title);
+    draw_bitmap_text(img, t, (o.width - bitmap_text_width(t, s)) / 2, 6 * s, s, ink);
+  }
+  if (!o.y_label.empty()) draw_bitmap_text(img, upper(o.y_label), 4 * s, top - 11 * s, s, ink);
+  if (!o.x_label.empty()) {
+    const std::string t = upper(o.x_label);
+    draw_bitmap_text(img, t, (left + right - bitmap_text_width(t, s)) / 2, o.height - 9 * s, s, ink);
+  }
+  // Grid, frame, ticks, tick labels.
+  for (double t : ax.ticks) rs.fill(ipx(px(t)), top, ipx(px(t)) + 1, bottom, grid);
+  for (double t : ay.ticks) rs.fill(left, ipx(py_axis(t)), right, ipx(py_axis(t)) + 1, grid);
+  rs.fill(left, top, right + 1, top + 1, ink);
+  rs.fill(left, bottom, right + 1, bottom + 1, ink);
+  rs.fill(left, top, left + 1, bottom + 1, ink);
+  rs.fill(right, top, right + 1, bottom + 1, ink);
+  const double xstep = ax.ticks.size() > 1 ? ax.ticks[1] - ax.ticks[0] : 1.0;
+  for (double t : ax.ticks) {
+    const int x = ipx(px(t));
+    rs.fill(x, bottom, x + 1, bottom + 3 * s, ink);
+    const std::string l = tick_label(t, xstep);
+    draw_bitmap_text(img, l, x - bitmap_text_width(l, s) / 2, bottom + 5 * s, s, ink);
+  }
+  for (double t : ay.ticks) {
+    const int y = ipx(py_axis(t));
+    rs.fill(left - 3 * s, y, left, y + 1, ink);
+    const std::string l = ylabel(t);
+    draw_bitmap_text(img, l, left - 5 * s - bitmap_text_width(l, s), y - (7 * s) / 2, s, ink);
+  }
+  for (double t : ay.minor) {
+    const int y = ipx(py_axis(t));
+    rs.fill(left - 2 * s, y, left, y + 1, ink);
+  }
+  // Series, clipped to the plot area by construction (the axes contain every point).
+  for (size_t i = 0; i < series.size(); ++i) {
+    std::vector<std::array<double, 2>> pts;
+    for (size_t k = 0; k < series[i].x.size(); ++k)
+      if (drawable(series[i].x[k], series[i].y[k])) pts.push_back({px(series[i].x[k]), py(series[i].y[k])});
+    rs.polyline(pts, 1.5 * s, parse_colour(series[i].colour, i));
+  }
+  // Legend.
+  if (o.legend && !series.empty()) {
+    int name_w = 0;
+    for (const Series& se : series) name_w = std::max(name_w, bitmap_text_width(upper(se.name), s));
+    const int w = 30 * s + name_w, h = 4 * s + 12 * s * static_cast<int>(series.size());
+    const int lx = right - 6 * s - w, ly = top + 6 * s;
+    rs.fill(lx, ly, lx + w, ly + h, Rgb{255, 255, 255});
+    rs.fill(lx, ly, lx + w, ly + 1, Rgb{153, 153, 153});
+    rs.fill(lx, ly + h - 1, lx + w, ly + h, Rgb{153, 153, 153});
+    rs.fill(lx, ly, lx + 1, ly + h, Rgb{153, 153, 153});
+    rs.fill(lx + w - 1, ly, lx + w, ly + h, Rgb{153, 153, 153});
+    for (size_t i = 0; i < series.size(); ++i) {
+      const int y = ly + 4 * s + 12 * s * static_cast<int>(i);
+      rs.fill(lx + 4 * s, y + 3 * s, lx + 20 * s, y + 5 * s, parse_colour(series[i].colour, i));
+      draw_bitmap_text(img, upper(series[i].name), lx + 24 * s, y + s, s, ink);
+    }
+  }
+  return img;
+}
+
+}  // namespace kappa

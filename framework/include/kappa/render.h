@@ -62,4 +62,13 @@ void write_png(const std::string& path, const Image& image);
 // The colour of t in [0, 1] (clamped; NaN -> t = 0).
 std::array<unsigned char, 3> colormap_rgb(ColorMap map, double t);
 
+// Draws `text` with the colour bar's 5x7 bitmap font (lowercase drawn as uppercase,
+// except 'e', which numbers use) with its top-left corner at (x, y); every font pixel is
+// scale x scale image pixels; pixels outside the image are skipped. Characters the font
+// lacks are drawn as '?'.
+void draw_bitmap_text(Image& image, const std::string& text, int x, int y, int scale,
+                      std::array<unsigned char, 3> colour);
+// Width in pixels of draw_bitmap_text(text, scale); 7 * scale is its height.
+int bitmap_text_width(const std::string& text, int scale);
+
 }  // namespace kappa

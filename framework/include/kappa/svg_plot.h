@@ -3,6 +3,8 @@
 //
 // The output is one standalone SVG document: no scripts, external fonts, images or
 // links; the only URL in it is the SVG namespace in the xmlns attribute.
+#include <kappa/render.h>
+
 #include <string>
 #include <vector>
 
@@ -27,5 +29,11 @@ struct PlotOptions {
 // their neighbours. Throws InputError if a series has x and y of different lengths or
 // the size is too small.
 std::string svg_line_plot(const PlotOptions& options, const std::vector<Series>& series);
+
+// The same plot as an image (for README pictures and viewers without SVG): the same
+// axes, ticks and legend, text in the renderer's bitmap font (upper case), the y label
+// written horizontally above the axis, anti-aliased lines. Series colours must be
+// "#rrggbb" (others fall back to the palette). Deterministic; same errors as above.
+Image raster_line_plot(const PlotOptions& options, const std::vector<Series>& series);
 
 }  // namespace kappa
