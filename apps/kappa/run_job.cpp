@@ -97,8 +97,9 @@ int run_job(Job& job, const RunSettings& settings) {
   if (report_builder) {
     report_builder->capture_result(problem, report);
     ReportInputs in;
-    in.title = fmt::format("{} on {}", job.recipe.value("class", std::string("custom recipe")), job.mesh_source);
+    in.title = "kappa: " + job.recipe.value("class", std::string("custom recipe"));
     in.description = job.recipe.value("description", std::string());
+    in.description += (in.description.empty() ? "" : ". ") + std::string("Mesh: ") + job.mesh_source + ".";
     in.history = history();
     in.result_fields = result_fields(problem, job.options, report, input);
     // Filled by the curvature estimation once it exists; shown as n/a until then.

@@ -78,7 +78,7 @@ void render_field(const std::string& path, const Mesh& mesh, const std::vector<V
     if (std::isfinite(v)) hi = std::max(hi, v);
   o.range_min = 0.0;
   o.range_max = hi > 0 ? hi : 1.0;
-  o.draw_edges = mesh.num_faces() <= 4000;
+  o.draw_edges = mesh.num_faces() <= 600;  // denser wireframes hide the colours
   write_png(path, render_mesh(soup_at(mesh, positions), field, false, o));
 }
 

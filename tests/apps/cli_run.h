@@ -32,10 +32,10 @@ inline CommandResult run_command(const std::string& command) {
   return r;
 }
 
-inline std::string shell_quote(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+inline std::string shell_quote(const std::filesystem::path& p) { return fmt::format("'{}'", p.string()); }
 
 inline CommandResult run_kappa(const std::string& args) {
-  return run_command(std::string("'") + KAPPA_EXECUTABLE + "' " + args);
+  return run_command(fmt::format("'{}' {}", KAPPA_EXECUTABLE, args));
 }
 
 // A fresh folder under the system temp folder, removed at the end of the scope.

@@ -230,19 +230,37 @@ TEST_CASE("headless Chromium loads the report and takes a screenshot") {
   const fs::path index = fs::absolute(run.dir / "R" / "index.html");
   TempDir profile("chromium_profile");
   const fs::path shot = run.dir / "screenshot.png";
-  // Chromium logs to stderr; errors about the page (failed loads) are reported with
-  // --enable-logging=stderr as "Failed to load resource" / "net::ERR_".
-  const std::string cmd = std::string(chromium) +
-                          " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
-                          " --disable-background-networking --disable-component-update --disable-sync"
-                          " --enable-logging=stderr --v=0 --user-data-dir=" +
-                          shell_quote(profile.path) + " --screenshot=" + shell_quote(shot) + " --window-size=1200,900 " +
-                          shell_quote("file://" + index.string());
+  // With --v=1 Chromium logs every file it loads ("FileURLLoader::Start: URL"): the
+  // page must load its pictures and plot, all from the report folder. (The browser's
+  // own network attempts, e.g. gaia, fail offline and are not the page's.)
+  const std::string cmd = fmt::format(
+      "{} --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking"
+      " --disable-component-update --disable-sync --enable-logging=stderr --v=1 --user-data-dir={}"
+      " --screenshot={} --window-size=1200,900 {}",
+      chromium, shell_quote(profile.path), shell_quote(shot), shell_quote("file://" + index.string()));
   const auto r = run_command("timeout 120 " + cmd);
-  CHECK_MESSAGE(r.status == 0, r.output);
-  CHECK_MESSAGE(r.output.find("net::ERR_") == std::string::npos, r.output);
-  CHECK_MESSAGE(r.output.find("Failed to load resource") == std::string::npos, r.output);
-  CHECK_MESSAGE(r.output.find("Uncaught") == std::string::npos, r.output);
+  REQUIRE_MESSAGE(r.status == 0, r.output.substr(r.output.size() > 4000 ? r.output.size() - 4000 : 0));
+  const std::string folder = index.parent_path().string();
+  std::set<std::string> loaded;
+  const std::regex start(R"re(FileURLLoader::Start: file://(\S+))re");
+  for (auto it = std::sregex_iterator(r.output.begin(), r.output.end(), start); it != std::sregex_iterator(); ++it) {
+    const std::string path = (*it)[1].str();
+    CAPTURE(path);
+    CHECK(path.rfind(folder + "/", 0) == 0);
+    CHECK(fs::is_regular_file(path));
+    loaded.insert(fs::path(path).filename().string());
+  }
+  for (const char* f : {"index.html", "initial.png", "result.png", "result_displacement.png", "convergence.svg"}) {
+    CAPTURE(f);
+    CHECK(loaded.count(f) == 1);
+  }
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find(folder) == std::string::npos) continue;
+    CAPTURE(line);
+    CHECK(line.find("ERR_") == std::string::npos);
+    CHECK(line.find("Uncaught") == std::string::npos);
+  }
   const Png im = read_png(shot);
   REQUIRE(im.width == 1200);
   REQUIRE(im.height == 900);
