@@ -4,10 +4,12 @@
 // installed) loads it without errors.
 #include <doctest/doctest.h>
 
+#include <kappa/mesh_io.h>
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <map>
 #include <regex>
@@ -169,6 +171,12 @@ TEST_CASE("the report's table shows the history's numbers") {
       CAPTURE(it.key());
       CHECK(value("metric:" + it.key(), "result") == it.value().get<double>());
     }
+  // The pictured result field is the one the optimizer measured: its maximum is max_target.
+  const kappa::LoadedMesh result = kappa::read_mesh((R / "result.ply").string());
+  const kappa::Field* te = result.fields.find_vertex("target_energy");
+  REQUIRE(te != nullptr);
+  CHECK(*std::max_element(te->values.begin(), te->values.end()) ==
+        doctest::Approx(h["best"]["max_target"].get<double>()).epsilon(1e-12));
   // The osculating-paraboloid row is there, as n/a until the estimate is computed.
   CHECK(read_text(R / "index.html").find("osculating paraboloid") != std::string::npos);
 }
