@@ -1,4 +1,5 @@
 // Recipe resolution: class fragments merged, every key checked, defaults filled.
+#include <kappa/curvature.h>
 #include <kappa/error.h>
 #include <kappa/recipe.h>
 
@@ -43,11 +44,12 @@ json overlay(json base, const json& over) {
 }
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
-                                           "stop", "output", "normalize", "description"};
+                                           "stop", "output", "normalize", "description", "estimate"};
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
 const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "cg_tolerance", "cg_max_iterations"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
-                                            "min_area_ratio", "reject_factor", "max_retries"};
+                                            "min_area_ratio", "reject_factor", "max_retries",
+                                            "divergence_factor"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target"};
 
@@ -74,6 +76,20 @@ json resolve_recipe(const json& in, const Registry& registry) {
   if (in.contains("class")) out["class"] = in["class"];
   if (in.contains("description")) out["description"] = in["description"];
   out["normalize"] = in.value("normalize", base.value("normalize", true));
+  // What the run reports as "target estimated by the osculating paraboloid":
+  // {"quantity": "H" | "H-c" | ..., "parameter": number | "parameter_from": term parameter}.
+  const json estimate = overlay(base.value("estimate", json::object()), in.value("estimate", json::object()));
+  check_keys(estimate, "estimate", {"quantity", "parameter", "parameter_from"});
+  check_type(estimate, "quantity", "estimate", [](const json& j) { return j.is_string(); }, "a string");
+  check_type(estimate, "parameter", "estimate", [](const json& j) { return j.is_number(); }, "a number");
+  check_type(estimate, "parameter_from", "estimate", [](const json& j) { return j.is_string(); }, "a string");
+  if (estimate.contains("quantity")) {
+    const auto& q = paraboloid_estimate_quantities();
+    if (std::find(q.begin(), q.end(), estimate["quantity"].get<std::string>()) == q.end())
+      throw RecipeError(fmt::format("unknown 'estimate.quantity' '{}'; valid: {}",
+                                    estimate["quantity"].get<std::string>(), join(q)));
+  }
+  if (!estimate.empty()) out["estimate"] = estimate;
 
   // Terms: the class's, then the recipe's entries override by name or are appended.
   json terms = base.value("terms", json::array());
@@ -181,7 +197,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   auto integer = [](const json& j) { return j.is_number_integer(); };
   check_type(stop, "max_iterations", "stop", integer, "an integer");
   check_type(stop, "max_retries", "stop", integer, "an integer");
-  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor"})
+  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor"})
     check_type(stop, k, "stop", number, "a number");
   check_type(stop, "reinitialize_at", "stop",
              [](const json& j) {
@@ -196,6 +212,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["min_area_ratio"] = stop.value("min_area_ratio", oo.min_area_ratio);
   stop["reject_factor"] = stop.value("reject_factor", oo.reject_factor);
   stop["max_retries"] = stop.value("max_retries", oo.max_retries);
+  stop["divergence_factor"] = stop.value("divergence_factor", oo.divergence_factor);
   out["stop"] = stop;
 
   json output = in.value("output", json::object());
@@ -243,6 +260,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.min_area_ratio = st["min_area_ratio"].get<double>();
   o.reject_factor = st["reject_factor"].get<double>();
   o.max_retries = st["max_retries"].get<int>();
+  o.divergence_factor = st["divergence_factor"].get<double>();
   const json& w = r["weights"];
   o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
   o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");

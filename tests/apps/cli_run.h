@@ -13,7 +13,7 @@
 #include <unistd.h>
 #include <vector>
 
-namespace kappa::test {
+namespace kappa::cli_test {
 
 struct CommandResult {
   int status = -1;  // exit status, -1 if the process did not exit normally
@@ -72,4 +72,4 @@ struct Png {
 // Decodes a PNG (stb_image, in test_cli_png.cpp); width 0 if it cannot be read.
 Png read_png(const std::filesystem::path& p);
 
-}  // namespace kappa::test
+}  // namespace kappa::cli_test

@@ -10,7 +10,7 @@
 
 #include "cli_run.h"
 
-namespace kappa::test {
+namespace kappa::cli_test {
 
 Png read_png(const std::filesystem::path& p) {
   Png out;
@@ -23,4 +23,4 @@ Png read_png(const std::filesystem::path& p) {
   return out;
 }
 
-}  // namespace kappa::test
+}  // namespace kappa::cli_test

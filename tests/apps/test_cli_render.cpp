@@ -10,7 +10,7 @@
 #include <numbers>
 
 using namespace kappa;
-using namespace kappa::test;
+using namespace kappa::cli_test;
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include <regex>
 #include <set>
 
-using namespace kappa::test;
+using namespace kappa::cli_test;
 namespace fs = std::filesystem;
 
 namespace {
@@ -177,8 +177,11 @@ TEST_CASE("the report's table shows the history's numbers") {
   REQUIRE(te != nullptr);
   CHECK(*std::max_element(te->values.begin(), te->values.end()) ==
         doctest::Approx(h["best"]["max_target"].get<double>()).epsilon(1e-12));
-  // The osculating-paraboloid row is there, as n/a until the estimate is computed.
-  CHECK(read_text(R / "index.html").find("osculating paraboloid") != std::string::npos);
+  // The osculating-paraboloid estimate (thesis 2.2.4) of the target quantity.
+  const std::string est = "extra:" + h["paraboloid"]["quantity"].get<std::string>() + " estimated with osculating paraboloid";
+  CHECK(value(est, "initial") == h["paraboloid"]["initial"].get<double>());
+  CHECK(value(est, "result") == h["paraboloid"]["result"].get<double>());
+  CHECK(value(est, "result") < value(est, "initial"));
 }
 
 TEST_CASE("a report folder keeps files kappa does not own; a file in its place is an error") {
@@ -217,11 +220,11 @@ TEST_CASE("a report folder keeps files kappa does not own; a file in its place i
   CHECK(r.output.find("does not exist") != std::string::npos);
 }
 
-TEST_CASE("recipes' output.report writes a report relative to the recipe") {
+TEST_CASE("recipes' output.report writes a report (relative to the working folder)") {
   TempDir t("report_recipe");
   std::ofstream(t / "r.json") << R"({"mesh": {"generate": "cylinder", "segments": 12, "rings": 7},
     "class": "minimal", "stop": {"max_iterations": 4}, "output": {"report": "rep"}})";
-  const auto r = run_kappa("run " + shell_quote(t / "r.json"));
+  const auto r = run_command(fmt::format("cd {} && '{}' run r.json", shell_quote(t.path), KAPPA_EXECUTABLE));
   REQUIRE_MESSAGE(r.status == 0, r.output);
   CHECK(fs::is_regular_file(t / "rep" / "index.html"));
   CHECK(read_json(t / "rep" / "history.json")["iterations"].size() == 4);
