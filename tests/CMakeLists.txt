@@ -9,6 +9,7 @@ endforeach()
 if(TARGET kappa_test_apps AND TARGET kappa)
   target_compile_definitions(kappa_test_apps PRIVATE KAPPA_EXECUTABLE="$<TARGET_FILE:kappa>")
   add_dependencies(kappa_test_apps kappa)
+  target_include_directories(kappa_test_apps PRIVATE ${STB_INCLUDE_DIR})
 endif()
 
 # A deliberately incompatible plugin for the loader tests (not in the plugin folder).

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   add_plugins(app, g);
   add_bench(app, g);
   add_curvature(app, g);
+  add_render(app, g);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
