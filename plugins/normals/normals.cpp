@@ -2,6 +2,9 @@
 //   n_f . (v_j - v_i) = 0   for every edge (v_i, v_j) of f     (deg(f) rows)
 //   n_f . n_f - 1     = 0                                      (1 row)
 // Block "face_normal" (face, 3), initialised to the unit Newell normal.
+// With scale_by_length, each edge row is divided by the edge's current length (a
+// per-iteration constant): the residual is then the sine of the angle between edge and
+// face plane, so shrinking a face no longer lowers it (planarisation needs this).
 #include <kappa/kappa.h>
 
 namespace {
@@ -10,6 +13,7 @@ using namespace kappa;
 
 class FaceNormals final : public Term {
  public:
+  explicit FaceNormals(bool scale_by_length) : scale_by_length_(scale_by_length) {}
   void declare_variables(VariableSetup& s) override {
     block_ = s.create_block("face_normal", ElementKind::face, 3);
   }
@@ -30,6 +34,19 @@ class FaceNormals final : public Term {
       rows_.push_back({f, -1});
     }
     offset_ = n.offset;
+    inv_length_.assign(rows_.size(), 1.0);
+  }
+  void refresh(const Context& c) override {
+    if (!scale_by_length_) return;
+    const Mesh& m = *c.mesh;
+    const Vec3* p = c.positions();
+    for (size_t r = 0; r < rows_.size(); ++r) {
+      const auto [f, k] = rows_[r];
+      if (k < 0) continue;
+      const auto fv = m.face_vertices(f);
+      const double l = (p[fv[(k + 1) % fv.size()]] - p[fv[k]]).norm();
+      inv_length_[r] = l > 0 ? 1.0 / l : 1.0;
+    }
   }
   void initialize(const Context& c, std::span<double> x) override {
     const Mesh& m = *c.mesh;
@@ -50,12 +67,13 @@ class FaceNormals final : public Term {
       }
       const auto fv = m.face_vertices(f);
       const int a = fv[k], b = fv[(k + 1) % fv.size()];
+      const double s = inv_length_[r];
       const Vec3 e = p[b] - p[a];
-      out.residual(r) = n.dot(e);
+      out.residual(r) = s * n.dot(e);
       for (int i = 0; i < 3; ++i) {
-        g[i] = e[i];
-        g[3 + i] = -n[i];
-        g[6 + i] = n[i];
+        g[i] = s * e[i];
+        g[3 + i] = -s * n[i];
+        g[6 + i] = s * n[i];
       }
     }
   }
@@ -64,15 +82,17 @@ class FaceNormals final : public Term {
   struct RowRef {
     int face, edge;  // edge -1: the unit-length row
   };
+  bool scale_by_length_;
   int block_ = -1, offset_ = 0;
   std::vector<RowRef> rows_;
+  std::vector<double> inv_length_;
 };
 
 void register_normals(Registry* r) {
   r->add_term({"face_normals", RowClass::hard,
                "face normals as unknowns: orthogonal to every edge, unit length (thesis 4.2)",
-               {},
-               [](const nlohmann::json&) { return std::make_unique<FaceNormals>(); }});
+               {{"scale_by_length", false, "divide each edge row by the edge's current length"}},
+               [](const nlohmann::json& p) { return std::make_unique<FaceNormals>(p.at("scale_by_length").get<bool>()); }});
 }
 
 }  // namespace
