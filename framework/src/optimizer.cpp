@@ -118,6 +118,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
+  int above_divergence = 0;
   double last_rel = std::numeric_limits<double>::quiet_NaN(), last_step = last_rel;
   for (int it = 0; it < options.max_iterations && !stopped; ++it) {
     const auto t_it = Clock::now();
@@ -203,11 +204,12 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
           "the best iterate (iteration {}) is kept",
           rec.min_area_ratio, area_limit, report.best_iteration);
       stopped = true;
-    } else if (rec.energy.total > options.divergence_factor * best_now) {
+    } else if ((above_divergence = rec.energy.total > options.divergence_factor * best_now ? above_divergence + 1 : 0) >=
+               options.divergence_patience) {
       report.reason = fmt::format(
-          "diverged: the energy {:.3g} exceeds {:g} times that of the best iterate ({:.3g}, iteration {}), "
-          "which is kept",
-          rec.energy.total, options.divergence_factor, best_now, report.best_iteration);
+          "diverged: for {} iterations the energy (now {:.3g}) exceeded {:g} times that of the best iterate "
+          "({:.3g}, iteration {}), which is kept",
+          above_divergence, rec.energy.total, options.divergence_factor, best_now, report.best_iteration);
       stopped = true;
     } else if (rec.step < options.step_tol) {
       report.converged = true;

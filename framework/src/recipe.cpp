@@ -49,7 +49,7 @@ const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled
 const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "cg_tolerance", "cg_max_iterations"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
-                                            "divergence_factor"};
+                                            "divergence_factor", "divergence_patience"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target"};
 
@@ -197,6 +197,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   auto integer = [](const json& j) { return j.is_number_integer(); };
   check_type(stop, "max_iterations", "stop", integer, "an integer");
   check_type(stop, "max_retries", "stop", integer, "an integer");
+  check_type(stop, "divergence_patience", "stop", integer, "an integer");
   for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor"})
     check_type(stop, k, "stop", number, "a number");
   check_type(stop, "reinitialize_at", "stop",
@@ -213,6 +214,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["reject_factor"] = stop.value("reject_factor", oo.reject_factor);
   stop["max_retries"] = stop.value("max_retries", oo.max_retries);
   stop["divergence_factor"] = stop.value("divergence_factor", oo.divergence_factor);
+  stop["divergence_patience"] = stop.value("divergence_patience", oo.divergence_patience);
   out["stop"] = stop;
 
   json output = in.value("output", json::object());
@@ -261,6 +263,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.reject_factor = st["reject_factor"].get<double>();
   o.max_retries = st["max_retries"].get<int>();
   o.divergence_factor = st["divergence_factor"].get<double>();
+  o.divergence_patience = st["divergence_patience"].get<int>();
   const json& w = r["weights"];
   o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
   o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");

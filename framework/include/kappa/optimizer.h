@@ -28,9 +28,11 @@ struct OptimizerOptions {
   // Stop when the smallest face area falls below this fraction of the mean face area
   // (NUMERICS 8), or below a tenth of the input's own ratio if that is lower.
   double min_area_ratio = 1e-2;
-  // Stop as diverged when the energy exceeds this multiple of the best iterate's energy,
-  // both measured with the current weights.
+  // Stop as diverged when the energy exceeds this multiple of the best iterate's energy
+  // (both measured with the current weights) for divergence_patience iterations in a row;
+  // guided projection has transient spikes of the hard energy that it recovers from.
   double divergence_factor = 1e4;
+  int divergence_patience = 5;
   SolverOptions solver;
   // Schedules per row class, multiplied with each term's own weight.
   Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0)};
