@@ -1,0 +1,271 @@
+// Plugin "curvature_energies": energies of the principal curvatures (thesis 5.5, 5.6),
+// curvature fairness between neighbours (thesis 4.3) and closeness to the input (for
+// denoising). See README.md beside this file.
+//
+// Cooperates with plugin shape_operator only through the block "principal_curvature"
+// (vertex, 2: k1 k2; boundary and isolated vertices fixed at 0 and without rows here).
+// All rows in normalised units (unit mean edge length); A_i is the barycentric vertex
+// area of the per-iteration geometry (a constant of the iteration), so every row is
+// linear in k for fixed per-iteration constants.
+#include <kappa/kappa.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace {
+
+using namespace kappa;
+
+bool has_curvature(const Mesh& m, int v) { return !m.is_boundary_vertex(v) && !m.is_isolated_vertex(v); }
+
+std::vector<int> curvature_vertices(const Mesh& m) {
+  std::vector<int> v;
+  for (int i = 0; i < m.num_vertices(); ++i)
+    if (has_curvature(m, i)) v.push_back(i);
+  return v;
+}
+
+// ---------------------------------------------------------------------------------------
+// Curvature energies, rows per interior vertex i (A_i per-iteration constant):
+//   willmore                  sqrt(A_i) (k1 - k2)                      sum (k1 - k2)^2 A  (5.5)
+//   total_curvature           sqrt(A_i) k1, sqrt(A_i) k2               sum (k1^2 + k2^2) A (5.5)
+//   total_absolute_curvature  sqrt(A_i) k_m / sqrt(|k_m'| + delta)     sum (|k1| + |k2|) A (5.6)
+// For the last, k_m' is k_m of the previous iterate (iteratively reweighted least squares,
+// NUMERICS 6): at a fixed point the squared row equals A |k| |k| / (|k| + delta) ~ A |k|,
+// so the solve minimises the L1 energy itself, vertex by vertex, not a global row.
+// metrics() (model units): willmore_energy = sum (k1 - k2)^2 A, total_curvature =
+// sum (k1^2 + k2^2) A (both scale invariant) and total_absolute_curvature =
+// sum (|k1| + |k2|) A (a length), all with the current vertex areas.
+class CurvatureEnergy final : public Term {
+ public:
+  enum class Kind { willmore, total, total_absolute };
+  CurvatureEnergy(Kind kind, double delta) : kind_(kind), delta_(delta) {}
+
+  void declare_rows(RowSetup& s) override {
+    const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
+    offset_ = k.offset;
+    vertices_ = curvature_vertices(s.mesh());
+    for (int v : vertices_) {
+      if (kind_ == Kind::willmore) {
+        s.add_row({k.index(v, 0), k.index(v, 1)}, v);
+      } else {
+        s.add_row({k.index(v, 0)}, v);
+        s.add_row({k.index(v, 1)}, v);
+      }
+    }
+    scale_.assign(2 * vertices_.size(), 1.0);
+  }
+  void initialize(const Context& ctx, std::span<double>) override { refresh(ctx); }
+  void refresh(const Context& ctx) override {
+    for (size_t i = 0; i < vertices_.size(); ++i) {
+      const int v = vertices_[i];
+      const double root_area = std::sqrt(ctx.geometry->vertex_area[v]);
+      for (int m = 0; m < 2; ++m) {
+        double s = root_area;
+        if (kind_ == Kind::total_absolute) s /= std::sqrt(std::abs(ctx.x[offset_ + 2 * v + m]) + delta_);
+        scale_[2 * i + m] = s;
+      }
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      double* g = out.gradient(r);
+      if (kind_ == Kind::willmore) {
+        const int v = vertices_[r];
+        const double s = scale_[2 * r];
+        out.residual(r) = s * (ctx.x[offset_ + 2 * v] - ctx.x[offset_ + 2 * v + 1]);
+        g[0] = s;
+        g[1] = -s;
+      } else {
+        const int v = vertices_[r / 2], m = r % 2;
+        out.residual(r) = scale_[r] * ctx.x[offset_ + 2 * v + m];
+        g[0] = scale_[r];
+      }
+    }
+  }
+  void metrics(const Context& ctx, std::vector<Metric>& out) const override {
+    double willmore = 0, total = 0, absolute = 0;
+    for (int v : vertices_) {
+      const double a = ctx.geometry->vertex_area[v], k1 = ctx.x[offset_ + 2 * v], k2 = ctx.x[offset_ + 2 * v + 1];
+      willmore += (k1 - k2) * (k1 - k2) * a;
+      total += (k1 * k1 + k2 * k2) * a;
+      absolute += (std::abs(k1) + std::abs(k2)) * a;
+    }
+    switch (kind_) {
+      case Kind::willmore: out.push_back({"willmore_energy", willmore}); break;
+      case Kind::total: out.push_back({"total_curvature", total}); break;
+      case Kind::total_absolute: out.push_back({"total_absolute_curvature", absolute * ctx.length_scale}); break;
+    }
+  }
+
+ private:
+  Kind kind_;
+  double delta_;
+  int offset_ = 0;
+  std::vector<int> vertices_;
+  std::vector<double> scale_;  // per row (two slots per vertex)
+};
+
+// ---------------------------------------------------------------------------------------
+// fairness_curvature (fairness): k_m,i - mean over the interior neighbours j of k_m,j,
+// m = 1, 2, per interior vertex with at least one interior neighbour (thesis 4.3).
+// Normalised units; linear in k.
+class FairnessCurvature final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
+    offset_ = k.offset;
+    start_.assign(1, 0);
+    std::vector<int> support;
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      if (!has_curvature(m, v)) continue;
+      std::vector<int> ring;
+      for (int o : m.vertex_out_halfedges(v))
+        if (has_curvature(m, m.to(o))) ring.push_back(m.to(o));
+      if (ring.empty()) continue;
+      vertices_.push_back(v);
+      neighbours_.insert(neighbours_.end(), ring.begin(), ring.end());
+      start_.push_back(static_cast<int>(neighbours_.size()));
+      for (int which = 0; which < 2; ++which) {
+        support.assign({k.index(v, which)});
+        for (int j : ring) support.push_back(k.index(j, which));
+        s.add_row(support, v);
+      }
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int i = r / 2, which = r % 2, v = vertices_[i];
+      const int b = start_[i], e = start_[i + 1];
+      const double w = 1.0 / (e - b);
+      double mean = 0;
+      double* g = out.gradient(r);
+      g[0] = 1.0;
+      for (int n = b; n < e; ++n) {
+        mean += ctx.x[offset_ + 2 * neighbours_[n] + which];
+        g[1 + n - b] = -w;
+      }
+      out.residual(r) = ctx.x[offset_ + 2 * v + which] - w * mean;
+    }
+  }
+
+ private:
+  int offset_ = 0;
+  std::vector<int> vertices_, neighbours_, start_;
+};
+
+// ---------------------------------------------------------------------------------------
+// closeness_initial (target): per vertex that is not fixed, d_i = v_i - v_i^0 (v^0 the
+// positions after initialisation, normalised units) and n_i, t1_i, t2_i the per-iteration
+// vertex normal and a tangent basis:
+//   n_i . d_i,   tangential * t1_i . d_i,   tangential * t2_i . d_i
+// Normal closeness holds the shape; the weak tangential part only keeps vertices from
+// drifting along the surface. Param `tangential` (default 0.1).
+class ClosenessInitial final : public Term {
+ public:
+  explicit ClosenessInitial(double tangential) : tangential_(tangential) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      if (m.is_isolated_vertex(v)) continue;
+      vertices_.push_back(v);
+      for (int k = 0; k < 3; ++k) s.add_row({3 * v, 3 * v + 1, 3 * v + 2}, v);
+    }
+    frame_.assign(3 * vertices_.size(), Vec3::UnitZ());
+  }
+  void initialize(const Context& ctx, std::span<double>) override { refresh(ctx); }
+  void refresh(const Context& ctx) override {
+    for (size_t i = 0; i < vertices_.size(); ++i) {
+      const Vec3 n = ctx.geometry->vertex_normal[vertices_[i]].normalized();
+      const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
+      const Vec3 t1 = (a - a.dot(n) * n).normalized();
+      frame_[3 * i] = n;
+      frame_[3 * i + 1] = tangential_ * t1;
+      frame_[3 * i + 2] = tangential_ * n.cross(t1);
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = ctx.positions();
+    const Vec3* p0 = ctx.initial_positions();
+    for (int r = begin; r < end; ++r) {
+      const int v = vertices_[r / 3];
+      const Vec3& f = frame_[r];
+      out.residual(r) = f.dot(p[v] - p0[v]);
+      double* g = out.gradient(r);
+      for (int c = 0; c < 3; ++c) g[c] = f[c];
+    }
+  }
+
+ private:
+  double tangential_;
+  std::vector<int> vertices_;
+  std::vector<Vec3> frame_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Surface classes (thesis 5.5, 5.6): the shape-operator recipe of the shape_operator
+// plugin's classes developable / cgc (hard rows 1, shape-operator and eigen rows 1/2,
+// tangential fairness 1e-2, eps 1e-3; NUMERICS 4, 7) with one of the energies above as
+// the target, its weight ramping geometrically from 1e-5 to `target_to` over 30 iterations.
+nlohmann::json class_recipe(const std::string& target, double target_to, double fair_to, int max_iterations) {
+  // Tangential fairness 1e-2 (NUMERICS 4): at 1e-3 the kink-and-buckle sheet degenerates;
+  // the anisotropic 20 x 11 bulgy cylinder needs 1e-3 instead (docs/surface-classes.md).
+  nlohmann::json terms = nlohmann::json::parse(R"([
+    {"term": "fixed_boundary"},
+    {"term": "face_normals", "weight": 1},
+    {"term": "normal_cross_normal", "weight": 1},
+    {"term": "shape_operator", "weight": 0.5},
+    {"term": "principal_curvature", "weight": 0.5},
+    {"term": "principal_direction", "weight": 1}
+  ])");
+  terms.push_back({{"term", target},
+                   {"weight", {{"from", 1e-5}, {"to", target_to}, {"iterations", 30}, {"ramp", "log"}}}});
+  terms.push_back({{"term", "fairness_laplacian"},
+                   {"weight", {{"from", 1e-3}, {"to", fair_to}, {"iterations", 30}, {"ramp", "log"}}}});
+  terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
+  return {{"terms", terms},
+          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
+          {"solver", {{"eps", 1e-3}}}};
+}
+
+void register_curvature_energies(Registry* r) {
+  using Kind = CurvatureEnergy::Kind;
+  r->add_term({"willmore_energy", RowClass::target,
+               "sqrt(A_i) (k1 - k2) per interior vertex: sum (k1 - k2)^2 A (thesis 5.5)", {},
+               [](const nlohmann::json&) { return std::make_unique<CurvatureEnergy>(Kind::willmore, 0.0); }});
+  r->add_term({"total_curvature_energy", RowClass::target,
+               "sqrt(A_i) k1, sqrt(A_i) k2 per interior vertex: sum (k1^2 + k2^2) A (thesis 5.5)", {},
+               [](const nlohmann::json&) { return std::make_unique<CurvatureEnergy>(Kind::total, 0.0); }});
+  r->add_term({"total_absolute_curvature_energy", RowClass::target,
+               "sqrt(A_i) k / sqrt(|k_prev| + delta) per eigenvalue and interior vertex, reweighted each "
+               "iteration: sum (|k1| + |k2|) A (thesis 5.6, NUMERICS 6)",
+               {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units, unit mean edge length)"}},
+               [](const nlohmann::json& p) {
+                 const double delta = p.at("delta").get<double>();
+                 if (!(delta > 0)) throw RecipeError("total_absolute_curvature_energy: param delta must be > 0");
+                 return std::make_unique<CurvatureEnergy>(Kind::total_absolute, delta);
+               }});
+  r->add_term({"fairness_curvature", RowClass::fairness,
+               "k_m,i - mean of the interior neighbours' k_m, m = 1, 2 (thesis 4.3)", {},
+               [](const nlohmann::json&) { return std::make_unique<FairnessCurvature>(); }});
+  r->add_term({"closeness_initial", RowClass::target,
+               "n_i . (v_i - v_i^0) and tangential * t_i . (v_i - v_i^0), n_i the per-iteration vertex normal",
+               {{"tangential", 0.1, "relative weight of the two tangential rows"}},
+               [](const nlohmann::json& p) {
+                 return std::make_unique<ClosenessInitial>(p.at("tangential").get<double>());
+               }});
+
+  r->add_class({"willmore", "Willmore energy sum (k1 - k2)^2 A, boundary fixed (thesis 5.5)",
+                class_recipe("willmore_energy", 1e-2, 1e-5, 80), {}});
+  r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A, boundary fixed (thesis 5.5)",
+                class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
+  r->add_class({"total-absolute-curvature",
+                "total absolute curvature sum (|k1| + |k2|) A by reweighted rows, boundary fixed (thesis 5.6)",
+                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
+                {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
+}
+
+}  // namespace
+
+KAPPA_PLUGIN("curvature_energies", "0.1.0", register_curvature_energies)

@@ -1,0 +1,174 @@
+// Curvature energies (thesis 5.5, 5.6), curvature fairness (4.3) and closeness to the
+// input, against known values and the behaviour the thesis reports on kink-and-buckle.
+#include <doctest/doctest.h>
+
+#include <kappa/optimizer.h>
+
+#include "test_plugins.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+using namespace kappa;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Run {
+  Job job;
+  RunReport report;
+  std::vector<Vec3> positions;
+};
+
+Run run(const nlohmann::json& recipe) {
+  Run r{test::job(recipe), {}, {}};
+  r.report = optimize(*r.job.problem, r.job.options);
+  r.positions = r.job.problem->model_positions();
+  return r;
+}
+
+double metric(const std::vector<Metric>& ms, const std::string& name) {
+  for (const auto& m : ms)
+    if (m.name == name) return m.value;
+  FAIL("no metric " << name);
+  return 0;
+}
+
+Vec3 face_normal(const Mesh& m, const std::vector<Vec3>& p, int f) {
+  const auto fv = m.face_vertices(f);
+  Vec3 n = Vec3::Zero();
+  for (size_t i = 0; i < fv.size(); ++i) n += p[fv[i]].cross(p[fv[(i + 1) % fv.size()]]);
+  return n.normalized();
+}
+
+// Kink-and-buckle (generator defaults: width 1, length 2, n 16, crease 30.6 degrees along
+// the y axis at x = 0, bump of height 0.1 on the half x > 0 around s = 0.5).
+// Crease angle: angle between the mean normals of the faces touching a crease vertex with
+// |y| <= 0.3 on either side (the bump starts 0.1 away from the crease).
+double crease_angle_deg(const Mesh& m, const std::vector<Vec3>& initial, const std::vector<Vec3>& p) {
+  Vec3 left = Vec3::Zero(), right = Vec3::Zero();
+  for (int f = 0; f < m.num_faces(); ++f) {
+    bool touches = false;
+    double side = 0;
+    for (int v : m.face_vertices(f)) {
+      if (std::abs(initial[v].x()) < 1e-9 && std::abs(initial[v].y()) <= 0.3) touches = true;
+      side += initial[v].x();
+    }
+    if (!touches) continue;
+    (side < 0 ? left : right) += face_normal(m, p, f);
+  }
+  return std::acos(std::clamp(left.normalized().dot(right.normalized()), -1.0, 1.0)) * 180 / kPi;
+}
+
+// Height of the bump: largest distance above the plane of the half x > 0 (the plane of the
+// fixed boundary of that half, through the crease line, normal (-sin b, 0, cos b)).
+double buckle_height(const std::vector<Vec3>& initial, const std::vector<Vec3>& p) {
+  const double b = 30.6 * kPi / 360;
+  const Vec3 n(-std::sin(b), 0, std::cos(b));
+  double h = 0;
+  for (size_t v = 0; v < p.size(); ++v)
+    if (initial[v].x() > 0.05) h = std::max(h, n.dot(p[v]));
+  return h;
+}
+
+const nlohmann::json kKink = {{"generate", "kink_buckle"}};
+
+struct KinkResult {
+  double angle0, angle, height0, height;
+  Run r;
+};
+
+KinkResult kink_run(const std::string& cls, int iterations) {
+  Job start = test::job({{"mesh", kKink}, {"class", cls}});
+  const std::vector<Vec3> initial = start.problem->model_positions();
+  const Mesh& m0 = start.problem->mesh();
+  const double a0 = crease_angle_deg(m0, initial, initial), h0 = buckle_height(initial, initial);
+  Run r = run({{"mesh", kKink}, {"class", cls}, {"stop", {{"max_iterations", iterations}}}});
+  const double a = crease_angle_deg(r.job.problem->mesh(), initial, r.positions);
+  const double h = buckle_height(initial, r.positions);
+  MESSAGE(cls << " on kink-and-buckle (" << r.job.problem->mesh().num_vertices() << " V): crease " << a0 << " -> " << a
+              << " deg, buckle height " << h0 << " -> " << h << " after " << r.report.iterations.size()
+              << " iterations, " << r.report.seconds << " s (" << r.report.reason << ")");
+  return {a0, a, h0, h, std::move(r)};
+}
+
+// Algebraic least-squares sphere: (centre, radius).
+std::pair<Vec3, double> fit_sphere(const std::vector<Vec3>& p) {
+  Eigen::MatrixXd a(p.size(), 4);
+  Eigen::VectorXd b(p.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
+    b[i] = p[i].squaredNorm();
+  }
+  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
+  const Vec3 c = s.head<3>();
+  return {c, std::sqrt(s[3] + c.squaredNorm())};
+}
+
+}  // namespace
+
+TEST_CASE("curvature energies of a sphere of radius 2: Willmore 0, total 8 pi, total absolute 16 pi") {
+  const nlohmann::json sphere = {{"generate", "sphere"}, {"radius", 2.0}, {"subdivisions", 3}};
+  std::map<std::string, double> value;
+  for (const auto& [cls, name] : std::vector<std::pair<std::string, std::string>>{
+           {"willmore", "willmore_energy"},
+           {"total-curvature", "total_curvature"},
+           {"total-absolute-curvature", "total_absolute_curvature"}}) {
+    Job job = test::job({{"mesh", sphere}, {"class", cls}, {"stop", {{"max_iterations", 1}}}});
+    const RunReport rep = optimize(*job.problem, job.options);
+    value[name] = metric(rep.initial_metrics, name);
+  }
+  MESSAGE("sphere R=2 (642 V): Willmore " << value["willmore_energy"] << ", total " << value["total_curvature"]
+                                          << " (8 pi = " << 8 * kPi << "), total absolute "
+                                          << value["total_absolute_curvature"] << " (16 pi = " << 16 * kPi << ")");
+  CHECK(value["willmore_energy"] < 0.05);
+  CHECK(value["total_curvature"] == doctest::Approx(8 * kPi).epsilon(0.02));
+  CHECK(value["total_absolute_curvature"] == doctest::Approx(16 * kPi).epsilon(0.02));
+}
+
+TEST_CASE("total-absolute-curvature on kink-and-buckle: the buckle goes, the crease stays, the L1 energy falls") {
+  const KinkResult k = kink_run("total-absolute-curvature", 60);
+  CHECK(k.angle0 == doctest::Approx(30.6).epsilon(0.001));
+  CHECK(k.height0 == doctest::Approx(0.1).epsilon(0.001));
+  CHECK(k.angle >= 0.8 * k.angle0);
+  CHECK(k.height <= 0.2 * k.height0);
+  // The reweighted rows minimise sum (|k1| + |k2|) A itself.
+  const double e0 = metric(k.r.report.initial_metrics, "total_absolute_curvature");
+  std::vector<double> e;
+  for (const auto& it : k.r.report.iterations) e.push_back(metric(it.metrics, "total_absolute_curvature"));
+  REQUIRE(e.size() >= 20);
+  MESSAGE("total absolute curvature " << e0 << " -> " << e.back() << " (iteration 10: " << e[9] << ", 20: " << e[19]
+                                      << ")");
+  CHECK(e.back() < 0.8 * e0);
+  for (size_t i = e.size() - 10; i < e.size(); ++i) CHECK(e[i] <= e[i - 1] * (1 + 1e-4));
+}
+
+TEST_CASE("willmore and total-curvature on kink-and-buckle round the crease") {
+  for (const std::string cls : {"willmore", "total-curvature"}) {
+    CAPTURE(cls);
+    const KinkResult k = kink_run(cls, cls == "willmore" ? 80 : 60);
+    CHECK(k.angle <= 0.5 * k.angle0);
+  }
+}
+
+TEST_CASE("willmore on a bulgy cylinder with both circles fixed gives a sphere zone") {
+  // Tangential fairness 1e-3 instead of the class's 1e-2: with 1e-2 this anisotropic
+  // 20 x 11 mesh (edges 0.31 around, 0.1 along) diverges at iteration 3.
+  const Run r = run({{"mesh", {{"generate", "bulgy_cylinder"}}},
+                     {"class", "willmore"},
+                     {"terms", {{{"term", "fairness_tangential"}, {"weight", 1e-3}}}}});
+  const auto [centre, radius] = fit_sphere(r.positions);
+  double rms = 0;
+  for (const auto& p : r.positions) rms += std::pow((p - centre).norm() - radius, 2);
+  rms = std::sqrt(rms / static_cast<double>(r.positions.size()));
+  MESSAGE("willmore bulgy cylinder: sphere fit R = " << radius << ", centre " << centre.transpose() << ", rms "
+                                                     << 100 * rms / radius << "% of R after "
+                                                     << r.report.iterations.size() << " iterations, "
+                                                     << r.report.seconds << " s");
+  CHECK(rms <= 0.01 * radius);
+}
+
