@@ -172,3 +172,43 @@ TEST_CASE("willmore on a bulgy cylinder with both circles fixed gives a sphere z
   CHECK(rms <= 0.01 * radius);
 }
 
+
+TEST_CASE("fairness_curvature evens out the principal curvatures of a perturbed cylinder") {
+  // Hard rows plus curvature fairness only; boundary fixed. Spread of k1 over the interior
+  // vertices (model units) before and after.
+  const nlohmann::json mesh = {{"generate", "cylinder"}, {"segments", 30}, {"rings", 15},
+                               {"perturb", 0.01},        {"seed", 2}};
+  auto spread = [](const Run& r) {
+    Fields f;
+    r.job.problem->term_fields(f);
+    const Field* k1 = f.find_vertex("k1");
+    REQUIRE(k1 != nullptr);
+    const Mesh& m = r.job.problem->mesh();
+    double sum = 0, sq = 0;
+    int n = 0;
+    for (int v = 0; v < m.num_vertices(); ++v)
+      if (!m.is_boundary_vertex(v)) {
+        sum += k1->values[v];
+        sq += k1->values[v] * k1->values[v];
+        ++n;
+      }
+    return std::sqrt(std::max(0.0, sq / n - (sum / n) * (sum / n)));
+  };
+  const nlohmann::json terms = nlohmann::json::parse(R"([
+    {"term": "fixed_boundary"}, {"term": "face_normals"}, {"term": "normal_cross_normal"},
+    {"term": "shape_operator", "weight": 0.5}, {"term": "principal_curvature", "weight": 0.5},
+    {"term": "principal_direction"}, {"term": "fairness_curvature", "weight": 1e-2},
+    {"term": "fairness_tangential", "weight": 1e-2}])");
+  Run before{test::job({{"mesh", mesh}, {"terms", terms}}), {}, {}};
+  const double s0 = spread(before);
+  const Run r = run({{"mesh", mesh}, {"terms", terms}, {"stop", {{"max_iterations", 15}}}});
+  const double s1 = spread(r);
+  nlohmann::json control_terms = terms;
+  control_terms[6]["enabled"] = false;  // the same run without curvature fairness
+  const Run c = run({{"mesh", mesh}, {"terms", control_terms}, {"stop", {{"max_iterations", 15}}}});
+  const double s2 = spread(c);
+  MESSAGE("perturbed cylinder: std of k1 " << s0 << " -> " << s1 << " after " << r.report.iterations.size()
+                                           << " iterations; without fairness_curvature " << s2);
+  CHECK(s1 < 0.5 * s0);
+  CHECK(s1 < 0.5 * s2);
+}
