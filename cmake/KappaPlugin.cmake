@@ -27,7 +27,8 @@ function(kappa_add_test name)
   target_compile_definitions(${target} PRIVATE
     KAPPA_TEST_PLUGIN_DIR="${KAPPA_PLUGIN_OUTPUT_DIR}"
     KAPPA_SHARED_DATA_DIR="${KAPPA_SHARED_DATA_DIR}"
-    KAPPA_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    KAPPA_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    KAPPA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(${target} kappa_plugins)
   add_test(NAME ${name} COMMAND ${target})
 endfunction()
