@@ -2,5 +2,5 @@
 file(GLOB KAPPA_SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_solvers STATIC ${KAPPA_SOLVER_SOURCES})
 target_include_directories(kappa_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(kappa_solvers PUBLIC Eigen3::Eigen PRIVATE CHOLMOD::CHOLMOD fmt::fmt TBB::tbb)
+target_link_libraries(kappa_solvers PUBLIC Eigen3::Eigen PRIVATE CHOLMOD::CHOLMOD fmt::fmt TBB::tbb ${CMAKE_DL_LIBS})
 target_include_directories(kappa_solvers PRIVATE ${CMAKE_SOURCE_DIR}/framework/include)

@@ -7,6 +7,7 @@
 #include "commands.h"
 
 #include <kappa/error.h>
+#include <kappa/mesh_io.h>
 
 #include <fmt/format.h>
 
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <string>
 #include <thread>
 
@@ -48,6 +50,9 @@ struct BenchResult {
   std::vector<Threshold> thresholds;
   double peak_mib = 0;
   std::string reason;
+  std::int64_t factor_nnz = 0;  // as the solver reports it (cholmod: supernodal storage)
+  double energy = 0;            // total energy of the best iterate
+  bool converged = false;
 };
 
 // Runs `recipe`, following `metric` against `thresholds`.
@@ -86,6 +91,9 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
   b.rows = report.rows;
   b.hessian_nnz = report.hessian_nnz;
   b.reason = report.reason;
+  b.factor_nnz = report.solver.factor_nnz;
+  b.energy = report.best.total;
+  b.converged = report.converged;
   for (const auto& r : report.iterations) {
     b.mean.evaluate += r.time.evaluate;
     b.mean.assemble += r.time.assemble;
@@ -178,7 +186,77 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
 
 }  // namespace
 
-void add_bench_minimal(CLI::App& bench, GlobalOptions& g);  // bench_minimal.cpp
+// kappa bench minimal: the minimal class on cylinders of increasing size with each linear
+// solver; per-phase time per iteration, nnz(L), cholmod's speed-up over cg in one run.
+void add_bench_minimal(CLI::App& bench, GlobalOptions& g) {
+  struct Args {
+    std::vector<std::string> sizes{"20x11", "40x21", "80x41", "160x81", "320x161"};
+    std::vector<std::string> solvers{"cholmod", "ldlt", "cg"};
+    int cg_max_vertices = 4000, ldlt_max_vertices = 15000, iterations = 100;
+    std::string json_out;
+  };
+  auto a = std::make_shared<Args>();
+  auto* c = bench.add_subcommand("minimal", "minimal class on cylinders of increasing size, each solver");
+  c->add_option("--sizes", a->sizes, "segments x rings, e.g. 40x21 (repeatable or comma separated)")->delimiter(',');
+  c->add_option("--solvers", a->solvers, "solvers to compare")->delimiter(',');
+  c->add_option("--cg-max-vertices", a->cg_max_vertices, "skip cg above this many vertices");
+  c->add_option("--ldlt-max-vertices", a->ldlt_max_vertices, "skip ldlt above this many vertices");
+  c->add_option("--iterations", a->iterations, "iteration limit per run");
+  c->add_option("--json", a->json_out, "also write the rows as JSON");
+  c->final_callback([a, &g] {
+    Session s;
+    s.load(g.plugin_dirs);
+    std::printf("%-9s %7s %9s %10s %11s %-8s %4s %10s %9s %9s %9s %9s %9s %8s\n", "size", "|V|", "unknowns",
+                "nnz(H)", "nnz(L)", "solver", "it", "energy", "eval", "assemble", "factorize", "solve",
+                "iter", "total");
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& size : a->sizes) {
+      int seg = 0, rings = 0;
+      if (std::sscanf(size.c_str(), "%dx%d", &seg, &rings) != 2 || seg < 3 || rings < 2)
+        throw InputError("--sizes entry '" + size + "' must be SEGMENTSxRINGS, e.g. 40x21");
+      std::map<std::string, BenchResult> by_solver;
+      for (const auto& solver : a->solvers) {
+        const int v = seg * rings;
+        if ((solver == "cg" && v > a->cg_max_vertices) || (solver == "ldlt" && v > a->ldlt_max_vertices)) continue;
+        const nlohmann::json recipe = {
+            {"mesh", {{"generate", "cylinder"}, {"radius", 1.0}, {"height", 1.0}, {"segments", seg}, {"rings", rings}}},
+            {"class", "minimal"},
+            {"solver", {{"name", solver}}},
+            {"stop", {{"max_iterations", a->iterations}}}};
+        const BenchResult b = bench_job(size, recipe, s.registry, "", {}, false);
+        by_solver[solver] = b;
+        const auto& t = b.mean;
+        const double seconds = b.setup_seconds + b.run_seconds;
+        std::printf("%-9s %7d %9lld %10lld %11lld %-8s %4d %10.3e %8.4fs %8.4fs %8.4fs %8.4fs %8.4fs %7.2fs\n",
+                    size.c_str(), b.vertices, (long long)b.free_unknowns, (long long)b.hessian_nnz,
+                    (long long)b.factor_nnz, solver.c_str(), b.iterations, b.energy, t.evaluate, t.assemble,
+                    t.factorize, t.solve, t.total, seconds);
+        std::fflush(stdout);
+        rows.push_back({{"size", size}, {"vertices", b.vertices}, {"unknowns", b.free_unknowns},
+                        {"hessian_nnz", b.hessian_nnz}, {"factor_nnz", b.factor_nnz}, {"solver", solver},
+                        {"iterations", b.iterations}, {"converged", b.converged}, {"energy", b.energy},
+                        {"seconds", seconds},
+                        {"per_iteration", {{"evaluate", t.evaluate}, {"assemble", t.assemble},
+                                           {"factorize", t.factorize}, {"solve", t.solve}, {"total", t.total}}}});
+      }
+      if (by_solver.count("cholmod") && by_solver.count("cg")) {
+        const auto& ch = by_solver["cholmod"];
+        const auto& cg = by_solver["cg"];
+        std::printf("          cholmod vs cg on %s: %.1fx faster in total, final energies %.3e vs %.3e\n",
+                    size.c_str(), (cg.setup_seconds + cg.run_seconds) / (ch.setup_seconds + ch.run_seconds),
+                    ch.energy, cg.energy);
+      }
+      if (by_solver.count("cholmod")) {
+        const auto& t = by_solver["cholmod"].mean;
+        std::printf("          cholmod %s: evaluation + assembly %.1f%% of an iteration\n", size.c_str(),
+                    100.0 * (t.evaluate + t.assemble) / t.total);
+      }
+    }
+    std::printf("peak memory %.1f MiB\n", peak_memory_mib());
+    if (!a->json_out.empty()) write_file_atomically(a->json_out, rows.dump(1) + "\n");
+  });
+}
+
 
 void add_bench(CLI::App& app, GlobalOptions& g) {
   auto* bench = app.add_subcommand("bench", "benchmarks: timed runs of a class (see `kappa bench --help`)");

@@ -11,9 +11,29 @@
 #include <fmt/format.h>
 #include <suitesparse/cholmod.h>
 
+#include <dlfcn.h>
+
+#include <cstdlib>
+
 #include "solver_detail.h"
 
 namespace kappa::detail {
+
+namespace {
+// OpenBLAS's own threads spin while they wait; next to TBB's workers, or on a machine
+// that is busy with other work, that made supernodal factorisations up to ten times
+// slower in our measurements (docs/benchmarks.md). Unless the user chose a thread count
+// (OPENBLAS_NUM_THREADS), BLAS runs on one thread; looked up at run time, so any BLAS works.
+void limit_blas_threads() {
+  static const bool done = [] {
+    if (std::getenv("OPENBLAS_NUM_THREADS")) return true;
+    using SetThreads = void (*)(int);
+    if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
+    return true;
+  }();
+  (void)done;
+}
+}  // namespace
 namespace {
 
 const char* status_name(int status) {
@@ -69,6 +89,7 @@ struct CholmodContext {
 
   CholmodContext() {
     if (!cholmod_start(&common)) throw SolverError("cholmod: cholmod_start failed");
+    limit_blas_threads();
     common.print = 0;              // CHOLMOD prints nothing; errors surface as SolverError
     common.error_handler = nullptr;
     common.supernodal = CHOLMOD_SUPERNODAL;
