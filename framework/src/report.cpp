@@ -18,24 +18,10 @@ namespace kappa {
 
 namespace {
 
-std::string html_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 // "1.23e-04" as "1.23 &middot; 10<sup>-4</sup>", like the thesis's tables.
 std::string sci_html(double v) {
-  if (!std::isfinite(v)) return html_escape(fmt::format("{}", v));
+  if (!std::isfinite(v)) return xml_escape(fmt::format("{}", v));
   if (v == 0.0) return "0";
   const std::string s = fmt::format("{:.2e}", v);
   const auto e = s.find('e');
@@ -49,7 +35,7 @@ std::string full(double v) { return fmt::format("{:.17g}", v); }
 std::string cell(const std::string& key, const char* column, std::optional<double> v, bool integer = false) {
   if (!v) return "<td class=\"na\">n/a</td>";
   const std::string shown = integer ? fmt::format("{}", static_cast<long long>(*v)) : sci_html(*v);
-  return fmt::format("<td data-key=\"{}\" data-column=\"{}\" data-value=\"{}\">{}</td>", html_escape(key), column,
+  return fmt::format("<td data-key=\"{}\" data-column=\"{}\" data-value=\"{}\">{}</td>", xml_escape(key), column,
                      integer ? fmt::format("{}", static_cast<long long>(*v)) : full(*v), shown);
 }
 
@@ -247,9 +233,9 @@ std::vector<std::string> ReportBuilder::write(const std::string& folder, const R
     std::optional<double> before;
     for (const auto& i : r.initial_metrics)
       if (i.name == m.name) before = i.value;
-    table += row(html_escape(m.name), "metric:" + m.name, before, m.value);
+    table += row(xml_escape(m.name), "metric:" + m.name, before, m.value);
   }
-  for (const auto& e : in.extra_rows) table += row(html_escape(e.label), "extra:" + e.label, e.initial, e.result);
+  for (const auto& e : in.extra_rows) table += row(xml_escape(e.label), "extra:" + e.label, e.initial, e.result);
   table += fmt::format("<tr><th scope=\"row\">Computation time</th><td></td>"
                        "<td data-key=\"seconds\" data-column=\"result\" data-value=\"{}\">{:.3f} s</td></tr>\n",
                        full(r.seconds), r.seconds);
@@ -270,11 +256,11 @@ std::vector<std::string> ReportBuilder::write(const std::string& folder, const R
 
   const std::string status = fmt::format(
       "<p class=\"{}\">{}. Best iterate: iteration {} of {}.</p>\n", r.converged ? "ok" : "warn",
-      html_escape(r.reason), r.best_iteration, n_it);
+      xml_escape(r.reason), r.best_iteration, n_it);
   std::string html;
   html += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   html += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
-  html += fmt::format("<title>kappa report: {}</title>\n", html_escape(in.title));
+  html += fmt::format("<title>kappa report: {}</title>\n", xml_escape(in.title));
   html += R"(<style>
 body { font-family: sans-serif; margin: 1.5em auto; max-width: 1100px; color: #222; padding: 0 1em; }
 h1 { font-size: 1.5em; margin-bottom: 0.2em; }
@@ -295,8 +281,8 @@ img.plot { max-width: 100%; height: auto; }
 </head>
 <body>
 )";
-  html += fmt::format("<h1>{}</h1>\n", html_escape(in.title));
-  if (!in.description.empty()) html += fmt::format("<p>{}</p>\n", html_escape(in.description));
+  html += fmt::format("<h1>{}</h1>\n", xml_escape(in.title));
+  if (!in.description.empty()) html += fmt::format("<p>{}</p>\n", xml_escape(in.description));
   html += status;
   html += "<h2>Results</h2>\n<table class=\"results\">\n<thead><tr><th></th><th>Initial</th><th>Result</th></tr>"
           "</thead>\n<tbody>\n" + table + "</tbody>\n</table>\n";

@@ -14,21 +14,6 @@ namespace {
 constexpr const char* kPalette[] = {"#2166ac", "#d6604d", "#1b9e77", "#7570b3", "#e6ab02",
                                     "#66a61e", "#a6761d", "#e7298a", "#666666", "#17a3b8"};
 
-std::string escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 // The smallest of 1, 2, 5 times a power of ten that is >= x (x > 0).
 double nice_step(double x) {
   const double p = std::pow(10.0, std::floor(std::log10(x)));
@@ -123,7 +108,7 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
   svg += fmt::format("<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"white\"/>\n", o.width, o.height);
   if (!o.title.empty())
     svg += fmt::format("<text x=\"{}\" y=\"26\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-                       num(0.5 * (left + right)), escape(o.title));
+                       num(0.5 * (left + right)), xml_escape(o.title));
 
   // Grid and ticks.
   svg += "<g stroke=\"#dddddd\" stroke-width=\"1\">\n";
@@ -146,7 +131,7 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
   const double xstep = ax.ticks.size() > 1 ? ax.ticks[1] - ax.ticks[0] : 1.0;
   for (double t : ax.ticks)
     svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", num(px(t)), num(bottom + 19),
-                       escape(tick_label(t, xstep)));
+                       xml_escape(tick_label(t, xstep)));
   const double ystep = ay.ticks.size() > 1 ? ay.ticks[1] - ay.ticks[0] : 1.0;
   for (double t : ay.ticks) {
     if (o.log_y)
@@ -155,15 +140,15 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
           num(left - 8), num(py_axis(t) + 4), static_cast<long>(std::lround(t)));
     else
       svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>\n", num(left - 8),
-                         num(py_axis(t) + 4), escape(tick_label(t, ystep)));
+                         num(py_axis(t) + 4), xml_escape(tick_label(t, ystep)));
   }
   if (!o.x_label.empty())
     svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", num(0.5 * (left + right)),
-                       num(o.height - 12.0), escape(o.x_label));
+                       num(o.height - 12.0), xml_escape(o.x_label));
   if (!o.y_label.empty())
     svg += fmt::format(
         "<text x=\"16\" y=\"{0}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {0})\">{1}</text>\n",
-        num(0.5 * (top + bottom)), escape(o.y_label));
+        num(0.5 * (top + bottom)), xml_escape(o.y_label));
 
   // Series.
   auto colour = [&](size_t i) {
@@ -179,7 +164,7 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
     svg += fmt::format(
         "<path class=\"series\" d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.8\" "
         "stroke-linejoin=\"round\"><title>{}</title></path>\n",
-        d, escape(colour(i)), escape(s.name));
+        d, xml_escape(colour(i)), xml_escape(s.name));
   }
 
   // Legend.
@@ -195,13 +180,28 @@ std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& serie
     for (size_t i = 0; i < series.size(); ++i) {
       const double y = ly + 15 + 18.0 * i;
       svg += fmt::format("<line x1=\"{0}\" y1=\"{2}\" x2=\"{1}\" y2=\"{2}\" stroke=\"{3}\" stroke-width=\"2.5\"/>\n",
-                         num(lx + 8), num(lx + 30), num(y - 4), escape(colour(i)));
-      svg += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", num(lx + 36), num(y), escape(series[i].name));
+                         num(lx + 8), num(lx + 30), num(y - 4), xml_escape(colour(i)));
+      svg += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", num(lx + 36), num(y), xml_escape(series[i].name));
     }
     svg += "</g>\n";
   }
   svg += "</svg>\n";
   return svg;
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
 }
 
 }  // namespace kappa

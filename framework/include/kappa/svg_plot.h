@@ -36,4 +36,7 @@ std::string svg_line_plot(const PlotOptions& options, const std::vector<Series>&
 // "#rrggbb" (others fall back to the palette). Deterministic; same errors as above.
 Image raster_line_plot(const PlotOptions& options, const std::vector<Series>& series);
 
+// Escapes & < > " ' for XML and HTML text and attribute values.
+std::string xml_escape(const std::string& s);
+
 }  // namespace kappa
