@@ -79,14 +79,6 @@ Run run(const nlohmann::json& recipe) {
   return r;
 }
 
-std::vector<Vec3> interior(const Run& r) {
-  std::vector<Vec3> out;
-  const Mesh& m = r.job.problem->mesh();
-  for (int v = 0; v < m.num_vertices(); ++v)
-    if (!m.is_boundary_vertex(v)) out.push_back(r.positions[v]);
-  return out;
-}
-
 double catenoid_error(const Run& r) {
   const double a = catenoid_neck(1.0, 1.0);
   double e = 0;
