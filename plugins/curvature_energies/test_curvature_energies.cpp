@@ -4,6 +4,7 @@
 
 #include <kappa/optimizer.h>
 
+#include "analytic.h"
 #include "test_plugins.h"
 
 #include <Eigen/Dense>
@@ -13,6 +14,7 @@
 #include <map>
 
 using namespace kappa;
+using test::fit_sphere;
 
 namespace {
 
@@ -94,19 +96,6 @@ KinkResult kink_run(const std::string& cls, int iterations) {
               << " deg, buckle height " << h0 << " -> " << h << " after " << r.report.iterations.size()
               << " iterations, " << r.report.seconds << " s (" << r.report.reason << ")");
   return {a0, a, h0, h, std::move(r)};
-}
-
-// Algebraic least-squares sphere: (centre, radius).
-std::pair<Vec3, double> fit_sphere(const std::vector<Vec3>& p) {
-  Eigen::MatrixXd a(p.size(), 4);
-  Eigen::VectorXd b(p.size());
-  for (size_t i = 0; i < p.size(); ++i) {
-    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
-    b[i] = p[i].squaredNorm();
-  }
-  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
-  const Vec3 c = s.head<3>();
-  return {c, std::sqrt(s[3] + c.squaredNorm())};
 }
 
 }  // namespace

@@ -3,23 +3,15 @@
 
 #include <kappa/optimizer.h>
 
+#include "analytic.h"
 #include "test_plugins.h"
 
 #include <cmath>
 
 using namespace kappa;
+using test::catenoid_neck;
 
 namespace {
-
-// a cosh(h / (2a)) = R for the stable (larger) root.
-double catenoid_neck(double radius, double height) {
-  double a = 0.85 * radius;
-  for (int i = 0; i < 100; ++i) {
-    const double u = 0.5 * height / a;
-    a -= (a * std::cosh(u) - radius) / (std::cosh(u) - u * std::sinh(u));
-  }
-  return a;
-}
 
 struct Result {
   double max_error = 0;

@@ -5,6 +5,7 @@
 #include <kappa/curvature.h>
 #include <kappa/optimizer.h>
 
+#include "analytic.h"
 #include "test_plugins.h"
 
 #include <Eigen/Dense>
@@ -13,6 +14,8 @@
 #include <cmath>
 
 using namespace kappa;
+using test::catenoid_neck;
+using test::fit_sphere;
 
 namespace {
 
@@ -40,28 +43,6 @@ double quantile(std::vector<double> v, double q) {
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
   std::nth_element(v.begin(), v.begin() + k, v.end());
   return v[k];
-}
-
-// Algebraic least-squares sphere through the points: returns (centre, radius).
-std::pair<Vec3, double> fit_sphere(const std::vector<Vec3>& p) {
-  Eigen::MatrixXd a(p.size(), 4);
-  Eigen::VectorXd b(p.size());
-  for (size_t i = 0; i < p.size(); ++i) {
-    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
-    b[i] = p[i].squaredNorm();
-  }
-  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
-  const Vec3 c = s.head<3>();
-  return {c, std::sqrt(s[3] + c.squaredNorm())};
-}
-
-double catenoid_neck(double radius, double height) {
-  double a = 0.85 * radius;
-  for (int i = 0; i < 100; ++i) {
-    const double u = 0.5 * height / a;
-    a -= (a * std::cosh(u) - radius) / (std::cosh(u) - u * std::sinh(u));
-  }
-  return a;
 }
 
 struct Run {

@@ -50,28 +50,9 @@ class LdltSolver final : public LinearSolver {
     factor_valid_ = false;
     ++stats_.factorize_count;
 
-    FactorResult result;
-    result.attempts = 0;
-    if (const auto bad = first_non_finite(values); bad >= 0) {
-      result.ok = false;
-      result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad,
-                                   column_of_entry(pattern_, bad));
-      return result;
-    }
-    std::copy(values.begin(), values.end(), matrix_.valuePtr());
-
-    int column = -1;
-    if (try_factorize(0.0, values, result, column)) return result;
-    for (const double shift : shift_schedule(diagonal_scale(pattern_, values))) {
-      result.shift = shift;
-      if (try_factorize(shift, values, result, column)) {
-        result.message = shift_message(column, shift, true);
-        return result;
-      }
-    }
-    result.ok = false;
-    result.message = shift_message(column, result.shift, false);
-    return result;
+    return factorize_with_shifts(
+        pattern_, values, [&](std::span<const double> v) { std::copy(v.begin(), v.end(), matrix_.valuePtr()); },
+        [&](double shift, FactorResult& result, int& column) { return try_factorize(shift, values, result, column); });
   }
 
   void solve(std::span<const double> rhs, std::span<double> solution) override {

@@ -101,5 +101,32 @@ std::string shift_message(int column, double shift, bool ok) {
             : fmt::format("not positive definite{}; failed even with shift {:.3g}", where, shift);
 }
 
+FactorResult factorize_with_shifts(
+    const SparsePattern& pattern, std::span<const double> values,
+    const std::function<void(std::span<const double>)>& load,
+    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt) {
+  FactorResult result;
+  result.attempts = 0;
+  if (const auto bad = first_non_finite(values); bad >= 0) {
+    result.ok = false;
+    result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad,
+                                 column_of_entry(pattern, bad));
+    return result;
+  }
+  load(values);
+  int column = -1;
+  if (attempt(0.0, result, column)) return result;
+  for (const double shift : shift_schedule(diagonal_scale(pattern, values))) {
+    result.shift = shift;
+    if (attempt(shift, result, column)) {
+      result.message = shift_message(column, shift, true);
+      return result;
+    }
+  }
+  result.ok = false;
+  result.message = shift_message(column, result.shift, false);
+  return result;
+}
+
 }  // namespace detail
 }  // namespace kappa

@@ -8,6 +8,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <functional>
 #include <vector>
 
 namespace kappa::detail {
@@ -48,5 +49,14 @@ std::unique_ptr<LinearSolver> make_cg_solver(const SolverOptions& options);
 
 // "a, b, c" for error messages.
 std::string join_names(const std::vector<std::string>& names);
+
+// The factorisation protocol every direct back end follows: reject non-finite values
+// (naming the entry and column), `load` the values, try without a shift, then along
+// shift_schedule(). `attempt(shift, result, column)` factorises with that diagonal shift,
+// counts result.attempts, and on failure sets `column` (the failing column, or -1).
+FactorResult factorize_with_shifts(
+    const SparsePattern& pattern, std::span<const double> values,
+    const std::function<void(std::span<const double>)>& load,
+    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt);
 
 }  // namespace kappa::detail

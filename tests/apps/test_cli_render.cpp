@@ -2,6 +2,8 @@
 // half renders green below and red above, at the requested size, identically twice;
 // bad input gives one error, a non-zero exit and leaves an existing output alone.
 #include <doctest/doctest.h>
+
+#include "analytic.h"
 #include <kappa/mesh_io.h>
 
 #include "cli_run.h"
@@ -14,24 +16,7 @@ using namespace kappa::cli_test;
 
 namespace {
 
-// Unit UV sphere; an odd number of bands keeps every vertex off the equator.
-Mesh uv_sphere(int bands = 15, int segments = 32) {
-  PolygonSoup s;
-  s.points.push_back({0, 0, 1});
-  for (int i = 1; i < bands; ++i)
-    for (int j = 0; j < segments; ++j) {
-      const double th = std::numbers::pi * i / bands, ph = 2 * std::numbers::pi * j / segments;
-      s.points.push_back({std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)});
-    }
-  s.points.push_back({0, 0, -1});
-  const int south = static_cast<int>(s.points.size()) - 1;
-  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
-  for (int j = 0; j < segments; ++j) s.add_face({0, ring(1, j), ring(1, j + 1)});
-  for (int i = 1; i + 1 < bands; ++i)
-    for (int j = 0; j < segments; ++j) s.add_face({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1)});
-  for (int j = 0; j < segments; ++j) s.add_face({south, ring(bands - 1, j + 1), ring(bands - 1, j)});
-  return Mesh::build(std::move(s), "sphere");
-}
+Mesh uv_sphere() { return Mesh::build(kappa::test::uv_sphere(), "sphere"); }
 
 // Writes the sphere with a vertex field "half" and a face field "face_half" (0 below
 // the equator, 1 above).

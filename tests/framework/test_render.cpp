@@ -1,5 +1,7 @@
 // Tests of the software renderer, the colour maps, PNG output and the SVG plot writer.
 #include <doctest/doctest.h>
+
+#include "analytic.h"
 #include <kappa/error.h>
 #include <kappa/render.h>
 #include <kappa/svg_plot.h>
@@ -16,31 +18,7 @@
 using namespace kappa;
 
 namespace {
-
-void add(PolygonSoup& s, std::initializer_list<int> f) {
-  s.face_vertices.insert(s.face_vertices.end(), f);
-  s.face_offsets.push_back(static_cast<int>(s.face_vertices.size()));
-}
-
-// Unit UV sphere about the origin: triangles at the poles, quads elsewhere, outward
-// winding. An odd number of latitude bands keeps every vertex off the equator.
-PolygonSoup uv_sphere(int bands = 15, int segments = 32) {
-  PolygonSoup s;
-  s.points.push_back({0, 0, 1});
-  for (int i = 1; i < bands; ++i)
-    for (int j = 0; j < segments; ++j) {
-      const double th = std::numbers::pi * i / bands, ph = 2 * std::numbers::pi * j / segments;
-      s.points.push_back({std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)});
-    }
-  s.points.push_back({0, 0, -1});
-  const int south = static_cast<int>(s.points.size()) - 1;
-  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
-  for (int j = 0; j < segments; ++j) add(s, {0, ring(1, j), ring(1, j + 1)});
-  for (int i = 1; i + 1 < bands; ++i)
-    for (int j = 0; j < segments; ++j) add(s, {ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1)});
-  for (int j = 0; j < segments; ++j) add(s, {south, ring(bands - 1, j + 1), ring(bands - 1, j)});
-  return s;
-}
+using kappa::test::uv_sphere;
 
 Vec3 centroid(const PolygonSoup& s, int f) {
   Vec3 c = Vec3::Zero();
