@@ -71,6 +71,26 @@ double min_area_ratio(const Problem& p) {
   return sum > 0 ? lo / (sum / a.size()) : 0.0;
 }
 
+// "" when no tolerance is given or one is not met; otherwise the reason text.
+// Throws when a tolerance names a metric no term reports.
+std::string metrics_met(const std::vector<Metric>& tolerances, const std::vector<Metric>& metrics) {
+  if (tolerances.empty()) return "";
+  std::string text;
+  bool met = true;
+  for (const auto& t : tolerances) {
+    const auto it = std::find_if(metrics.begin(), metrics.end(), [&](const Metric& m) { return m.name == t.name; });
+    if (it == metrics.end()) {
+      std::string names;
+      for (const auto& m : metrics) names += (names.empty() ? "" : ", ") + m.name;
+      throw RecipeError(fmt::format("stop.metrics names '{}', which no term reports (reported: {})", t.name,
+                                    names.empty() ? "none" : names));
+    }
+    met = met && it->value <= t.value;
+    text += fmt::format("{}{} {:.3g} <= {:.3g}", text.empty() ? "" : ", ", t.name, it->value, t.value);
+  }
+  return met ? text : "";
+}
+
 bool all_finite(const std::vector<double>& v) {
   for (double d : v)
     if (!std::isfinite(d)) return false;
@@ -118,7 +138,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
+  if (const std::string met = metrics_met(options.metric_tolerance, report.initial_metrics); !met.empty()) {
+    report.converged = true;
+    report.reason = "converged: the input already meets the tolerances (" + met + ")";
+    stopped = true;
+  }
   int above_divergence = 0;
+  double eps_state = 0;  // adaptive damping: eps carried to the next iteration
+  std::vector<double> predicted_sums;
   double last_rel = std::numeric_limits<double>::quiet_NaN(), last_step = last_rel;
   for (int it = 0; it < options.max_iterations && !stopped; ++it) {
     const auto t_it = Clock::now();
@@ -126,8 +153,9 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     rec.iteration = it + 1;
     const auto w = weights.at(it);
     const Energies e_cur = energies(problem, sums, w);
-    double eps = options.eps.at(it);
+    double eps = std::max(options.eps.at(it), eps_state);
     bool accepted = false;
+    double predicted = 0;
     for (;;) {
       auto t0 = Clock::now();
       problem.assemble(w, eps, hx, rhs);
@@ -146,6 +174,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       rec.time.solve += seconds_since(t0);
       std::copy(problem.x().begin(), problem.x().end(), x_prev.begin());
       const bool step_ok = all_finite(dx);
+      if (step_ok && options.adaptive_damping) {
+        problem.predicted_term_sums(dx, predicted_sums);
+        predicted = energies(problem, predicted_sums, w).total;
+      }
       if (step_ok) problem.apply_step(dx);
       t0 = Clock::now();
       if (step_ok) {
@@ -155,10 +187,15 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       }
       rec.time.evaluate += seconds_since(t0);
       const Energies e_new = step_ok ? energies(problem, new_sums, w) : Energies{};
-      if (step_ok && std::isfinite(e_new.total) &&
-          e_new.total <= options.reject_factor * std::max(e_cur.total, 1e-300)) {
+      const double allowed = options.adaptive_damping ? e_cur.total : options.reject_factor * std::max(e_cur.total, 1e-300);
+      if (step_ok && std::isfinite(e_new.total) && e_new.total <= allowed) {
         accepted = true;
         rec.energy = e_new;
+        if (options.adaptive_damping) {
+          const double expected = e_cur.total - predicted;
+          rec.gain = expected > 0 ? (e_cur.total - e_new.total) / expected : 1.0;
+          eps_state = rec.gain > 0.75 ? eps / 3.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
+        }
         break;
       }
       // Rejected: restore the iterate and its rows, retry with more damping.
@@ -172,7 +209,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         stopped = true;
         break;
       }
-      eps *= 10.0;
+      eps *= options.adaptive_damping ? 4.0 : 10.0;
     }
     rec.eps = eps;
     if (!accepted) {
@@ -210,6 +247,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
           "diverged: for {} iterations the energy (now {:.3g}) exceeded {:g} times that of the best iterate "
           "({:.3g}, iteration {}), which is kept",
           above_divergence, rec.energy.total, options.divergence_factor, best_now, report.best_iteration);
+      stopped = true;
+    } else if (const std::string met = metrics_met(options.metric_tolerance, rec.metrics); !met.empty()) {
+      report.converged = true;
+      report.reason = "converged: " + met;
       stopped = true;
     } else if (rec.step < options.step_tol) {
       report.converged = true;

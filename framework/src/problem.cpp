@@ -363,6 +363,27 @@ void Problem::term_sums(std::vector<double>& sums) const {
   }
 }
 
+void Problem::predicted_term_sums(const std::vector<double>& dx, std::vector<double>& sums) const {
+  sums.assign(terms_.size(), 0.0);
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    const auto& t = terms_[ti];
+    sums[ti] = tbb::parallel_reduce(
+        tbb::blocked_range<int>(t.first_row, t.first_row + t.row_count, 4096), 0.0,
+        [&](const tbb::blocked_range<int>& r, double acc) {
+          for (int i = r.begin(); i < r.end(); ++i) {
+            double v = residual_[i];
+            for (std::int64_t k = row_start_[i]; k < row_start_[i + 1]; ++k) {
+              const int f = free_of_[support_[k]];
+              if (f >= 0) v += gradient_[k] * dx[f];
+            }
+            acc += v * v;
+          }
+          return acc;
+        },
+        [](double a, double b) { return a + b; });
+  }
+}
+
 void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vector<double>& out) const {
   out.assign(mesh_.num_vertices(), 0.0);
   for (size_t ti = 0; ti < terms_.size(); ++ti) {

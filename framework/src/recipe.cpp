@@ -46,10 +46,10 @@ json overlay(json base, const json& over) {
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
-const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "cg_tolerance", "cg_max_iterations"};
+const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "damping", "cg_tolerance", "cg_max_iterations"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
-                                            "divergence_factor", "divergence_patience"};
+                                            "divergence_factor", "divergence_patience", "metrics"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target"};
 
@@ -183,6 +183,10 @@ json resolve_recipe(const json& in, const Registry& registry) {
   solver["ordering"] = solver.value("ordering", so.ordering);
   solver["eps"] = solver.value("eps", json(1e-3));
   Schedule::from_json(solver["eps"], "solver.eps");
+  solver["damping"] = solver.value("damping", json("schedule"));
+  if (!solver["damping"].is_string() ||
+      (solver["damping"] != "schedule" && solver["damping"] != "adaptive"))
+    throw RecipeError(fmt::format("solver.damping must be 'schedule' or 'adaptive', not {}", solver["damping"].dump()));
   solver["cg_tolerance"] = solver.value("cg_tolerance", so.cg_tolerance);
   solver["cg_max_iterations"] = solver.value("cg_max_iterations", so.cg_max_iterations);
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
@@ -215,6 +219,12 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["max_retries"] = stop.value("max_retries", oo.max_retries);
   stop["divergence_factor"] = stop.value("divergence_factor", oo.divergence_factor);
   stop["divergence_patience"] = stop.value("divergence_patience", oo.divergence_patience);
+  stop["metrics"] = stop.value("metrics", json::object());
+  check_type(stop, "metrics", "stop",
+             [](const json& j) {
+               return j.is_object() && std::all_of(j.begin(), j.end(), [](const json& e) { return e.is_number(); });
+             },
+             "an object of metric names and tolerances, e.g. {\"planarity_max\": 1e-4}");
   out["stop"] = stop;
 
   json output = in.value("output", json::object());
@@ -254,6 +264,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
   o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
   o.eps = Schedule::from_json(s["eps"], "solver.eps");
+  o.adaptive_damping = s["damping"] == "adaptive";
   const json& st = r["stop"];
   o.max_iterations = st["max_iterations"].get<int>();
   o.energy_rtol = st["energy_rtol"].get<double>();
@@ -264,6 +275,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.max_retries = st["max_retries"].get<int>();
   o.divergence_factor = st["divergence_factor"].get<double>();
   o.divergence_patience = st["divergence_patience"].get<int>();
+  for (const auto& [name, tol] : st["metrics"].items()) o.metric_tolerance.push_back({name, tol.get<double>()});
   const json& w = r["weights"];
   o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
   o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");
@@ -337,6 +349,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
     j["max_target"] = it.max_target;
     j["step"] = it.step;
     j["eps"] = it.eps;
+    if (std::isfinite(it.gain)) j["gain"] = it.gain;
     j["shift"] = it.shift;
     j["retries"] = it.retries;
     j["min_area_ratio"] = it.min_area_ratio;

@@ -7,6 +7,7 @@
 #include <kappa/schedule.h>
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,12 @@ struct OptimizerOptions {
   // Converged when max |dx| (normalised units) falls below this.
   double step_tol = 1e-9;
   Schedule eps = Schedule(1e-3);     // regularisation (normalised units, NUMERICS 3)
+  // Adaptive damping (Levenberg-Marquardt): eps follows the gain ratio rho = actual /
+  // predicted energy decrease of each step (eps / 3 when rho > 0.75, eps * 2 when
+  // rho < 0.25) and never falls below the schedule; a step that raises the energy is
+  // rejected and retried with eps * 4. For problems whose linearisation is good only
+  // near the current iterate (gliding and closeness to a reference surface).
+  bool adaptive_damping = false;
   std::vector<int> reinitialize_at;  // iterations after which auxiliary blocks are re-set
   // A step is rejected if the energy is not finite or grows by more than this factor;
   // it is retried with eps * 10, at most max_retries times.
@@ -33,6 +40,9 @@ struct OptimizerOptions {
   // guided projection has transient spikes of the hard energy that it recovers from.
   double divergence_factor = 1e4;
   int divergence_patience = 5;
+  // Converged when every listed metric (as the terms report it) is at or below its
+  // tolerance; checked on the input too, so a mesh that already meets them stays put.
+  std::vector<Metric> metric_tolerance;
   SolverOptions solver;
   // Schedules per row class, multiplied with each term's own weight.
   Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0)};
@@ -52,6 +62,7 @@ struct IterationRecord {
   double max_target = 0;    // largest per-vertex weighted target energy after the step
   double step = 0;          // max |dx| (normalised units)
   double eps = 0;           // regularisation used
+  double gain = std::numeric_limits<double>::quiet_NaN();  // actual / predicted decrease (adaptive damping)
   double shift = 0;         // diagonal shift the factorisation needed (0: none)
   int retries = 0;          // rejected trial steps before this one
   double min_area_ratio = 0;

@@ -62,6 +62,9 @@ class Problem {
   void evaluate(int iteration); // all rows, parallel
   // Sum of squared residuals of each term's rows (unweighted), size terms().size().
   void term_sums(std::vector<double>& sums) const;
+  // term_sums() of the linearised rows r + J dx at the current state (the energies the
+  // linear model predicts for the step dx, over free indices), size terms().size().
+  void predicted_term_sums(const std::vector<double>& dx, std::vector<double>& sums) const;
   // Weighted per-vertex energy of the rows of one class (rows with a vertex).
   void vertex_energy(RowClass c, const std::vector<double>& term_weights,
                      std::vector<double>& out) const;
