@@ -137,21 +137,10 @@ class GlideBoundary final : public Term {
       auto& g = gliders_[k];
       const auto& L = loops_[g.loop];
       const int n = static_cast<int>(L.size());
-      // Local search around the last segment (vertices move little per iteration).
-      double best = INFINITY;
-      int best_seg = g.segment;
-      double best_t = 0;
-      for (int d = -kWindow; d <= kWindow; ++d) {
-        const int i = ((g.segment + d) % n + n) % n;
-        const Vec3 &a = L[i], &b = L[(i + 1) % n];
-        const Vec3 e = b - a;
-        const double ee = e.squaredNorm();
-        const double t = ee > 0 ? std::clamp((p[g.vertex] - a).dot(e) / ee, 0.0, 1.0) : 0.0;
-        const double dist = (p[g.vertex] - (a + t * e)).squaredNorm();
-        if (dist < best) best = dist, best_seg = i, best_t = t;
-      }
-      g.segment = best_seg;
-      const int i = best_seg;
+      const Foot f = closest_on_loop(g, p[g.vertex]);
+      const double best_t = f.t;
+      g.segment = f.segment;
+      const int i = f.segment;
       const Vec3 &a = L[i], &b = L[(i + 1) % n];
       point_[k] = a + best_t * (b - a);
       Vec3 t = (b - a).normalized();
@@ -174,10 +163,32 @@ class GlideBoundary final : public Term {
   }
 
  private:
-  static constexpr int kWindow = 1;  // the two segments at the vertex and their neighbours
+  static constexpr int kWindow = 2;  // segments searched on either side of the last one
   struct Glider {
     int vertex, loop, segment;
   };
+  struct Foot {
+    int segment;
+    double t;
+  };
+  // Closest point of p on the glider's polyline, searched around its last segment
+  // (vertices move little per iteration).
+  Foot closest_on_loop(const Glider& g, const Vec3& p) const {
+    const auto& L = loops_[g.loop];
+    const int n = static_cast<int>(L.size());
+    double best = INFINITY;
+    Foot foot{g.segment, 0.0};
+    for (int d = -kWindow; d <= kWindow; ++d) {
+      const int i = ((g.segment + d) % n + n) % n;
+      const Vec3 &a = L[i], &b = L[(i + 1) % n];
+      const Vec3 e = b - a;
+      const double ee = e.squaredNorm();
+      const double t = ee > 0 ? std::clamp((p - a).dot(e) / ee, 0.0, 1.0) : 0.0;
+      const double dist = (p - (a + t * e)).squaredNorm();
+      if (dist < best) best = dist, foot = {i, t};
+    }
+    return foot;
+  }
   std::string mode_;
   std::vector<int> corners_;
   std::vector<Glider> gliders_;

@@ -146,12 +146,13 @@ void register_planar(Registry* r) {
                     {"term": "glide_boundary"},
                     {"term": "face_normals", "weight": 1},
                     {"term": "planarity"},
-                    {"term": "closeness_reference", "weight": 0.1},
-                    {"term": "fairness_polyline", "weight": 1e-3},
-                    {"term": "fairness_laplacian", "weight": 1e-4}
+                    {"term": "closeness_reference", "weight": {"from": 0.1, "to": 1e-3, "iterations": 20}},
+                    {"term": "fairness_polyline", "weight": {"from": 1e-3, "to": 1e-5, "iterations": 15}},
+                    {"term": "fairness_laplacian", "weight": {"from": 1e-4, "to": 1e-6, "iterations": 15}}
                   ],
-                  "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10},
-                  "solver": {"eps": 0.1}
+                  "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10,
+                           "metrics": {"planarity_max": 1e-4}},
+                  "solver": {"eps": {"from": 0.1, "to": 1e-3, "iterations": 3}, "damping": "adaptive"}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
                  {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)"},

@@ -91,8 +91,10 @@ TEST_CASE("planarity of hand-made quads and polygons") {
 }
 
 // Issue 5's target (1e-4 within 30 iterations) is NOT reached yet: the default class
-// stalls at about 3.1e-3 (see docs/benchmarks.md). This asserts what it does reach, so a
-// regression fails; tighten to 1e-4 when the class gets there.
+// (adaptive damping, fading closeness and fairness) reaches about 4e-4, limited by the
+// few faces at the staircase boundary whose vertices are fixed corners and corners of
+// the boundary polyline (every other face is below 1e-5). This asserts what it reaches,
+// so a regression fails; tighten to 1e-4 when the class gets there.
 TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input surface") {
   if (!test::have_shared_data(kTutorial)) {
     MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
@@ -109,20 +111,22 @@ TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input sur
                            << r.max_displacement / r.diagonal << "); reference_distance_max "
                            << metric(r.report.best_metrics, "reference_distance_max"));
   CHECK(initial == doctest::Approx(1.37e-2).epsilon(0.01));
-  CHECK(final_max <= 4e-3);
+  CHECK(final_max <= 6e-4);
+  CHECK(metric(r.report.best_metrics, "planarity_mean") <= 5e-5);
   CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
   CHECK(metric(r.report.best_metrics, "reference_distance_max") <= 0.01);
 }
 
-// The issue's planarity target is not reached here either (measured 1.4e-3); the drift
-// requirement (within 1% of the diagonal) is.
+// A free boundary meets the class's planarity tolerance (1e-4) and stays within 1% of
+// the diagonal of the input surface.
 TEST_CASE("planar: a free boundary with closeness does not drift") {
   if (!test::have_shared_data(kTutorial)) return;
   const PlanarRun r = run_planar(test::shared_data(kTutorial), {{"params", {{"boundary", "free"}}}});
   MESSAGE("free boundary: planarity_max " << metric(r.report.best_metrics, "planarity_max")
                                           << ", max distance to the input surface "
                                           << r.max_surface_distance / r.diagonal << " of the diagonal");
-  CHECK(metric(r.report.best_metrics, "planarity_max") <= 3e-3);
+  CHECK(metric(r.report.best_metrics, "planarity_max") <= 1e-4);
+  CHECK(r.report.converged);
   CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
 }
 
@@ -134,10 +138,12 @@ TEST_CASE("planar: an already planar mesh stays put") {
                                      << metric(r.report.best_metrics, "planarity_max") << ", displacement "
                                      << r.max_displacement / r.diagonal << " of the diagonal");
   CHECK(r.max_displacement <= 1e-4 * r.diagonal);
+  CHECK(r.report.converged);
 }
 
-// On beast.obj in 10 default iterations (measured): quads 0.385 -> 0.207 (the issue asks
-// for much more), pentagons 0.065 -> 6.4e-4, hexagons 0.081 -> 1.1e-4, triangles stay 0.
+// On beast.obj (measured; the run stops after 4 iterations as its faces start to
+// degenerate, keeping the best iterate): quads 0.385 -> 0.068, pentagons 0.065 -> 2.0e-4,
+// hexagons 0.081 -> 4.3e-4, triangles stay 0.
 TEST_CASE("planar: a mixed-degree mesh improves for every degree, triangles are not penalised") {
   const char* file = "quad/beast.obj";
   if (!test::have_shared_data(file)) return;
