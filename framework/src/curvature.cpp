@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace kappa {
 
@@ -63,6 +64,57 @@ Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const Ge
   }
   const Eigen::Matrix3d sym = 0.5 * (w + w.transpose());
   return (kShapeOperatorCalibration / area) * sym;
+}
+
+bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                  const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m) {
+  if (!is_interior(mesh, vertex)) return false;
+  const Vec3& vi = positions[vertex];
+  auto tangential = [&](int j) {
+    const Vec3 d = positions[j] - vi;
+    return Eigen::Vector2d(d.dot(t1), d.dot(t2));
+  };
+  // Tangent part of the unit face normal to first order in S: (Nx, Ny) / Nz of the
+  // Newell vector of the face lifted to z = 1/2 x^T S x.
+  auto face_slope = [&](int f, const Eigen::Matrix2d& s) -> std::optional<Eigen::Vector2d> {
+    double nx = 0, ny = 0, nz = 0;
+    const auto fv = mesh.face_vertices(f);
+    const size_t k = fv.size();
+    for (size_t a = 0; a < k; ++a) {
+      const Eigen::Vector2d p = tangential(fv[a]), q = tangential(fv[(a + 1) % k]);
+      const double zp = 0.5 * p.dot(s * p), zq = 0.5 * q.dot(s * q);
+      nx += p.y() * zq - zp * q.y();
+      ny += zp * q.x() - p.x() * zq;
+      nz += p.x() * q.y() - q.x() * p.y();
+    }
+    if (!(nz > 0)) return std::nullopt;
+    return Eigen::Vector2d(nx / nz, ny / nz);
+  };
+  Eigen::Matrix3d out;
+  const Eigen::Matrix2d basis[3] = {(Eigen::Matrix2d() << 1, 0, 0, 0).finished(),
+                                    (Eigen::Matrix2d() << 0, 1, 1, 0).finished(),
+                                    (Eigen::Matrix2d() << 0, 0, 0, 1).finished()};
+  for (int col = 0; col < 3; ++col) {
+    const Eigen::Matrix2d& w = basis[col];
+    const Eigen::Matrix2d s = w.trace() * Eigen::Matrix2d::Identity() - w;
+    double xx = 0, xy = 0, yy = 0;
+    for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j, t: v_j -> v_i
+      const int t = Mesh::twin(h);
+      const auto at = face_slope(mesh.face(t), s), ah = face_slope(mesh.face(h), s);
+      if (!at || !ah) return false;
+      // c = n_face(t) x n_face(h) = n x (a_h - a_t) to first order, a = -(slope) in (t1, t2).
+      const Eigen::Vector2d d = -(*ah) + *at;  // a_h - a_t
+      const Eigen::Vector2d c(-d.y(), d.x());  // n x (d.x t1 + d.y t2) = d.x t2 - d.y t1
+      const Eigen::Vector2d e = -tangential(mesh.to(h));
+      xx += 0.5 * c.x() * e.x();
+      xy += 0.25 * (c.x() * e.y() + c.y() * e.x());
+      yy += 0.5 * c.y() * e.y();
+    }
+    out.col(col) << xx, xy, yy;
+  }
+  if (!out.allFinite()) return false;
+  m = out;
+  return true;
 }
 
 std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions) {

@@ -24,9 +24,11 @@
 //   "shape_operator"       vertex, 6: W as (xx, yy, zz, xy, xz, yz)
 //   "principal_curvature"  vertex, 2: (k1, k2), k1 >= k2 at initialisation
 //   "principal_direction"  vertex, 6: (a1, a2), eigenvectors of the swapped operator
+#include <kappa/curvature.h>
 #include <kappa/kappa.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
@@ -158,10 +160,22 @@ class NormalCrossNormal final : public Term {
 };
 
 // ---------------------------------------------------------------------------------------
-// shape_operator (hard): A_i W_i - 1/4 sum_g (c_g e_g^T + e_g c_g^T) = 0, e_g = v_i - v_j,
-// 6 rows per interior vertex (thesis 4.5 with the calibrated area, DESIGN.md 4).
+// shape_operator (hard): 6 rows per interior vertex linking W_i to
+//   N_i = 1/4 sum_g (c_g e_g^T + e_g c_g^T),  e_g = v_i - v_j       (thesis 4.5, calibrated)
+// calibration "area" (DESIGN.md 4): A_i W_i - N_i = 0 entry by entry (world xx, yy, zz,
+//   xy, xz, yz).
+// calibration "quadratic" (docs/curvature.md): in the per-iteration frame (t1, t2, n_i)
+//   of the vertex normal, the tangent block (xx, xy, yy) obeys M_i W_t - N_t = 0 with M_i
+//   from shape_operator_quadratic_map (the response of N_i to quadratic surfaces sampled
+//   by the current star), the normal entries (nn, t1 n, t2 n) keep A_i W - N = 0. Exact
+//   on quadratic surfaces whatever the star; equal to "area" on regular stars (M_i = A_i I).
+//   Stars where M_i is unavailable or far from A_i I (singular values outside
+//   [A_i / 4, 4 A_i]) fall back to "area" for that iteration.
+// Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g  with
+// per-iteration constants Cw (6 x 6) and symmetric B_j.
 class ShapeOperator final : public Term {
  public:
+  explicit ShapeOperator(bool quadratic) : quadratic_(quadratic) {}
   void declare_variables(VariableSetup& s) override {
     block_ = s.create_block("shape_operator", ElementKind::vertex, 6);
     fix_other_vertices(s, block_);
@@ -176,7 +190,9 @@ class ShapeOperator final : public Term {
     std::vector<int> support;
     for (int v : vertices_) {
       for (int k = 0; k < 6; ++k) {
-        support.assign({w.index(v, k), 3 * v, 3 * v + 1, 3 * v + 2});
+        support.clear();
+        for (int i = 0; i < 6; ++i) support.push_back(w.index(v, i));
+        for (int i = 0; i < 3; ++i) support.push_back(3 * v + i);
         for (int out : m.vertex_out_halfedges(v)) {
           const int e = Mesh::edge(out), j = m.to(out);
           for (int i = 0; i < 3; ++i) support.push_back(c.index(e, i));
@@ -185,58 +201,65 @@ class ShapeOperator final : public Term {
         s.add_row(support, v);
       }
     }
-    area_.assign(vertices_.size(), 1.0);
+    rows_.assign(vertices_.size(), Rows{});
+    for (auto& r : rows_) set_area_rows(r, 1.0);
   }
-  void refresh(const Context& ctx) override {
-    for (size_t k = 0; k < vertices_.size(); ++k) area_[k] = ctx.geometry->vertex_area[vertices_[k]];
-  }
+  void refresh(const Context& ctx) override { refresh_from(ctx, ctx.positions()); }
   void initialize(const Context& ctx, std::span<double> x) override {
-    refresh(ctx);
-    const Mesh& m = *ctx.mesh;
     const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    refresh_from(ctx, p);
+    const Mesh& m = *ctx.mesh;
     for (size_t k = 0; k < vertices_.size(); ++k) {
       const int v = vertices_[k];
-      Mat3 s = Mat3::Zero();
-      for (int out : m.vertex_out_halfedges(v)) {
-        const Vec3 c = cross_of(m, x.data(), Mesh::twin(out));
-        const Vec3 e = p[v] - p[m.to(out)];
-        s += c * e.transpose();
+      const Rows& r = rows_[k];
+      Eigen::Matrix<double, 6, 1> rhs;
+      for (int j = 0; j < 6; ++j) {
+        double sum = 0.0;
+        for (int out : m.vertex_out_halfedges(v)) {
+          const Vec3 c = cross_of(x.data(), Mesh::twin(out));
+          sum += c.dot(r.b[j] * (p[v] - p[m.to(out)]));
+        }
+        rhs[j] = 0.25 * sum;
       }
-      const Mat3 w = (s + s.transpose()) / (4.0 * area_[k]);
-      for (int i = 0; i < 6; ++i) x[offset_ + 6 * v + i] = w(kSymRow[i], kSymCol[i]);
+      const Eigen::Matrix<double, 6, 1> w = r.cw.colPivHouseholderQr().solve(rhs);
+      for (int i = 0; i < 6; ++i) x[offset_ + 6 * v + i] = w[i];
     }
   }
   void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
     const Mesh& m = *ctx.mesh;
     const Vec3* p = ctx.positions();
     for (int r = begin; r < end; ++r) {
-      const int k = r / 6, entry = r % 6, v = vertices_[k];
-      const int a = kSymRow[entry], b = kSymCol[entry];
+      const int k = r / 6, row = r % 6, v = vertices_[k];
+      const Mat3& b = rows_[k].b[row];
       double* g = out.gradient(r);
-      double* gvi = g + 1;
-      gvi[0] = gvi[1] = gvi[2] = 0.0;
+      double value = 0.0;
+      for (int i = 0; i < 6; ++i) {
+        g[i] = rows_[k].cw(row, i);
+        value += g[i] * ctx.x[offset_ + 6 * v + i];
+      }
+      Eigen::Map<Vec3> gvi(g + 6);
+      gvi.setZero();
       double sum = 0.0;
-      int j = 4;
+      int j = 9;
       for (int o : m.vertex_out_halfedges(v)) {
-        const int hin = Mesh::twin(o);
-        const double sign = (hin & 1) ? -1.0 : 1.0;
-        const double* c = ctx.x + cross_offset_ + 3 * Mesh::edge(hin);
+        const Vec3 c = cross_of(ctx.x, Mesh::twin(o));
         const Vec3 e = p[v] - p[m.to(o)];
-        sum += sign * (c[a] * e[b] + c[b] * e[a]);
-        double* gc = g + j;
-        double* gvj = g + j + 3;
-        for (int i = 0; i < 6; ++i) gc[i] = 0.0;
-        gc[a] -= 0.25 * sign * e[b];
-        gc[b] -= 0.25 * sign * e[a];
-        gvi[b] -= 0.25 * sign * c[a];
-        gvi[a] -= 0.25 * sign * c[b];
-        gvj[b] += 0.25 * sign * c[a];
-        gvj[a] += 0.25 * sign * c[b];
+        const Vec3 be = b * e, bc = b * c;
+        sum += c.dot(be);
+        const double sign = (Mesh::twin(o) & 1) ? -1.0 : 1.0;  // d c_g / d c_e
+        Eigen::Map<Vec3>(g + j) = -0.25 * sign * be;
+        Eigen::Map<Vec3>(g + j + 3) = 0.25 * bc;
+        gvi -= 0.25 * bc;
         j += 6;
       }
-      g[0] = area_[k];
-      out.residual(r) = area_[k] * ctx.x[offset_ + 6 * v + entry] - 0.25 * sum;
+      out.residual(r) = value - 0.25 * sum;
     }
+  }
+  void metrics(const Context&, std::vector<Metric>& out) const override {
+    if (!quadratic_) return;
+    int fallback = 0;
+    for (const auto& r : rows_) fallback += r.quadratic ? 0 : 1;
+    out.push_back({"shape_operator_area_fallback", static_cast<double>(fallback)});
   }
 
   // k1 >= k2, H, K (model units) and the un-swapped principal directions d1 = n x a1,
@@ -270,14 +293,70 @@ class ShapeOperator final : public Term {
   }
 
  private:
+  struct Rows {
+    Eigen::Matrix<double, 6, 6> cw;  // row j: coefficients of the 6 entries of W
+    Mat3 b[6];                       // row j: N-part c^T B_j e per halfedge, B_j symmetric
+    bool quadratic = false;          // this iteration uses the quadratic map
+  };
+  // The world-entry rows A W_ab - N_ab.
+  static void set_area_rows(Rows& r, double area) {
+    r.cw = area * Eigen::Matrix<double, 6, 6>::Identity();
+    for (int j = 0; j < 6; ++j) {
+      r.b[j].setZero();
+      r.b[j](kSymRow[j], kSymCol[j]) += 1.0;
+      r.b[j](kSymCol[j], kSymRow[j]) += 1.0;
+    }
+    r.quadratic = false;
+  }
+  void refresh_from(const Context& ctx, const Vec3* p) {
+    const Mesh& m = *ctx.mesh;
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const int v = vertices_[k];
+      const double area = ctx.geometry->vertex_area[v];
+      Rows& r = rows_[k];
+      set_area_rows(r, area);
+      if (!quadratic_) continue;
+      const Vec3& n = ctx.geometry->vertex_normal[v];
+      Vec3 q[3];
+      tangent_basis(n, q[0], q[1]);
+      q[2] = n;
+      Mat3 map;
+      if (!shape_operator_quadratic_map(m, p, v, q[0], q[1], n, map)) continue;
+      // Singular values of the map from the eigenvalues of map^T map (ascending).
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(map.transpose() * map, Eigen::EigenvaluesOnly);
+      const double lo = std::sqrt(std::max(es.eigenvalues()(0), 0.0)), hi = std::sqrt(es.eigenvalues()(2));
+      if (!(lo > 0.25 * area && hi < 4.0 * area)) continue;
+      // Frame entries in the order of kSymRow/kSymCol: (t1 t1, t2 t2, n n, t1 t2, t1 n, t2 n);
+      // W'_ab = q_a^T W q_b as coefficients of the world entries.
+      Eigen::Matrix<double, 6, 6> frame;
+      for (int j = 0; j < 6; ++j) {
+        const Mat3 t = q[kSymRow[j]] * q[kSymCol[j]].transpose();
+        r.b[j] = t + t.transpose();
+        for (int s = 0; s < 6; ++s) {
+          const int a = kSymRow[s], b = kSymCol[s];
+          frame(j, s) = a == b ? t(a, a) : t(a, b) + t(b, a);
+        }
+      }
+      // Tangent rows (frame entries 0 = xx, 3 = xy, 1 = yy) use the map's (xx, xy, yy)
+      // order; normal rows (2, 4, 5) the area.
+      constexpr int kTangent[3] = {0, 3, 1};
+      for (int j = 0; j < 6; ++j) r.cw.row(j) = area * frame.row(j);
+      for (int a = 0; a < 3; ++a) {
+        r.cw.row(kTangent[a]).setZero();
+        for (int c = 0; c < 3; ++c) r.cw.row(kTangent[a]) += map(a, c) * frame.row(kTangent[c]);
+      }
+      r.quadratic = true;
+    }
+  }
   // c of halfedge g (sign convention above).
-  Vec3 cross_of(const Mesh&, const double* x, int g) const {
+  Vec3 cross_of(const double* x, int g) const {
     const Eigen::Map<const Vec3> c(x + cross_offset_ + 3 * Mesh::edge(g));
     return (g & 1) ? Vec3(-c) : Vec3(c);
   }
+  bool quadratic_;
   int block_ = -1, offset_ = 0, cross_offset_ = 0;
   std::vector<int> vertices_;
-  std::vector<double> area_;
+  std::vector<Rows> rows_;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -627,8 +706,15 @@ void register_shape_operator(Registry* r) {
                [](const nlohmann::json&) { return std::make_unique<NormalCrossNormal>(); }});
   r->add_term({"shape_operator", RowClass::hard,
                "A_i W_i = 1/2 sym(sum c_g (v_i - v_j)^T), barycentric A_i (thesis 4.5, calibrated; H > 0 on spheres)",
-               {},
-               [](const nlohmann::json&) { return std::make_unique<ShapeOperator>(); }});
+               {{"calibration", "quadratic",
+                 "area: A_i W_i = N_i (thesis 4.5 with DESIGN.md 4); quadratic: the tangent block solved with the "
+                 "star's response to quadratic surfaces (exact on them for any star, docs/curvature.md)"}},
+               [](const nlohmann::json& p) {
+                 const std::string c = p.at("calibration").get<std::string>();
+                 if (c != "area" && c != "quadratic")
+                   throw RecipeError("shape_operator: calibration must be 'area' or 'quadratic', got '" + c + "'");
+                 return std::make_unique<ShapeOperator>(c == "quadratic");
+               }});
   r->add_term({"principal_curvature", RowClass::hard,
                "(P W P + mu n n^T) a = k a for (a1, k1), (a2, k2) (thesis 4.7, NUMERICS 2)", {},
                [](const nlohmann::json&) { return std::make_unique<PrincipalCurvature>(); }});

@@ -4,6 +4,7 @@
 
 #include <kappa/curvature.h>
 #include <kappa/optimizer.h>
+#include <kappa/term_check.h>
 
 #include "analytic.h"
 #include "test_plugins.h"
@@ -24,9 +25,16 @@ const nlohmann::json kOperatorTerms = nlohmann::json::parse(R"([
   {"term": "principal_curvature"}, {"term": "principal_direction"}
 ])");
 
+// kOperatorTerms with the shape_operator term's calibration set.
+nlohmann::json operator_terms(const std::string& calibration) {
+  nlohmann::json t = kOperatorTerms;
+  t[2]["params"] = {{"calibration", calibration}};
+  return t;
+}
+
 // The initialised curvature fields (no iteration) of a generated mesh.
-Fields initial_fields(const nlohmann::json& mesh) {
-  Job job = test::job({{"mesh", mesh}, {"terms", kOperatorTerms}});
+Fields initial_fields(const nlohmann::json& mesh, const std::string& calibration = "quadratic") {
+  Job job = test::job({{"mesh", mesh}, {"terms", operator_terms(calibration)}});
   Fields f;
   job.problem->term_fields(f);
   return f;
@@ -120,6 +128,37 @@ TEST_CASE("shape operator: z = x^2 - y^2 has k = +2 and -2 at the origin") {
   MESSAGE("saddle at the origin: k1 = " << k1 << ", k2 = " << k2);
   CHECK(k1 == doctest::Approx(2.0).epsilon(0.03));
   CHECK(k2 == doctest::Approx(-2.0).epsilon(0.03));
+}
+
+TEST_CASE("shape operator: the quadratic calibration is exact at the distorted stars of a radial cap") {
+  // The radial disc pattern of sphere_cap has six "spoke" vertices per ring whose stars are
+  // wedge-shaped; the area calibration splits k1, k2 wrongly there (trace right, K wrong).
+  const nlohmann::json cap = {{"generate", "sphere_cap"}, {"sphere_radius", 1.0}, {"cap_radius", 0.8}};
+  double worst[2] = {0, 0};
+  const char* names[2] = {"area", "quadratic"};
+  for (int c = 0; c < 2; ++c) {
+    const Fields f = initial_fields(cap, names[c]);
+    const auto& k = field(f, "K");
+    const auto& k1 = field(f, "k1");  // 0 at the boundary, which carries no curvature
+    for (size_t v = 0; v < k.size(); ++v)
+      if (k1[v] != 0.0) worst[c] = std::max(worst[c], std::abs(k[v] - 1.0));
+  }
+  MESSAGE("unit sphere cap, max |K - 1|: area " << worst[0] << ", quadratic " << worst[1]);
+  CHECK(worst[0] > 0.1);   // measured 0.153 (spoke vertices of ring 2)
+  CHECK(worst[1] < 0.02);  // measured 0.013
+}
+
+TEST_CASE("shape operator: both calibrations have exact gradients and quadratic rows on a distorted mesh") {
+  for (const std::string calibration : {"area", "quadratic"}) {
+    CAPTURE(calibration);
+    Job job = test::job({{"mesh", {{"generate", "sphere_cap"}, {"rings", 3}, {"perturb", 0.05}, {"seed", 2}}},
+                         {"terms", operator_terms(calibration)}});
+    for (const auto& r : check_terms(*job.problem)) {
+      CAPTURE(r.term);
+      CHECK(r.gradient_error < 1e-6);
+      CHECK(r.quadratic_error < 1e-9);
+    }
+  }
 }
 
 TEST_CASE("minimal-curvature and minimal-trace reproduce the catenoid at 40 x 21") {

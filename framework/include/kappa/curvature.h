@@ -53,6 +53,21 @@ inline constexpr double kShapeOperatorCalibration = 0.5;
 // along the normal. Returns the zero matrix for boundary/isolated vertices or A_i = 0.
 Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex);
 
+// The response of the calibrated operator's numerator to a quadratic surface, for the
+// "quadratic" calibration of the shape_operator term (docs/curvature.md). In the
+// orthonormal frame (t1, t2, n) at the interior vertex v_i, place every vertex of the
+// star of v_i on the height field z = 1/2 x^T S x over its tangential position
+// x = ((v_j - v_i) . t1, (v_j - v_i) . t2), S symmetric, and take the face normals
+// (Newell) to first order in S. Then the tangent block, in components (xx, xy, yy) of
+// (t1, t2), of N_i = (1/2) sym( sum_e c_e (v_i - v_j)^T ) is m * (W_xx, W_xy, W_yy)^T,
+// where W = trace(S) I - S is the swapped operator of S. The area calibration assumes
+// m = A_i I; a regular (translation-invariant) star gives m close to that, a distorted
+// one does not, and solving with m makes the operator exact on quadratic surfaces
+// sampled by any star. Returns false (m untouched) for boundary/isolated vertices and
+// where a face of the star folds over in the projection.
+bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                  const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m);
+
 // Principal curvatures from W projected to the tangent plane of the vertex normal
 // (P W P, P = I - n n^T; the 2x2 eigen problem in a tangent basis), directions
 // rotated by 90 degrees. In parallel over vertices (TBB).
