@@ -79,6 +79,7 @@ class Params {
   }
 
   const std::string& shape() const { return info_.name; }
+  bool has(const std::string& name) const { return values_.count(name) != 0; }
   double value(const std::string& name) const { return values_.at(name); }
 
   [[noreturn]] void fail(const std::string& name, const std::string& requirement) const {
@@ -140,17 +141,19 @@ struct ProfilePoint {
 
 // Rings of `segments` vertices around the z axis; vertex (ring i, j) has index
 // i * segments + j at angle 2 pi (j + o_i) / segments with o_i = 1/2 on odd rings in
-// triangle mode (staggered), else 0. Faces are counter-clockwise in (angle, profile
+// triangle mode (staggered; a shape with the parameter "stagger" = 0 keeps the rings
+// aligned and splits each quad along its diagonal a0-b1), else 0. Faces are counter-clockwise in (angle, profile
 // parameter), so their normals point away from the axis when dz > 0. The first and
 // last ring are the boundary. Analytic normal: (dz cos, dz sin, -drho) normalised.
 Shape revolution(const Params& params, bool quad, const std::function<ProfilePoint(int ring, int rings)>& profile) {
   const int segments = params.count("segments", 3);
   const int rings = params.count("rings", 2);
+  const bool stagger = !quad && (!params.has("stagger") || params.flag("stagger"));
   params.check_size(double(segments) * rings);
   Shape shape;
   for (int i = 0; i < rings; ++i) {
     const ProfilePoint q = profile(i, rings);
-    const double offset = (!quad && i % 2 == 1) ? 0.5 : 0.0;
+    const double offset = (stagger && i % 2 == 1) ? 0.5 : 0.0;
     for (int j = 0; j < segments; ++j) {
       const double angle = 2 * kPi * (j + offset) / segments;
       const double c = std::cos(angle), s = std::sin(angle);
@@ -165,6 +168,9 @@ Shape revolution(const Params& params, bool quad, const std::function<ProfilePoi
       const int b0 = (i + 1) * segments + j, b1 = (i + 1) * segments + jn;
       if (quad) {
         shape.add_face({a0, a1, b1, b0});
+      } else if (!stagger) {
+        shape.add_face({a0, a1, b1});
+        shape.add_face({a0, b1, b0});
       } else if (i % 2 == 0) {  // upper ring turned by +1/2: b0 lies between a0 and a1
         shape.add_face({a0, a1, b0});
         shape.add_face({b0, a1, b1});
@@ -512,7 +518,7 @@ const std::vector<ShapeEntry>& shape_table() {
         P{{"a", 0.84834}, {"height", 1}, {"segments", 20}, {"rings", 11}}, true},
        make_catenoid},
       {{"hyperboloid", "one-sheeted hyperboloid through the end circles (thesis 5.10)",
-        P{{"radius", 1}, {"waist", 0.7}, {"height", 1}, {"segments", 20}, {"rings", 11}}, true},
+        P{{"radius", 1}, {"waist", 0.7}, {"height", 1}, {"segments", 20}, {"rings", 11}, {"stagger", 0}}, true},
        make_hyperboloid},
       {{"cone", "cone frustum between two circles (thesis 5.14)",
         P{{"radius", 1}, {"top_radius", 0.2}, {"height", 1}, {"segments", 20}, {"rings", 11}}, true},

@@ -678,7 +678,8 @@ class CurvatureTarget final : public Term {
 // iterations; Laplacian fairness 1e-3 -> `fair_to` over 30 iterations; tangential
 // fairness 1e-2 constant (NUMERICS 4); eps held at 1e-3 (NUMERICS 3).
 // Classes whose target is a function of W alone (trace) leave out the eigen rows.
-nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fair_to, int max_iterations) {
+nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fair_to, int max_iterations,
+                            const nlohmann::json& estimate = {{"quantity", "H"}}) {
   nlohmann::json terms = nlohmann::json::parse(R"([
     {"term": "fixed_boundary"},
     {"term": "face_normals", "weight": 1},
@@ -697,7 +698,8 @@ nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fai
   terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
   return {{"terms", terms},
           {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
-          {"solver", {{"eps", 1e-3}}}};
+          {"solver", {{"eps", 1e-3}}},
+          {"estimate", estimate}};
 }
 
 void register_shape_operator(Registry* r) {
@@ -752,12 +754,14 @@ void register_shape_operator(Registry* r) {
                 "minimal surface, boundary fixed: A_i trace W_i = 0 per interior vertex (thesis 5.1, version trace(W))",
                 class_recipe({{"term", "trace_target"}, {"params", {{"H", 0.0}}}}, false, 1e-5, 60), {}});
   r->add_class({"cmc", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
-                class_recipe({{"term", "trace_target"}}, false, 1e-4, 120),
+                class_recipe({{"term", "trace_target"}}, false, 1e-4, 120, {{"quantity", "H-c"}, {"parameter_from", "H"}}),
                 {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
   r->add_class({"developable", "developable surface, boundary fixed: k1 k2 = 0 (thesis 5.3)",
-                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, true, 1e-5, 70), {}});
+                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, true, 1e-5, 70,
+                             {{"quantity", "K"}}),
+                {}});
   r->add_class({"cgc", "constant Gaussian curvature k1 k2 = K, boundary fixed (thesis 5.4)",
-                class_recipe({{"term", "gaussian_curvature_target"}}, true, 1e-4, 80),
+                class_recipe({{"term", "gaussian_curvature_target"}}, true, 1e-4, 80, {{"quantity", "K-c"}, {"parameter_from", "K"}}),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
 }
 

@@ -219,17 +219,29 @@ TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylin
   CHECK(worst <= 0.02);
   CHECK(kmax <= 1e-3);
   CHECK(k1min > 0.9);  // the non-zero curvature of the unit cylinder is 1
-  // The independent check: Gaussian curvature by the osculating paraboloid (thesis 2.2.4).
-  // Issue 3 asks for max |K| <= 1e-3 here; measured max 0.101, median 0.0996: NOT met yet,
-  // so this asserts what is reached and the issue stays open.
+  // The independent check: Gaussian curvature by the osculating paraboloid (thesis 2.2.4),
+  // issue 3's bound. The default hyperboloid has aligned rings (stagger = 0), so the
+  // cylinder is a developable polyhedron; measured max 1.2e-6, max |r - 1| 1.3e-7.
   std::vector<double> kps;
   for (const auto& c : curvature_paraboloid(m, r.positions))
     if (c.valid) kps.push_back(std::abs(c.K()));
   std::sort(kps.begin(), kps.end());
   const double kp = kps.back(), kmed = kps[kps.size() / 2];
   MESSAGE("developable: |K| by the osculating paraboloid: max " << kp << ", median " << kmed);
-  CHECK(kp <= 0.15);
-  CHECK(kmed <= 0.12);  // uniform: the result is slightly barrel-shaped (axial curvature ~0.1)
+  CHECK(kp <= 1e-3);
+  CHECK(worst <= 1e-3);  // far inside the issue's 2%
+}
+
+TEST_CASE("developable: on the staggered hyperboloid the limit is the mesh, not the class") {
+  // Staggered rings (the cylinder's pattern): polyhedra inscribed in the cylinder are
+  // Schwarz-lantern-like, and both estimators read |K| ~ 0.04 on the exact cylinder of this
+  // resolution (docs/surface-classes.md); the class still gets within 2% of the radius.
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}, {"stagger", 1}}}, {"class", "developable"}});
+  double worst = 0;
+  for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
+  MESSAGE("developable, staggered 20 x 11: max |r - 1| = " << worst << " after " << r.report.iterations.size()
+                                                            << " iterations");
+  CHECK(worst <= 0.004);  // measured 0.0020 (area calibration: 0.0062)
 }
 
 TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit sphere") {
@@ -245,18 +257,18 @@ TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit 
   MESSAGE("cgc K=1: sphere-fit R = " << radius << ", max |K - 1| (own k1 k2) = " << worst << " after "
                                      << r.report.iterations.size() << " iterations");
   CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
-  CHECK(worst <= 0.05);
-  // The independent check: K by the osculating paraboloid at interior vertices.
-  // Issue 3 asks for K within 5% of 1 at interior vertices; measured max 6.3%: NOT met
-  // yet at every vertex (median below), so this asserts what is reached.
+  CHECK(worst <= 0.03);  // measured 0.015
+  // The independent check, issue 3's bound: K by the osculating paraboloid within 5% of 1
+  // at every interior vertex (measured max 2.9%, median 1.3%; the paraboloid itself reads
+  // about +1% on the exact unit cap of this mesh).
   std::vector<double> kps;
   for (const auto& c : curvature_paraboloid(m, r.positions))
     if (c.valid) kps.push_back(std::abs(c.K() - 1.0));
   std::sort(kps.begin(), kps.end());
   const double kp = kps.back(), kmed = kps[kps.size() / 2];
   MESSAGE("cgc K=1: |K - 1| by the osculating paraboloid: max " << kp << ", median " << kmed);
-  CHECK(kp <= 0.08);
-  CHECK(kmed <= 0.05);
+  CHECK(kp <= 0.05);
+  CHECK(kmed <= 0.025);
 }
 
 TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {

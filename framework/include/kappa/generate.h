@@ -26,8 +26,14 @@
 //                  r(z) = radius (1 + bulge cos(pi z / h)); the end circles have r = radius exactly.
 //   catenoid       a=0.84834 height=1 segments=20 rings=11
 //                  r(z) = a cosh(z / a) (the default passes through the unit circles at z = +-1/2).
-//   hyperboloid    radius=1 waist=0.7 height=1 segments=20 rings=11      [5.10]
+//   hyperboloid    radius=1 waist=0.7 height=1 segments=20 rings=11 stagger=0 [5.10]
 //                  r(z)^2 = waist^2 + (radius^2 - waist^2) (2 z / h)^2; 0 < waist < radius.
+//                  stagger=0 (default): rings aligned, each quad split along the diagonal
+//                  from (ring i, j) to (ring i+1, j+1), so that the cylinder the developable
+//                  class should reach is a developable polyhedron (flat rectangles);
+//                  stagger=1: odd rings turned by half a segment like the cylinder, whose
+//                  inscribed polyhedra are Schwarz-lantern-like and not developable
+//                  (docs/surface-classes.md, developable).
 //   cone           radius=1 top_radius=0.2 height=1 segments=20 rings=11 [5.14]
 //                  frustum, r(z) linear from radius (z = -h/2) to top_radius (z = h/2).
 //   tractricoid    a=1 u_min=0.5 u_max=2 segments=20 rings=11            [5.12]
