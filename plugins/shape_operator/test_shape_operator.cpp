@@ -4,6 +4,7 @@
 
 #include <kappa/curvature.h>
 #include <kappa/optimizer.h>
+#include <kappa/term_check.h>
 
 #include "analytic.h"
 #include "test_plugins.h"
@@ -24,9 +25,16 @@ const nlohmann::json kOperatorTerms = nlohmann::json::parse(R"([
   {"term": "principal_curvature"}, {"term": "principal_direction"}
 ])");
 
+// kOperatorTerms with the shape_operator term's calibration set.
+nlohmann::json operator_terms(const std::string& calibration) {
+  nlohmann::json t = kOperatorTerms;
+  t[2]["params"] = {{"calibration", calibration}};
+  return t;
+}
+
 // The initialised curvature fields (no iteration) of a generated mesh.
-Fields initial_fields(const nlohmann::json& mesh) {
-  Job job = test::job({{"mesh", mesh}, {"terms", kOperatorTerms}});
+Fields initial_fields(const nlohmann::json& mesh, const std::string& calibration = "quadratic") {
+  Job job = test::job({{"mesh", mesh}, {"terms", operator_terms(calibration)}});
   Fields f;
   job.problem->term_fields(f);
   return f;
@@ -122,6 +130,37 @@ TEST_CASE("shape operator: z = x^2 - y^2 has k = +2 and -2 at the origin") {
   CHECK(k2 == doctest::Approx(-2.0).epsilon(0.03));
 }
 
+TEST_CASE("shape operator: the quadratic calibration is exact at the distorted stars of a radial cap") {
+  // The radial disc pattern of sphere_cap has six "spoke" vertices per ring whose stars are
+  // wedge-shaped; the area calibration splits k1, k2 wrongly there (trace right, K wrong).
+  const nlohmann::json cap = {{"generate", "sphere_cap"}, {"sphere_radius", 1.0}, {"cap_radius", 0.8}};
+  double worst[2] = {0, 0};
+  const char* names[2] = {"area", "quadratic"};
+  for (int c = 0; c < 2; ++c) {
+    const Fields f = initial_fields(cap, names[c]);
+    const auto& k = field(f, "K");
+    const auto& k1 = field(f, "k1");  // 0 at the boundary, which carries no curvature
+    for (size_t v = 0; v < k.size(); ++v)
+      if (k1[v] != 0.0) worst[c] = std::max(worst[c], std::abs(k[v] - 1.0));
+  }
+  MESSAGE("unit sphere cap, max |K - 1|: area " << worst[0] << ", quadratic " << worst[1]);
+  CHECK(worst[0] > 0.1);   // measured 0.153 (spoke vertices of ring 2)
+  CHECK(worst[1] < 0.02);  // measured 0.013
+}
+
+TEST_CASE("shape operator: both calibrations have exact gradients and quadratic rows on a distorted mesh") {
+  for (const std::string calibration : {"area", "quadratic"}) {
+    CAPTURE(calibration);
+    Job job = test::job({{"mesh", {{"generate", "sphere_cap"}, {"rings", 3}, {"perturb", 0.05}, {"seed", 2}}},
+                         {"terms", operator_terms(calibration)}});
+    for (const auto& r : check_terms(*job.problem)) {
+      CAPTURE(r.term);
+      CHECK(r.gradient_error < 1e-6);
+      CHECK(r.quadratic_error < 1e-9);
+    }
+  }
+}
+
 TEST_CASE("minimal-curvature and minimal-trace reproduce the catenoid at 40 x 21") {
   for (const std::string cls : {"minimal-curvature", "minimal-trace"}) {
     CAPTURE(cls);
@@ -180,17 +219,29 @@ TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylin
   CHECK(worst <= 0.02);
   CHECK(kmax <= 1e-3);
   CHECK(k1min > 0.9);  // the non-zero curvature of the unit cylinder is 1
-  // The independent check: Gaussian curvature by the osculating paraboloid (thesis 2.2.4).
-  // Issue 3 asks for max |K| <= 1e-3 here; measured max 0.101, median 0.0996: NOT met yet,
-  // so this asserts what is reached and the issue stays open.
+  // The independent check: Gaussian curvature by the osculating paraboloid (thesis 2.2.4),
+  // issue 3's bound. The default hyperboloid has aligned rings (stagger = 0), so the
+  // cylinder is a developable polyhedron; measured max 1.2e-6, max |r - 1| 1.3e-7.
   std::vector<double> kps;
   for (const auto& c : curvature_paraboloid(m, r.positions))
     if (c.valid) kps.push_back(std::abs(c.K()));
   std::sort(kps.begin(), kps.end());
   const double kp = kps.back(), kmed = kps[kps.size() / 2];
   MESSAGE("developable: |K| by the osculating paraboloid: max " << kp << ", median " << kmed);
-  CHECK(kp <= 0.15);
-  CHECK(kmed <= 0.12);  // uniform: the result is slightly barrel-shaped (axial curvature ~0.1)
+  CHECK(kp <= 1e-3);
+  CHECK(worst <= 1e-3);  // far inside the issue's 2%
+}
+
+TEST_CASE("developable: on the staggered hyperboloid the limit is the mesh, not the class") {
+  // Staggered rings (the cylinder's pattern): polyhedra inscribed in the cylinder are
+  // Schwarz-lantern-like, and both estimators read |K| ~ 0.04 on the exact cylinder of this
+  // resolution (docs/surface-classes.md); the class still gets within 2% of the radius.
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}, {"stagger", 1}}}, {"class", "developable"}});
+  double worst = 0;
+  for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
+  MESSAGE("developable, staggered 20 x 11: max |r - 1| = " << worst << " after " << r.report.iterations.size()
+                                                            << " iterations");
+  CHECK(worst <= 0.004);  // measured 0.0020 (area calibration: 0.0062)
 }
 
 TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit sphere") {
@@ -206,18 +257,18 @@ TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit 
   MESSAGE("cgc K=1: sphere-fit R = " << radius << ", max |K - 1| (own k1 k2) = " << worst << " after "
                                      << r.report.iterations.size() << " iterations");
   CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
-  CHECK(worst <= 0.05);
-  // The independent check: K by the osculating paraboloid at interior vertices.
-  // Issue 3 asks for K within 5% of 1 at interior vertices; measured max 6.3%: NOT met
-  // yet at every vertex (median below), so this asserts what is reached.
+  CHECK(worst <= 0.03);  // measured 0.015
+  // The independent check, issue 3's bound: K by the osculating paraboloid within 5% of 1
+  // at every interior vertex (measured max 2.9%, median 1.3%; the paraboloid itself reads
+  // about +1% on the exact unit cap of this mesh).
   std::vector<double> kps;
   for (const auto& c : curvature_paraboloid(m, r.positions))
     if (c.valid) kps.push_back(std::abs(c.K() - 1.0));
   std::sort(kps.begin(), kps.end());
   const double kp = kps.back(), kmed = kps[kps.size() / 2];
   MESSAGE("cgc K=1: |K - 1| by the osculating paraboloid: max " << kp << ", median " << kmed);
-  CHECK(kp <= 0.08);
-  CHECK(kmed <= 0.05);
+  CHECK(kp <= 0.05);
+  CHECK(kmed <= 0.025);
 }
 
 TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {
