@@ -1,1 +1,1 @@
-kappa_add_plugin(curvature_energies SOURCES curvature_energies.cpp TESTS test_curvature_energies.cpp)
+kappa_add_plugin(curvature_energies SOURCES curvature_energies.cpp TESTS test_curvature_energies.cpp test_denoise.cpp)

@@ -107,6 +107,81 @@ class CurvatureEnergy final : public Term {
 };
 
 // ---------------------------------------------------------------------------------------
+// normal_variation_energy (target): total absolute curvature of a polyhedral surface. Its
+// curvature sits on the edges: rounding an edge of dihedral angle theta_e over a strip of
+// width w gives one principal curvature theta_e / w on an area l_e w, so
+// int (|k1| + |k2|) dA -> sum_e l_e |theta_e| as w -> 0 (the vertex caps vanish). With the
+// face normals as unknowns (block "face_normal" of plugin normals), |n_f - n_g| =
+// 2 sin(theta_e / 2) ~ |theta_e|, and per interior edge e between faces f and g the three
+// rows
+//   s_e (n_f - n_g),   s_e = sqrt(l_e / (|n_f' - n_g'| + delta))
+// (l_e the edge length and n' the normals of the previous iterate: per-iteration constants,
+// the reweighting of NUMERICS 6) square to l_e |dn|^2 / (|dn'| + delta) ~ l_e |dn| at a
+// fixed point: the L1 energy itself (a total variation of the normal field), edge by
+// edge, linear in n. Normalised units; delta is an angle in radians.
+// metrics() (model units): edge_total_absolute_curvature = sum_e l_e theta_e with theta_e
+// the angle between the current geometric face normals (what the mesh has, not the
+// unknowns).
+class NormalVariationEnergy final : public Term {
+ public:
+  explicit NormalVariationEnergy(double delta) : delta_(delta) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    const VariableBlock& n = s.variables().block(s.require_block("face_normal"));
+    offset_ = n.offset;
+    for (int e = 0; e < m.num_edges(); ++e) {
+      if (m.is_boundary_edge(e)) continue;
+      const int h = m.edge_halfedge(e), f = m.face(h), g = m.face(Mesh::twin(h));
+      edges_.push_back({f, g, m.from(h), m.to(h)});
+      for (int c = 0; c < 3; ++c) s.add_row({n.index(f, c), n.index(g, c)});
+    }
+    scale_.assign(edges_.size(), 1.0);
+  }
+  void initialize(const Context& ctx, std::span<double>) override { refresh(ctx); }
+  void refresh(const Context& ctx) override {
+    const Vec3* p = ctx.positions();
+    for (size_t i = 0; i < edges_.size(); ++i) {
+      const EdgeRef& e = edges_[i];
+      const double length = (p[e.b] - p[e.a]).norm();
+      scale_[i] = std::sqrt(length / ((normal(ctx, e.f) - normal(ctx, e.g)).norm() + delta_));
+    }
+  }
+  void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
+    for (int r = begin; r < end; ++r) {
+      const int i = r / 3, c = r % 3;
+      const EdgeRef& e = edges_[i];
+      const double s = scale_[i];
+      out.residual(r) = s * (ctx.x[offset_ + 3 * e.f + c] - ctx.x[offset_ + 3 * e.g + c]);
+      double* g = out.gradient(r);
+      g[0] = s;
+      g[1] = -s;
+    }
+  }
+  void metrics(const Context& ctx, std::vector<Metric>& out) const override {
+    const Vec3* p = ctx.positions();
+    double sum = 0;
+    for (const EdgeRef& e : edges_) {
+      const Vec3& nf = ctx.geometry->face_normal[e.f];
+      const Vec3& ng = ctx.geometry->face_normal[e.g];
+      sum += (p[e.b] - p[e.a]).norm() * std::atan2(nf.cross(ng).norm(), nf.dot(ng));
+    }
+    out.push_back({"edge_total_absolute_curvature", sum * ctx.length_scale});
+  }
+
+ private:
+  struct EdgeRef {
+    int f, g, a, b;  // the two faces and the two end vertices
+  };
+  Eigen::Map<const Vec3> normal(const Context& ctx, int f) const {
+    return Eigen::Map<const Vec3>(ctx.x + offset_ + 3 * f);
+  }
+  double delta_;
+  int offset_ = 0;
+  std::vector<EdgeRef> edges_;
+  std::vector<double> scale_;  // per edge
+};
+
+// ---------------------------------------------------------------------------------------
 // fairness_curvature (fairness): k_m,i - mean over the interior neighbours j of k_m,j,
 // m = 1, 2, per interior vertex with at least one interior neighbour (thesis 4.3).
 // Normalised units; linear in k.
@@ -159,12 +234,12 @@ class FairnessCurvature final : public Term {
 // closeness_initial (target): per vertex that is not fixed, d_i = v_i - v_i^0 (v^0 the
 // positions after initialisation, normalised units) and n_i, t1_i, t2_i the per-iteration
 // vertex normal and a tangent basis:
-//   n_i . d_i,   tangential * t1_i . d_i,   tangential * t2_i . d_i
-// Normal closeness holds the shape; the weak tangential part only keeps vertices from
-// drifting along the surface. Param `tangential` (default 0.1).
+//   strength n_i . d_i,   strength tangential t1_i . d_i,   strength tangential t2_i . d_i
+// Normal closeness holds the shape; the tangential part keeps vertices from drifting along
+// the surface. Params `strength` (default 1) and `tangential` (default 0.1).
 class ClosenessInitial final : public Term {
  public:
-  explicit ClosenessInitial(double tangential) : tangential_(tangential) {}
+  ClosenessInitial(double strength, double tangential) : strength_(strength), tangential_(tangential) {}
   void declare_rows(RowSetup& s) override {
     const Mesh& m = s.mesh();
     for (int v = 0; v < m.num_vertices(); ++v) {
@@ -180,9 +255,9 @@ class ClosenessInitial final : public Term {
       const Vec3 n = ctx.geometry->vertex_normal[vertices_[i]].normalized();
       const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
       const Vec3 t1 = (a - a.dot(n) * n).normalized();
-      frame_[3 * i] = n;
-      frame_[3 * i + 1] = tangential_ * t1;
-      frame_[3 * i + 2] = tangential_ * n.cross(t1);
+      frame_[3 * i] = strength_ * n;
+      frame_[3 * i + 1] = strength_ * tangential_ * t1;
+      frame_[3 * i + 2] = strength_ * tangential_ * n.cross(t1);
     }
   }
   void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
@@ -198,7 +273,7 @@ class ClosenessInitial final : public Term {
   }
 
  private:
-  double tangential_;
+  double strength_, tangential_;
   std::vector<int> vertices_;
   std::vector<Vec3> frame_;
 };
@@ -229,6 +304,20 @@ nlohmann::json class_recipe(const std::string& target, double target_to, double 
           {"solver", {{"eps", 1e-3}}}};
 }
 
+// Class denoise: total absolute curvature of the polyhedral surface (normal_variation_energy)
+// against closeness to the input; no boundary condition (closeness holds the boundary).
+nlohmann::json denoise_recipe() {
+  return nlohmann::json::parse(R"({
+    "terms": [
+      {"term": "face_normals", "weight": 1},
+      {"term": "normal_variation_energy", "weight": 1},
+      {"term": "closeness_initial", "weight": 1, "params": {"tangential": 1.0}}
+    ],
+    "stop": {"max_iterations": 30, "energy_rtol": 1e-8, "step_tol": 1e-9},
+    "solver": {"eps": 1e-3}
+  })");
+}
+
 void register_curvature_energies(Registry* r) {
   using Kind = CurvatureEnergy::Kind;
   r->add_term({"willmore_energy", RowClass::target,
@@ -250,10 +339,23 @@ void register_curvature_energies(Registry* r) {
                "k_m,i - mean of the interior neighbours' k_m, m = 1, 2 (thesis 4.3)", {},
                [](const nlohmann::json&) { return std::make_unique<FairnessCurvature>(); }});
   r->add_term({"closeness_initial", RowClass::target,
-               "n_i . (v_i - v_i^0) and tangential * t_i . (v_i - v_i^0), n_i the per-iteration vertex normal",
-               {{"tangential", 0.1, "relative weight of the two tangential rows"}},
+               "strength n_i . (v_i - v_i^0) and strength tangential t_i . (v_i - v_i^0), n_i the "
+               "per-iteration vertex normal",
+               {{"strength", 1.0, "row factor"}, {"tangential", 0.1, "relative weight of the two tangential rows"}},
                [](const nlohmann::json& p) {
-                 return std::make_unique<ClosenessInitial>(p.at("tangential").get<double>());
+                 const double strength = p.at("strength").get<double>(), tangential = p.at("tangential").get<double>();
+                 if (!(strength > 0)) throw RecipeError("closeness_initial: param strength must be > 0");
+                 if (!(tangential >= 0)) throw RecipeError("closeness_initial: param tangential must be >= 0");
+                 return std::make_unique<ClosenessInitial>(strength, tangential);
+               }});
+  r->add_term({"normal_variation_energy", RowClass::target,
+               "sqrt(l_e / (|n_f' - n_g'| + delta)) (n_f - n_g) per interior edge, reweighted each iteration: "
+               "sum_e l_e |theta_e|, the total absolute curvature of a polyhedral surface (thesis 5.6, NUMERICS 6)",
+               {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"}},
+               [](const nlohmann::json& p) {
+                 const double delta = p.at("delta").get<double>();
+                 if (!(delta > 0)) throw RecipeError("normal_variation_energy: param delta must be > 0");
+                 return std::make_unique<NormalVariationEnergy>(delta);
                }});
 
   r->add_class({"willmore", "Willmore energy sum (k1 - k2)^2 A, boundary fixed (thesis 5.5)",
@@ -264,6 +366,13 @@ void register_curvature_energies(Registry* r) {
                 "total absolute curvature sum (|k1| + |k2|) A by reweighted rows, boundary fixed (thesis 5.6)",
                 class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
+  r->add_class({"denoise",
+                "denoising: total absolute curvature of the polyhedral surface by reweighted rows on the face "
+                "normals, against closeness to the input (thesis 5.6)",
+                denoise_recipe(),
+                {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"},
+                 {"strength", 1.0, "row factor of closeness_initial"},
+                 {"tangential", 1.0, "relative weight of the tangential closeness rows"}}});
 }
 
 }  // namespace

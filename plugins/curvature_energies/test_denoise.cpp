@@ -1,0 +1,183 @@
+// Denoising by total absolute curvature (class denoise) on the noisy / ground-truth pairs
+// of ../shared/data/features (same connectivity), against Laplacian smoothing at equal
+// vertex error. Skips with a message when the data are absent.
+#include <doctest/doctest.h>
+
+#include <kappa/mesh_io.h>
+#include <kappa/optimizer.h>
+
+#include "test_plugins.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+using namespace kappa;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Vec3 face_normal(const Mesh& m, const std::vector<Vec3>& p, int f) {
+  const auto fv = m.face_vertices(f);
+  Vec3 n = Vec3::Zero();
+  for (size_t i = 0; i < fv.size(); ++i) n += p[fv[i]].cross(p[fv[(i + 1) % fv.size()]]);
+  return n.normalized();
+}
+
+double angle_deg(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / kPi; }
+
+// Faces next to an edge whose dihedral angle in the ground truth exceeds 30 degrees.
+std::vector<int> crease_faces(const Mesh& m, const std::vector<Vec3>& truth) {
+  std::vector<char> crease(m.num_faces(), 0);
+  for (int e = 0; e < m.num_edges(); ++e) {
+    if (m.is_boundary_edge(e)) continue;
+    const int h = m.edge_halfedge(e), f = m.face(h), g = m.face(Mesh::twin(h));
+    if (angle_deg(face_normal(m, truth, f), face_normal(m, truth, g)) > 30) crease[f] = crease[g] = 1;
+  }
+  std::vector<int> out;
+  for (int f = 0; f < m.num_faces(); ++f)
+    if (crease[f]) out.push_back(f);
+  return out;
+}
+
+// Mean vertex distance to the ground truth (model units), mean angle between the face
+// normals of `p` and of the ground truth over all faces and over the crease faces (deg).
+struct Errors {
+  double vertex = 0, normal = 0, crease = 0;
+};
+
+Errors errors(const Mesh& m, const std::vector<Vec3>& p, const std::vector<Vec3>& truth,
+              const std::vector<int>& crease) {
+  Errors e;
+  for (size_t v = 0; v < p.size(); ++v) e.vertex += (p[v] - truth[v]).norm();
+  e.vertex /= static_cast<double>(p.size());
+  std::vector<double> a(m.num_faces());
+  for (int f = 0; f < m.num_faces(); ++f) {
+    a[f] = angle_deg(face_normal(m, p, f), face_normal(m, truth, f));
+    e.normal += a[f];
+  }
+  e.normal /= m.num_faces();
+  for (int f : crease) e.crease += a[f];
+  e.crease /= static_cast<double>(crease.size());
+  return e;
+}
+
+// One explicit uniform Laplacian step v += lambda L(v), L(v) = mean of the neighbours - v;
+// with `along_normal`, only its component along the area-weighted vertex normal (no
+// tangential drift, which the vertex error would count).
+std::vector<Vec3> laplacian_step(const Mesh& m, const std::vector<Vec3>& p, double lambda, bool along_normal) {
+  std::vector<Vec3> normal(p.size(), Vec3::Zero());
+  if (along_normal)
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      Vec3 area2 = Vec3::Zero();
+      for (size_t i = 0; i < fv.size(); ++i) area2 += p[fv[i]].cross(p[fv[(i + 1) % fv.size()]]);
+      for (int v : fv) normal[v] += area2;
+    }
+  std::vector<Vec3> out(p.size());
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    Vec3 mean = Vec3::Zero();
+    const auto ring = m.vertex_neighbors(v);
+    for (int j : ring) mean += p[j];
+    Vec3 l = ring.empty() ? Vec3::Zero() : Vec3(mean / static_cast<double>(ring.size()) - p[v]);
+    if (along_normal) {
+      const Vec3 n = normal[v].normalized();
+      l = n.dot(l) * n;
+    }
+    out[v] = p[v] + lambda * l;
+  }
+  return out;
+}
+
+// Laplacian smoothing (lambda 0.25) stopped at the first step whose vertex error is at or
+// below `vertex_error` (the least smoothing that reaches it); when no step reaches it, the
+// step of smallest vertex error. Returns the errors and the number of steps.
+std::pair<Errors, int> laplacian_at(const Mesh& m, std::vector<Vec3> p, const std::vector<Vec3>& truth,
+                                    const std::vector<int>& crease, double vertex_error, bool along_normal) {
+  Errors best{std::numeric_limits<double>::infinity(), 0, 0};
+  int best_step = 0;
+  for (int step = 1; step <= 400; ++step) {
+    p = laplacian_step(m, p, 0.25, along_normal);
+    const Errors e = errors(m, p, truth, crease);
+    if (e.vertex <= vertex_error) return {e, step};
+    if (e.vertex < best.vertex) {
+      best = e;
+      best_step = step;
+    }
+    if (e.vertex > 1.5 * best.vertex) break;  // past the minimum: only shrinking from here
+  }
+  return {best, best_step};
+}
+
+struct Pair {
+  const char* noisy;
+  const char* truth;
+};
+
+void check_denoising(const Pair& pair, const nlohmann::json& extra = nlohmann::json::object()) {
+  const std::string noisy = std::string("features/") + pair.noisy, truth = std::string("features/") + pair.truth;
+  if (!test::have_shared_data(noisy) || !test::have_shared_data(truth)) {
+    MESSAGE("skipped: " << test::shared_data(noisy) << " or " << pair.truth << " is absent");
+    return;
+  }
+  const LoadedMesh input = read_mesh(test::shared_data(noisy));
+  const LoadedMesh ground = read_mesh(test::shared_data(truth));
+  const Mesh& m = input.mesh;
+  REQUIRE(ground.mesh.num_vertices() == m.num_vertices());
+  REQUIRE(ground.mesh.num_faces() == m.num_faces());
+  const std::vector<Vec3>& gt = ground.mesh.positions();
+  const std::vector<int> crease = crease_faces(m, gt);
+  REQUIRE(!crease.empty());
+
+  nlohmann::json recipe = {{"mesh", {{"file", test::shared_data(noisy)}}}, {"class", "denoise"}};
+  recipe.update(extra);
+  Job job = test::job(recipe);
+  // Errors of every iterate, for the comparison at equal vertex error below.
+  std::vector<Errors> per_iteration;
+  const RunReport rep = optimize(*job.problem, job.options, [&](const IterationRecord&, const Problem& p) {
+    per_iteration.push_back(errors(m, p.model_positions(), gt, crease));
+  });
+  const std::vector<Vec3> result = job.problem->model_positions();
+  REQUIRE(result.size() == gt.size());
+
+  const Errors e0 = errors(m, m.positions(), gt, crease);
+  const Errors e = errors(m, result, gt, crease);
+  // Two baselines: the plain uniform Laplacian and its normal component only.
+  const auto [lap, steps] = laplacian_at(m, m.positions(), gt, crease, e.vertex, false);
+  const auto [nlap, nsteps] = laplacian_at(m, m.positions(), gt, crease, e.vertex, true);
+  MESSAGE(std::string(pair.noisy)
+          << " (" << m.num_vertices() << " V, " << crease.size() << " crease faces), " << rep.iterations.size()
+          << " iterations, " << rep.seconds << " s (" << rep.reason << ")\n"
+          << "  mean vertex distance  " << e0.vertex << " -> " << e.vertex << "; Laplacian " << lap.vertex << " ("
+          << steps << " steps), along the normal " << nlap.vertex << " (" << nsteps << " steps)\n"
+          << "  normal error (deg)    " << e0.normal << " -> " << e.normal << "; Laplacian " << lap.normal
+          << ", along the normal " << nlap.normal << "\n"
+          << "  crease normal error   " << e0.crease << " -> " << e.crease << "; Laplacian " << lap.crease
+          << ", along the normal " << nlap.crease);
+  CHECK(e.vertex < e0.vertex);
+  CHECK(e.normal < e0.normal);
+  CHECK(e.crease < e0.crease);
+  // At equal vertex error (or, when no Laplacian step gets as close as denoise, at the
+  // Laplacian's closest) the creases are sharper than after Laplacian smoothing.
+  for (const Errors& l : {lap, nlap}) {
+    CHECK(l.vertex >= 0.99 * e.vertex);
+    CHECK(e.crease < l.crease);
+  }
+  // And the other way round: the first iterate of denoise that is as close to the ground
+  // truth as the better Laplacian baseline already has the sharper creases.
+  const Errors& best_lap = nlap.vertex < lap.vertex ? nlap : lap;
+  const auto early = std::find_if(per_iteration.begin(), per_iteration.end(),
+                                  [&](const Errors& x) { return x.vertex <= best_lap.vertex; });
+  REQUIRE(early != per_iteration.end());
+  MESSAGE("  iteration " << (early - per_iteration.begin()) + 1 << " of denoise: vertex distance " << early->vertex
+                         << ", normal error " << early->normal << ", crease normal error " << early->crease
+                         << " (Laplacian at vertex distance " << best_lap.vertex << ": " << best_lap.crease << ")");
+  CHECK(early->crease < best_lap.crease);
+}
+
+}  // namespace
+
+TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, creases sharper than Laplacian") {
+  check_denoising({"twelve_impulsive_noisy.obj", "twelve_original.obj"});
+}
