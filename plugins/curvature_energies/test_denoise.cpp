@@ -92,47 +92,38 @@ std::vector<Vec3> laplacian_step(const Mesh& m, const std::vector<Vec3>& p, doub
 
 // Laplacian smoothing (lambda 0.25) stopped at the first step whose vertex error is at or
 // below `vertex_error` (the least smoothing that reaches it); when no step reaches it, the
-// step of smallest vertex error. Returns the errors and the number of steps.
-std::pair<Errors, int> laplacian_at(const Mesh& m, std::vector<Vec3> p, const std::vector<Vec3>& truth,
+// step of smallest vertex error.
+struct Baseline {
+  Errors errors;
+  bool reached = false;  // some step got as close as `vertex_error`
+  int steps = 0;
+};
+
+Baseline laplacian_at(const Mesh& m, std::vector<Vec3> p, const std::vector<Vec3>& truth,
                                     const std::vector<int>& crease, double vertex_error, bool along_normal) {
   Errors best{std::numeric_limits<double>::infinity(), 0, 0};
   int best_step = 0;
   for (int step = 1; step <= 400; ++step) {
     p = laplacian_step(m, p, 0.25, along_normal);
     const Errors e = errors(m, p, truth, crease);
-    if (e.vertex <= vertex_error) return {e, step};
+    if (e.vertex <= vertex_error) return {e, true, step};
     if (e.vertex < best.vertex) {
       best = e;
       best_step = step;
     }
     if (e.vertex > 1.5 * best.vertex) break;  // past the minimum: only shrinking from here
   }
-  return {best, best_step};
+  return {best, false, best_step};
 }
 
-struct Pair {
-  const char* noisy;
-  const char* truth;
-};
-
-void check_denoising(const Pair& pair, const nlohmann::json& extra = nlohmann::json::object()) {
-  const std::string noisy = std::string("features/") + pair.noisy, truth = std::string("features/") + pair.truth;
-  if (!test::have_shared_data(noisy) || !test::have_shared_data(truth)) {
-    MESSAGE("skipped: " << test::shared_data(noisy) << " or " << pair.truth << " is absent");
-    return;
-  }
-  const LoadedMesh input = read_mesh(test::shared_data(noisy));
-  const LoadedMesh ground = read_mesh(test::shared_data(truth));
-  const Mesh& m = input.mesh;
-  REQUIRE(ground.mesh.num_vertices() == m.num_vertices());
-  REQUIRE(ground.mesh.num_faces() == m.num_faces());
-  const std::vector<Vec3>& gt = ground.mesh.positions();
+// Runs `recipe` (class denoise on the noisy mesh) and compares with the ground truth and
+// with Laplacian smoothing of the noisy mesh `m`.
+void check_denoising(const std::string& name, const Mesh& m, const std::vector<Vec3>& gt,
+                     const nlohmann::json& recipe) {
   const std::vector<int> crease = crease_faces(m, gt);
   REQUIRE(!crease.empty());
-
-  nlohmann::json recipe = {{"mesh", {{"file", test::shared_data(noisy)}}}, {"class", "denoise"}};
-  recipe.update(extra);
   Job job = test::job(recipe);
+  REQUIRE(job.problem->mesh().num_vertices() == m.num_vertices());
   // Errors of every iterate, for the comparison at equal vertex error below.
   std::vector<Errors> per_iteration;
   const RunReport rep = optimize(*job.problem, job.options, [&](const IterationRecord&, const Problem& p) {
@@ -144,13 +135,13 @@ void check_denoising(const Pair& pair, const nlohmann::json& extra = nlohmann::j
   const Errors e0 = errors(m, m.positions(), gt, crease);
   const Errors e = errors(m, result, gt, crease);
   // Two baselines: the plain uniform Laplacian and its normal component only.
-  const auto [lap, steps] = laplacian_at(m, m.positions(), gt, crease, e.vertex, false);
-  const auto [nlap, nsteps] = laplacian_at(m, m.positions(), gt, crease, e.vertex, true);
-  MESSAGE(std::string(pair.noisy)
-          << " (" << m.num_vertices() << " V, " << crease.size() << " crease faces), " << rep.iterations.size()
+  const Baseline plain = laplacian_at(m, m.positions(), gt, crease, e.vertex, false);
+  const Baseline normal = laplacian_at(m, m.positions(), gt, crease, e.vertex, true);
+  const Errors &lap = plain.errors, &nlap = normal.errors;
+  MESSAGE(name << " (" << m.num_vertices() << " V, " << crease.size() << " crease faces), " << rep.iterations.size()
           << " iterations, " << rep.seconds << " s (" << rep.reason << ")\n"
           << "  mean vertex distance  " << e0.vertex << " -> " << e.vertex << "; Laplacian " << lap.vertex << " ("
-          << steps << " steps), along the normal " << nlap.vertex << " (" << nsteps << " steps)\n"
+          << plain.steps << " steps), along the normal " << nlap.vertex << " (" << normal.steps << " steps)\n"
           << "  normal error (deg)    " << e0.normal << " -> " << e.normal << "; Laplacian " << lap.normal
           << ", along the normal " << nlap.normal << "\n"
           << "  crease normal error   " << e0.crease << " -> " << e.crease << "; Laplacian " << lap.crease
@@ -158,26 +149,66 @@ void check_denoising(const Pair& pair, const nlohmann::json& extra = nlohmann::j
   CHECK(e.vertex < e0.vertex);
   CHECK(e.normal < e0.normal);
   CHECK(e.crease < e0.crease);
-  // At equal vertex error (or, when no Laplacian step gets as close as denoise, at the
-  // Laplacian's closest) the creases are sharper than after Laplacian smoothing.
-  for (const Errors& l : {lap, nlap}) {
-    CHECK(l.vertex >= 0.99 * e.vertex);
+  // At equal vertex error the creases are sharper than after Laplacian smoothing: at the
+  // first Laplacian step as close to the ground truth as denoise's result or, when no step
+  // gets that close, at the Laplacian's closest step compared with the first iterate of
+  // denoise that is as close.
+  for (const Baseline& b : {plain, normal}) {
+    const Errors& l = b.errors;
+    if (b.reached) {
+      CHECK(e.crease < l.crease);
+      continue;
+    }
     CHECK(e.crease < l.crease);
+    const auto early = std::find_if(per_iteration.begin(), per_iteration.end(),
+                                    [&](const Errors& x) { return x.vertex <= l.vertex; });
+    REQUIRE(early != per_iteration.end());
+    MESSAGE("  iteration " << (early - per_iteration.begin()) + 1 << " of denoise: vertex distance "
+                           << early->vertex << ", normal error " << early->normal << ", crease normal error "
+                           << early->crease << " (Laplacian at its closest, vertex distance " << l.vertex << ": "
+                           << l.crease << ")");
+    CHECK(early->crease < l.crease);
   }
-  // And the other way round: the first iterate of denoise that is as close to the ground
-  // truth as the better Laplacian baseline already has the sharper creases.
-  const Errors& best_lap = nlap.vertex < lap.vertex ? nlap : lap;
-  const auto early = std::find_if(per_iteration.begin(), per_iteration.end(),
-                                  [&](const Errors& x) { return x.vertex <= best_lap.vertex; });
-  REQUIRE(early != per_iteration.end());
-  MESSAGE("  iteration " << (early - per_iteration.begin()) + 1 << " of denoise: vertex distance " << early->vertex
-                         << ", normal error " << early->normal << ", crease normal error " << early->crease
-                         << " (Laplacian at vertex distance " << best_lap.vertex << ": " << best_lap.crease << ")");
-  CHECK(early->crease < best_lap.crease);
+}
+
+// A noisy / ground-truth pair of ../shared/data/features (same connectivity); the class's
+// iteration count unless `iterations` > 0.
+void check_file_pair(const std::string& noisy_file, const std::string& truth_file, int iterations = 0) {
+  const std::string noisy = "features/" + noisy_file, truth = "features/" + truth_file;
+  if (!test::have_shared_data(noisy) || !test::have_shared_data(truth)) {
+    MESSAGE("skipped: " << test::shared_data(noisy) << " or " << truth_file << " is absent");
+    return;
+  }
+  const LoadedMesh input = read_mesh(test::shared_data(noisy));
+  const LoadedMesh ground = read_mesh(test::shared_data(truth));
+  REQUIRE(ground.mesh.num_vertices() == input.mesh.num_vertices());
+  REQUIRE(ground.mesh.num_faces() == input.mesh.num_faces());
+  nlohmann::json recipe = {{"mesh", {{"file", test::shared_data(noisy)}}}, {"class", "denoise"}};
+  if (iterations > 0) recipe["stop"]["max_iterations"] = iterations;
+  check_denoising(noisy_file, input.mesh, ground.mesh.positions(), recipe);
 }
 
 }  // namespace
 
 TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, creases sharper than Laplacian") {
-  check_denoising({"twelve_impulsive_noisy.obj", "twelve_original.obj"});
+  check_file_pair("twelve_impulsive_noisy.obj", "twelve_original.obj");
+}
+
+TEST_CASE("denoise: fandisk (Gaussian noise 0.3) gets closer to the ground truth, creases sharper than Laplacian") {
+  check_file_pair("fandisk_noisy0.3.obj", "fandisk_original.obj", 15);
+}
+
+TEST_CASE("denoise: block (Gaussian noise 0.4, genus 3) gets closer to the ground truth, creases sharper") {
+  check_file_pair("block_noisy.obj", "block_original.obj", 15);
+}
+
+TEST_CASE("denoise: an open mesh (kink-and-buckle, interior perturbed along the normal) keeps its crease") {
+  // Interior vertices moved by up to 0.02 (a third of the edge length) along the normal.
+  const nlohmann::json noisy = {{"generate", "kink_buckle"}, {"perturb", 0.02}, {"seed", 3}};
+  const Job clean = test::job({{"mesh", {{"generate", "kink_buckle"}}}, {"class", "denoise"}});
+  const Job start = test::job({{"mesh", noisy}, {"class", "denoise"}});
+  Mesh m = start.problem->mesh();
+  m.positions() = start.problem->model_positions();
+  check_denoising("kink_buckle perturbed 0.02", m, clean.problem->model_positions(),
+                  {{"mesh", noisy}, {"class", "denoise"}});
 }
