@@ -3,7 +3,8 @@
 // denoising). See README.md beside this file.
 //
 // Cooperates with plugin shape_operator only through the block "principal_curvature"
-// (vertex, 2: k1 k2; boundary and isolated vertices fixed at 0 and without rows here).
+// (vertex, 2: k1 k2; boundary and isolated vertices fixed at 0 and without rows here) and
+// with plugin normals only through the block "face_normal" (face, 3).
 // All rows in normalised units (unit mean edge length); A_i is the barycentric vertex
 // area of the per-iteration geometry (a constant of the iteration), so every row is
 // linear in k for fixed per-iteration constants.
@@ -314,7 +315,8 @@ nlohmann::json denoise_recipe() {
       {"term": "closeness_initial", "weight": 1, "params": {"tangential": 1.0}}
     ],
     "stop": {"max_iterations": 30, "energy_rtol": 1e-8, "step_tol": 1e-9},
-    "solver": {"eps": 1e-3}
+    "solver": {"eps": 1e-3},
+    "estimate": {"quantity": "abs"}
   })");
 }
 

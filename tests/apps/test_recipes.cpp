@@ -21,6 +21,17 @@ TEST_CASE("every recipe in docs/recipes runs (3 iterations)") {
     ++count;
     nlohmann::json recipe = nlohmann::json::parse(kappa::test::read_text(entry.path()));
     recipe["stop"]["max_iterations"] = 3;
+    // A mesh file is relative to the recipe's folder (e.g. ../shared/data beside the
+    // repository); the copy runs elsewhere, so make it absolute, and skip when absent.
+    if (recipe["mesh"].is_string()) recipe["mesh"] = {{"file", recipe["mesh"]}};
+    if (recipe["mesh"].contains("file")) {
+      const auto file = (folder / recipe["mesh"]["file"].get<std::string>()).lexically_normal();
+      if (!std::filesystem::exists(file)) {
+        MESSAGE("skipped " << entry.path().filename().string() << ": " << file.string() << " is absent");
+        continue;
+      }
+      recipe["mesh"]["file"] = file.string();
+    }
     test_dir d;
     std::ofstream(d / "recipe.json") << recipe.dump(2);
     const auto r = kappa::test::kappa("run recipe.json", d);
