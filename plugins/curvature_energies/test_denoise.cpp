@@ -195,11 +195,11 @@ TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, cr
 }
 
 TEST_CASE("denoise: fandisk (Gaussian noise 0.3) gets closer to the ground truth, creases sharper than Laplacian") {
-  check_file_pair("fandisk_noisy0.3.obj", "fandisk_original.obj", 15);
+  check_file_pair("fandisk_noisy0.3.obj", "fandisk_original.obj", 8);
 }
 
 TEST_CASE("denoise: block (Gaussian noise 0.4, genus 3) gets closer to the ground truth, creases sharper") {
-  check_file_pair("block_noisy.obj", "block_original.obj", 15);
+  check_file_pair("block_noisy.obj", "block_original.obj", 8);
 }
 
 TEST_CASE("denoise: an open mesh (kink-and-buckle, interior perturbed along the normal) keeps its crease") {
