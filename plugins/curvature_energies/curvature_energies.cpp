@@ -365,7 +365,8 @@ void register_curvature_energies(Registry* r) {
   r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A, boundary fixed (thesis 5.5)",
                 class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
   r->add_class({"total-absolute-curvature",
-                "total absolute curvature sum (|k1| + |k2|) A by reweighted rows, boundary fixed (thesis 5.6)",
+                "total absolute curvature sum (|k1| + |k2|) A by reweighted rows, boundary fixed (thesis 5.6); "
+                "for noisy input use class denoise",
                 class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
   r->add_class({"denoise",
