@@ -144,7 +144,7 @@ void register_planar(Registry* r) {
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "glide_boundary"},
-                    {"term": "face_normals", "weight": 1},
+                    {"term": "face_normals", "weight": 3},
                     {"term": "planarity"},
                     {"term": "closeness_reference", "weight": {"from": 0.1, "to": 1e-3, "iterations": 20}},
                     {"term": "fairness_polyline", "weight": {"from": 1e-3, "to": 1e-5, "iterations": 15}},
@@ -152,7 +152,7 @@ void register_planar(Registry* r) {
                   ],
                   "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10,
                            "metrics": {"planarity_max": 1e-4}},
-                  "solver": {"eps": {"from": 0.1, "to": 1e-3, "iterations": 3}, "damping": "adaptive"}
+                  "solver": {"eps": {"from": 0.3, "to": 1e-3, "iterations": 3}, "damping": "adaptive"}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
                  {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)"},

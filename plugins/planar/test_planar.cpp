@@ -9,6 +9,7 @@
 #include "planarity.h"
 #include "test_plugins.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,7 @@ struct PlanarRun {
   RunReport report;
   std::vector<Vec3> input, result;
   double diagonal = 0, max_surface_distance = 0, max_displacement = 0;
+  double max_polyline_distance = 0;  // of boundary vertices, to the input's boundary polylines
   int first_below_1e4 = -1;  // first iteration with planarity_max <= 1e-4
 };
 
@@ -48,6 +50,16 @@ PlanarRun run_planar(const std::string& file, const nlohmann::json& extra = {}) 
     out.max_surface_distance = std::max(out.max_surface_distance, tree.closest(out.result[v]).distance);
     out.max_displacement = std::max(out.max_displacement, (out.result[v] - out.input[v]).norm());
   }
+  for (const auto& loop : mesh.boundary_loops())
+    for (int v : loop) {
+      double best = INFINITY;
+      for (size_t i = 0; i < loop.size(); ++i) {
+        const Vec3 a = out.input[loop[i]], e = out.input[loop[(i + 1) % loop.size()]] - a;
+        const double t = std::clamp((out.result[v] - a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+        best = std::min(best, (out.result[v] - (a + t * e)).norm());
+      }
+      out.max_polyline_distance = std::max(out.max_polyline_distance, best);
+    }
   for (const auto& it : out.report.iterations)
     if (out.first_below_1e4 < 0 && metric(it.metrics, "planarity_max") <= 1e-4) out.first_below_1e4 = it.iteration;
   return out;
@@ -91,10 +103,10 @@ TEST_CASE("planarity of hand-made quads and polygons") {
 }
 
 // Issue 5's target (1e-4 within 30 iterations) is NOT reached yet: the default class
-// (adaptive damping, fading closeness and fairness) reaches about 4e-4, limited by the
-// few faces at the staircase boundary whose vertices are fixed corners and corners of
-// the boundary polyline (every other face is below 1e-5). This asserts what it reaches,
-// so a regression fails; tighten to 1e-4 when the class gets there.
+// (adaptive damping, planarity rows at weight 3, fading closeness and fairness) reaches
+// about 1.6e-4 with a mean of 3e-7: the tail is the few faces at the staircase boundary
+// whose vertices are fixed corners and corners of the boundary polyline. This asserts
+// what it reaches, so a regression fails; tighten to 1e-4 when the class gets there.
 TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input surface") {
   if (!test::have_shared_data(kTutorial)) {
     MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
@@ -109,10 +121,13 @@ TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input sur
                            << r.report.seconds << " s; max distance to the input surface "
                            << r.max_surface_distance / r.diagonal << " of the diagonal (vertex displacement "
                            << r.max_displacement / r.diagonal << "); reference_distance_max "
-                           << metric(r.report.best_metrics, "reference_distance_max"));
+                           << metric(r.report.best_metrics, "reference_distance_max")
+                           << "; boundary vertices within " << r.max_polyline_distance / r.diagonal
+                           << " of the diagonal from the input's boundary polyline");
   CHECK(initial == doctest::Approx(1.37e-2).epsilon(0.01));
-  CHECK(final_max <= 6e-4);
-  CHECK(metric(r.report.best_metrics, "planarity_mean") <= 5e-5);
+  CHECK(final_max <= 2.5e-4);
+  CHECK(metric(r.report.best_metrics, "planarity_mean") <= 5e-6);
+  CHECK(r.max_polyline_distance <= 2e-4 * r.diagonal);  // gliding: the rows are hard, not exact
   CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
   CHECK(metric(r.report.best_metrics, "reference_distance_max") <= 0.01);
 }
@@ -141,9 +156,9 @@ TEST_CASE("planar: an already planar mesh stays put") {
   CHECK(r.report.converged);
 }
 
-// On beast.obj (measured; the run stops after 4 iterations as its faces start to
-// degenerate, keeping the best iterate): quads 0.385 -> 0.068, pentagons 0.065 -> 2.0e-4,
-// hexagons 0.081 -> 4.3e-4, triangles stay 0.
+// On beast.obj (measured; the run stops after 3 iterations as its faces start to
+// degenerate, keeping the best iterate): quads 0.385 -> 0.226, pentagons 0.065 -> 1.3e-3,
+// hexagons 0.081 -> 4.4e-5, triangles stay 0.
 TEST_CASE("planar: a mixed-degree mesh improves for every degree, triangles are not penalised") {
   const char* file = "quad/beast.obj";
   if (!test::have_shared_data(file)) return;
