@@ -112,7 +112,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.jacobian_nnz = problem.jacobian_nnz();
   report.hessian_nnz = problem.hessian_pattern().nnz();
 
-  auto solver = make_linear_solver(options.solver);
+  auto solver = make_schur_solver(options.solver, problem.elimination_groups());
   solver->analyze(problem.hessian_pattern());
 
   const Weights weights{problem, options};

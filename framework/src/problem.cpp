@@ -363,6 +363,23 @@ void Problem::term_sums(std::vector<double>& sums) const {
   }
 }
 
+std::vector<int> Problem::elimination_groups() const {
+  // One group per mesh element across the blocks of its kind (e.g. the shape operator,
+  // eigenvectors and eigenvalues of one vertex together), so that blocks coupled only
+  // within their element can be eliminated as one.
+  std::vector<int> group(pattern_.n, -1);
+  const int stride = mesh_.num_vertices() + mesh_.num_faces() + mesh_.num_halfedges() + 1;
+  for (const auto& b : variables_.blocks()) {
+    if (&b == &variables_.block(Variables::kVertexBlock)) continue;
+    for (int e = 0; e < b.count; ++e)
+      for (int c = 0; c < b.dimension; ++c) {
+        const int f = free_of_[b.index(e, c)];
+        if (f >= 0) group[f] = static_cast<int>(b.kind) * stride + e;
+      }
+  }
+  return group;
+}
+
 void Problem::predicted_term_sums(const std::vector<double>& dx, std::vector<double>& sums) const {
   sums.assign(terms_.size(), 0.0);
   for (size_t ti = 0; ti < terms_.size(); ++ti) {

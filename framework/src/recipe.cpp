@@ -46,7 +46,8 @@ json overlay(json base, const json& over) {
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
-const std::vector<std::string> kSolverKeys = {"name", "ordering", "eps", "damping", "cg_tolerance", "cg_max_iterations"};
+const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",      "damping",
+                                              "cg_tolerance", "cg_max_iterations", "eliminate"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics"};
@@ -189,6 +190,11 @@ json resolve_recipe(const json& in, const Registry& registry) {
     throw RecipeError(fmt::format("solver.damping must be 'schedule' or 'adaptive', not {}", solver["damping"].dump()));
   solver["cg_tolerance"] = solver.value("cg_tolerance", so.cg_tolerance);
   solver["cg_max_iterations"] = solver.value("cg_max_iterations", so.cg_max_iterations);
+  solver["eliminate"] = solver.value("eliminate", so.eliminate);
+  if (!solver["eliminate"].is_string() ||
+      (solver["eliminate"] != "auto" && solver["eliminate"] != "always" && solver["eliminate"] != "never"))
+    throw RecipeError(fmt::format("solver.eliminate must be 'auto', 'always' or 'never', not {}",
+                                  solver["eliminate"].dump()));
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
   check_type(solver, "cg_tolerance", "solver", [](const json& j) { return j.is_number(); }, "a number");
   check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return j.is_number_integer(); }, "an integer");
@@ -263,6 +269,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.solver.ordering = s["ordering"].get<std::string>();
   o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
   o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
+  o.solver.eliminate = s["eliminate"].get<std::string>();
   o.eps = Schedule::from_json(s["eps"], "solver.eps");
   o.adaptive_damping = s["damping"] == "adaptive";
   const json& st = r["stop"];
@@ -337,7 +344,8 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   h["problem"] = {{"unknowns", r.unknowns}, {"free_unknowns", r.free_unknowns}, {"rows", r.rows},
                   {"jacobian_nnz", r.jacobian_nnz}, {"hessian_nnz", r.hessian_nnz}};
   h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
-                 {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count}};
+                 {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
+                 {"eliminated", r.solver.eliminated}};
   json terms = json::array();
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;

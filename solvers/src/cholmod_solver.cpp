@@ -174,6 +174,7 @@ class CholmodSolver final : public LinearSolver {
     stats_.ordering = ordering_name(context_.factor->ordering);
     stats_.factor_nnz = context_.factor->is_super ? supernodal_nnz(*context_.factor)
                                                   : static_cast<std::int64_t>(c.lnz);
+    stats_.factor_flops = c.fl;
 
     context_.rhs = cholmod_allocate_dense(n, 1, n, CHOLMOD_REAL, &c);
     context_.check("cholmod_allocate_dense");

@@ -474,3 +474,72 @@ TEST_CASE("misuse is reported as SolverError") {
     CHECK(what.find("column 2 does not start with its diagonal") != std::string::npos);
   }
 }
+
+TEST_CASE("local elimination (schur): same solution, uncoupled groups eliminated, of a coupled pair one") {
+  // Unknowns 0..199 are kept (group -1); then 60 groups of 3 unknowns. Each row touches
+  // one group and a few kept unknowns, or only kept ones; one row couples groups 0 and 1,
+  // so only one of them can be eliminated.
+  const int kept = 200, groups = 60, n = kept + 3 * groups;
+  std::vector<int> group(n, -1);
+  for (int g = 0; g < groups; ++g)
+    for (int c = 0; c < 3; ++c) group[kept + 3 * g + c] = 1000 + 7 * g;  // ids need not be dense
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> any_kept(0, kept - 1), any_group(0, groups - 1);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  std::vector<Eigen::Triplet<double>> t;
+  int row = 0;
+  for (int r = 0; r < 600; ++r, ++row) {
+    for (int k = 0; k < 3; ++k) t.emplace_back(row, any_kept(rng), value(rng));
+    if (r % 2 == 0) {
+      const int g = any_group(rng);
+      for (int c = 0; c < 3; ++c) t.emplace_back(row, kept + 3 * g + c, value(rng));
+    }
+  }
+  t.emplace_back(row, kept + 0, 1.0);
+  t.emplace_back(row++, kept + 3, 1.0);
+  Sparse j(row, n);
+  j.setFromTriplets(t.begin(), t.end());
+  Sparse identity(n, n);
+  identity.setIdentity();
+  Sparse a = Sparse(j.transpose()) * j + 1e-2 * identity;
+  a.makeCompressed();
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(n, 5);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+  for (const auto& name : {"cholmod", "ldlt"}) {
+    CAPTURE(name);
+    SolverOptions o = options_for(name);
+    o.eliminate = "always";
+    auto solver = kappa::make_schur_solver(o, group);
+    FactorResult r;
+    auto x = solve_once(*solver, m, b, &r);
+    CHECK(r.ok);
+    CHECK(relative_error(x, reference) < 1e-9);
+    CHECK(solver->stats().eliminated == 3 * (groups - 1));  // one of the coupled pair stays
+    CHECK(solver->stats().analyze_count == 1);
+    // New values on the same pattern.
+    LowerMatrix m2 = m;
+    for (double& v : m2.values) v *= 3.0;
+    REQUIRE(solver->factorize(m2.values).ok);
+    solver->solve(b, x);
+    CHECK(relative_error(x, reference / 3.0) < 1e-9);
+  }
+  // Without groups, or with "never", nothing is eliminated and the result is the same;
+  // "auto" keeps whichever analysis predicts fewer flops.
+  SolverOptions never = options_for("cholmod");
+  never.eliminate = "never";
+  auto off = kappa::make_schur_solver(never, group);
+  CHECK(relative_error(solve_once(*off, m, b), reference) < 1e-9);
+  CHECK(off->stats().eliminated == 0);
+  auto automatic = kappa::make_schur_solver(options_for("cholmod"), group);
+  CHECK(relative_error(solve_once(*automatic, m, b), reference) < 1e-9);
+  CHECK(automatic->stats().factor_flops > 0);
+  SolverOptions bad = options_for("cholmod");
+  bad.eliminate = "sometimes";
+  CHECK_THROWS_AS(kappa::make_schur_solver(bad, group), kappa::SolverError);
+  auto plain = kappa::make_schur_solver(options_for("cholmod"), std::vector<int>(n, -1));
+  const auto x = solve_once(*plain, m, b);
+  CHECK(plain->stats().eliminated == 0);
+  CHECK(relative_error(x, reference) < 1e-9);
+  CHECK_THROWS_AS(kappa::make_schur_solver(options_for("cholmod"), {1, 2})->analyze(m.pattern), kappa::SolverError);
+}

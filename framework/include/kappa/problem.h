@@ -48,6 +48,9 @@ class Problem {
   int num_rows() const { return num_rows_; }
   int num_free() const { return pattern_.n; }
   const SparsePattern& hessian_pattern() const { return pattern_; }
+  // Per free unknown: a group id for the unknowns of one element of a block other than
+  // "vertex" (the candidates for local elimination), -1 for vertex coordinates.
+  std::vector<int> elimination_groups() const;
   std::int64_t jacobian_nnz() const { return static_cast<std::int64_t>(support_.size()); }
   double length_scale() const { return scale_; }
   const GeometryCache& geometry() const { return geometry_; }

@@ -25,6 +25,9 @@ struct SolverOptions {
   std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
   double cg_tolerance = 1e-10;    // cg: relative residual
   int cg_max_iterations = 0;      // cg: 0 means 2 n
+  // make_schur_solver: "auto" eliminates when the symbolic analysis predicts a cheaper
+  // factorisation than without, "always", or "never".
+  std::string eliminate = "auto";
 };
 
 struct FactorResult {
@@ -38,9 +41,11 @@ struct SolverStats {
   int analyze_count = 0;
   int factorize_count = 0;
   std::int64_t factor_nnz = 0;  // nnz(L); 0 for cg
+  double factor_flops = 0;      // predicted by the symbolic analysis (cholmod); 0 if unknown
   int last_iterations = 0;      // cg iterations of the last solve
   double last_residual = 0.0;   // cg relative residual of the last solve
   std::string ordering;
+  int eliminated = 0;           // unknowns eliminated locally before the global solve
 };
 
 class LinearSolver {
@@ -60,5 +65,14 @@ class LinearSolver {
 // Throws SolverError for an unknown name, listing the valid ones.
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options);
 std::vector<std::string> linear_solver_names();
+
+// The back end of `options` with local elimination: group[k] >= 0 puts unknown k in that
+// group; a set of groups (at most 16 unknowns each) no two of which are coupled, chosen
+// greedily with larger groups first, is eliminated with their own dense Cholesky
+// factors, and the back end solves the Schur complement on the other unknowns (its
+// pattern is fixed by the matrix's, so it is analysed once). Exact up to rounding.
+// options.eliminate "auto" analyses both systems and keeps the one whose factorisation
+// is predicted cheaper (flops, else nnz(L); without either prediction, no elimination).
+std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
 
 }  // namespace kappa
