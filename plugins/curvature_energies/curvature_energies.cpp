@@ -305,19 +305,27 @@ nlohmann::json class_recipe(const std::string& target, double target_to, double 
           {"solver", {{"eps", 1e-3}}}};
 }
 
-// Class denoise: total absolute curvature of the polyhedral surface (normal_variation_energy)
-// against closeness to the input; no boundary condition (closeness holds the boundary).
-nlohmann::json denoise_recipe() {
-  return nlohmann::json::parse(R"({
-    "terms": [
-      {"term": "face_normals", "weight": 1},
-      {"term": "normal_variation_energy", "weight": 1},
-      {"term": "closeness_initial", "weight": 1, "params": {"tangential": 1.0}}
-    ],
-    "stop": {"max_iterations": 30, "energy_rtol": 1e-8, "step_tol": 1e-9},
-    "solver": {"eps": 1e-3},
-    "estimate": {"quantity": "abs"}
-  })");
+// Total absolute curvature of the polyhedral surface (normal_variation_energy on the face
+// normals) against closeness to the input: the one term list of the classes
+// total-absolute-curvature and denoise (README.md, "Classes"). `closeness_weight` (a number
+// or a schedule) scales both closeness rows, `tangential` is the tangential rows' factor
+// relative to the normal rows (too weak tangential rows let the vertices slide and the
+// mesh degenerate); `face_normal_weight` (number or schedule) decides how closely the
+// positions follow the reweighted normals. With `fix_boundary` the boundary is fixed (the
+// thesis's boundary-value problems); without it closeness alone holds an open boundary.
+nlohmann::json edge_tac_recipe(const nlohmann::json& closeness_weight, double tangential,
+                               const nlohmann::json& face_normal_weight, bool fix_boundary, int max_iterations) {
+  nlohmann::json terms = nlohmann::json::array();
+  if (fix_boundary) terms.push_back({{"term", "fixed_boundary"}});
+  terms.push_back({{"term", "face_normals"}, {"weight", face_normal_weight}});
+  terms.push_back({{"term", "normal_variation_energy"}, {"weight", 1}});
+  terms.push_back({{"term", "closeness_initial"},
+                   {"weight", closeness_weight},
+                   {"params", {{"strength", 1.0}, {"tangential", tangential}}}});
+  return {{"terms", terms},
+          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-8}, {"step_tol", 1e-9}}},
+          {"solver", {{"eps", 1e-3}}},
+          {"estimate", {{"quantity", "abs"}}}};
 }
 
 void register_curvature_energies(Registry* r) {
@@ -364,15 +372,27 @@ void register_curvature_energies(Registry* r) {
                 class_recipe("willmore_energy", 1e-2, 1e-5, 80), {}});
   r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A, boundary fixed (thesis 5.5)",
                 class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
+  // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
+  // total_absolute_curvature_energy stays a term (for recipes), not the class: on noisy
+  // meshes its eigen rows leave their linear range, and it costs 3.6 x the unknowns
+  // (README.md, "Why the edge discretisation").
+  auto ramp = [](double from, double to) {
+    return nlohmann::json{{"from", from}, {"to", to}, {"iterations", 20}, {"ramp", "log"}};
+  };
   r->add_class({"total-absolute-curvature",
-                "total absolute curvature sum (|k1| + |k2|) A by reweighted rows, boundary fixed (thesis 5.6); "
-                "for noisy input use class denoise",
-                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
-                {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
+                "total absolute curvature of the polyhedral surface, sum l_e |theta_e| (the limit of "
+                "sum (|k1| + |k2|) A), by reweighted rows on the face normals, with soft closeness to the "
+                "input (normal rows 1 -> 0.5, tangential 2 -> 1) and the boundary fixed: flattens bumps, "
+                "keeps creases, denoises (thesis 5.6)",
+                edge_tac_recipe(ramp(1, 0.5), 2.0, ramp(1, 10), true, 30),
+                {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"},
+                 {"strength", 1.0, "row factor of closeness_initial (times its weight schedule 1 -> 0.5)"},
+                 {"tangential", 2.0, "tangential closeness rows relative to the normal rows"}}});
   r->add_class({"denoise",
-                "denoising: total absolute curvature of the polyhedral surface by reweighted rows on the face "
-                "normals, against closeness to the input (thesis 5.6)",
-                denoise_recipe(),
+                "denoising: total-absolute-curvature's terms with closeness 1 (normal and tangential), the "
+                "face-normal weight 1 and nothing fixed (keeps low-frequency shape such as bumps; noisy "
+                "boundaries move)",
+                edge_tac_recipe(1.0, 1.0, 1.0, false, 30),
                 {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"},
                  {"strength", 1.0, "row factor of closeness_initial"},
                  {"tangential", 1.0, "relative weight of the tangential closeness rows"}}});

@@ -101,39 +101,50 @@ KinkResult kink_run(const std::string& cls, int iterations) {
 }  // namespace
 
 TEST_CASE("curvature energies of a sphere of radius 2: Willmore 0, total 8 pi, total absolute 16 pi") {
+  // total_absolute_curvature: the shape-operator term (added to class total-curvature);
+  // edge_total_absolute_curvature: sum l_e theta_e, the energy of class total-absolute-curvature.
   const nlohmann::json sphere = {{"generate", "sphere"}, {"radius", 2.0}, {"subdivisions", 3}};
+  const nlohmann::json shape_operator_tac = {{{"term", "total_absolute_curvature_energy"}, {"weight", 1e-5}}};
   std::map<std::string, double> value;
   for (const auto& [cls, name] : std::vector<std::pair<std::string, std::string>>{
            {"willmore", "willmore_energy"},
            {"total-curvature", "total_curvature"},
-           {"total-absolute-curvature", "total_absolute_curvature"}}) {
-    Job job = test::job({{"mesh", sphere}, {"class", cls}, {"stop", {{"max_iterations", 1}}}});
+           {"total-curvature", "total_absolute_curvature"},
+           {"total-absolute-curvature", "edge_total_absolute_curvature"}}) {
+    nlohmann::json recipe = {{"mesh", sphere}, {"class", cls}, {"stop", {{"max_iterations", 1}}}};
+    if (name == "total_absolute_curvature") recipe["terms"] = shape_operator_tac;
+    Job job = test::job(recipe);
     const RunReport rep = optimize(*job.problem, job.options);
     value[name] = metric(rep.initial_metrics, name);
   }
   MESSAGE("sphere R=2 (642 V): Willmore " << value["willmore_energy"] << ", total " << value["total_curvature"]
                                           << " (8 pi = " << 8 * kPi << "), total absolute "
-                                          << value["total_absolute_curvature"] << " (16 pi = " << 16 * kPi << ")");
+                                          << value["total_absolute_curvature"] << ", on the edges "
+                                          << value["edge_total_absolute_curvature"] << " (16 pi = " << 16 * kPi
+                                          << ")");
   CHECK(value["willmore_energy"] < 0.05);
   CHECK(value["total_curvature"] == doctest::Approx(8 * kPi).epsilon(0.02));
   CHECK(value["total_absolute_curvature"] == doctest::Approx(16 * kPi).epsilon(0.02));
+  CHECK(value["edge_total_absolute_curvature"] == doctest::Approx(16 * kPi).epsilon(0.02));
 }
 
 TEST_CASE("total-absolute-curvature on kink-and-buckle: the buckle goes, the crease stays, the L1 energy falls") {
-  const KinkResult k = kink_run("total-absolute-curvature", 60);
+  const KinkResult k = kink_run("total-absolute-curvature", 30);
   CHECK(k.angle0 == doctest::Approx(30.6).epsilon(0.001));
   CHECK(k.height0 == doctest::Approx(0.1).epsilon(0.001));
   CHECK(k.angle >= 0.8 * k.angle0);
   CHECK(k.height <= 0.2 * k.height0);
-  // The reweighted rows minimise sum (|k1| + |k2|) A itself.
-  const double e0 = metric(k.r.report.initial_metrics, "total_absolute_curvature");
-  std::vector<double> e;
-  for (const auto& it : k.r.report.iterations) e.push_back(metric(it.metrics, "total_absolute_curvature"));
-  REQUIRE(e.size() >= 20);
-  MESSAGE("total absolute curvature " << e0 << " -> " << e.back() << " (iteration 10: " << e[9] << ", 20: " << e[19]
-                                      << ")");
-  CHECK(e.back() < 0.8 * e0);
-  for (size_t i = e.size() - 10; i < e.size(); ++i) CHECK(e[i] <= e[i - 1] * (1 + 1e-4));
+  // The reweighted rows minimise sum l_e abs(theta_e) (plus the soft closeness).
+  const double e0 = metric(k.r.report.initial_metrics, "edge_total_absolute_curvature");
+  const double e = metric(k.r.report.best_metrics, "edge_total_absolute_curvature");
+  std::vector<double> per_iteration;
+  for (const auto& it : k.r.report.iterations) per_iteration.push_back(metric(it.metrics, "edge_total_absolute_curvature"));
+  REQUIRE(per_iteration.size() >= 10);
+  MESSAGE("edge total absolute curvature " << e0 << " -> " << e << " (best iterate " << k.r.report.best_iteration
+                                           << "; iteration 1: " << per_iteration[0] << ", 5: " << per_iteration[4]
+                                           << ", last: " << per_iteration.back() << ")");
+  CHECK(e < 0.5 * e0);
+  CHECK(per_iteration.back() < 0.5 * e0);
 }
 
 TEST_CASE("willmore and total-curvature on kink-and-buckle round the crease") {

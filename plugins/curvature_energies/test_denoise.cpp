@@ -1,4 +1,4 @@
-// Denoising by total absolute curvature (class denoise) on the noisy / ground-truth pairs
+// Denoising by total absolute curvature (classes total-absolute-curvature and denoise) on the noisy / ground-truth pairs
 // of ../shared/data/features (same connectivity), against Laplacian smoothing at equal
 // vertex error. Skips with a message when the data are absent.
 #include <doctest/doctest.h>
@@ -116,7 +116,7 @@ Baseline laplacian_at(const Mesh& m, std::vector<Vec3> p, const std::vector<Vec3
   return {best, false, best_step};
 }
 
-// Runs `recipe` (class denoise on the noisy mesh) and compares with the ground truth and
+// Runs `recipe` (a denoising class on the noisy mesh) and compares with the ground truth and
 // with Laplacian smoothing of the noisy mesh `m`.
 void check_denoising(const std::string& name, const Mesh& m, const std::vector<Vec3>& gt,
                      const nlohmann::json& recipe) {
@@ -163,7 +163,7 @@ void check_denoising(const std::string& name, const Mesh& m, const std::vector<V
     const auto early = std::find_if(per_iteration.begin(), per_iteration.end(),
                                     [&](const Errors& x) { return x.vertex <= l.vertex; });
     REQUIRE(early != per_iteration.end());
-    MESSAGE("  iteration " << (early - per_iteration.begin()) + 1 << " of denoise: vertex distance "
+    MESSAGE("  iteration " << (early - per_iteration.begin()) + 1 << " of the run: vertex distance "
                            << early->vertex << ", normal error " << early->normal << ", crease normal error "
                            << early->crease << " (Laplacian at its closest, vertex distance " << l.vertex << ": "
                            << l.crease << ")");
@@ -171,9 +171,10 @@ void check_denoising(const std::string& name, const Mesh& m, const std::vector<V
   }
 }
 
-// A noisy / ground-truth pair of ../shared/data/features (same connectivity); the class's
-// iteration count unless `iterations` > 0.
-void check_file_pair(const std::string& noisy_file, const std::string& truth_file, int iterations = 0) {
+// A noisy / ground-truth pair of ../shared/data/features (same connectivity) under class
+// `cls`; the class's iteration count unless `iterations` > 0.
+void check_file_pair(const std::string& cls, const std::string& noisy_file, const std::string& truth_file,
+                     int iterations = 0) {
   const std::string noisy = "features/" + noisy_file, truth = "features/" + truth_file;
   if (!test::have_shared_data(noisy) || !test::have_shared_data(truth)) {
     MESSAGE("skipped: " << test::shared_data(noisy) << " or " << truth_file << " is absent");
@@ -183,23 +184,30 @@ void check_file_pair(const std::string& noisy_file, const std::string& truth_fil
   const LoadedMesh ground = read_mesh(test::shared_data(truth));
   REQUIRE(ground.mesh.num_vertices() == input.mesh.num_vertices());
   REQUIRE(ground.mesh.num_faces() == input.mesh.num_faces());
-  nlohmann::json recipe = {{"mesh", {{"file", test::shared_data(noisy)}}}, {"class", "denoise"}};
+  nlohmann::json recipe = {{"mesh", {{"file", test::shared_data(noisy)}}}, {"class", cls}};
   if (iterations > 0) recipe["stop"]["max_iterations"] = iterations;
-  check_denoising(noisy_file, input.mesh, ground.mesh.positions(), recipe);
+  check_denoising(cls + ": " + noisy_file, input.mesh, ground.mesh.positions(), recipe);
 }
 
 }  // namespace
 
+TEST_CASE("total-absolute-curvature: twelve (impulsive noise) gets closer to the ground truth, creases sharper "
+          "than Laplacian") {
+  // The command, kappa optimize noisy.obj --class total-absolute-curvature;
+  // 15 iterations to keep the suite short (the class's 30: docs/examples.md).
+  check_file_pair("total-absolute-curvature", "twelve_impulsive_noisy.obj", "twelve_original.obj", 15);
+}
+
 TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, creases sharper than Laplacian") {
-  check_file_pair("twelve_impulsive_noisy.obj", "twelve_original.obj");
+  check_file_pair("denoise", "twelve_impulsive_noisy.obj", "twelve_original.obj", 8);
 }
 
 TEST_CASE("denoise: fandisk (Gaussian noise 0.3) gets closer to the ground truth, creases sharper than Laplacian") {
-  check_file_pair("fandisk_noisy0.3.obj", "fandisk_original.obj", 8);
+  check_file_pair("denoise", "fandisk_noisy0.3.obj", "fandisk_original.obj", 8);
 }
 
 TEST_CASE("denoise: block (Gaussian noise 0.4, genus 3) gets closer to the ground truth, creases sharper") {
-  check_file_pair("block_noisy.obj", "block_original.obj", 8);
+  check_file_pair("denoise", "block_noisy.obj", "block_original.obj", 8);
 }
 
 TEST_CASE("denoise: an open mesh (kink-and-buckle, interior perturbed along the normal) keeps its crease") {
