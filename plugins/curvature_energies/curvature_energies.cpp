@@ -373,9 +373,10 @@ void register_curvature_energies(Registry* r) {
   r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A, boundary fixed (thesis 5.5)",
                 class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
   // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
-  // total_absolute_curvature_energy stays a term (for recipes), not the class: on noisy
-  // meshes its eigen rows leave their linear range, and it costs 3.6 x the unknowns
-  // (README.md, "Why the edge discretisation").
+  // total_absolute_curvature_energy is the class total-absolute-curvature-shape-operator
+  // (the thesis's route), not the default: on noisy meshes its eigen rows leave their
+  // linear range, and it costs 3.6 x the unknowns (README.md, "Why the edge
+  // discretisation").
   auto ramp = [](double from, double to) {
     return nlohmann::json{{"from", from}, {"to", to}, {"iterations", 20}, {"ramp", "log"}};
   };
@@ -388,6 +389,12 @@ void register_curvature_energies(Registry* r) {
                 {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"},
                  {"strength", 1.0, "row factor of closeness_initial (times its weight schedule 1 -> 0.5)"},
                  {"tangential", 2.0, "tangential closeness rows relative to the normal rows"}}});
+  r->add_class({"total-absolute-curvature-shape-operator",
+                "total absolute curvature sum (|k1| + |k2|) A on the shape-operator eigenvalues by reweighted "
+                "rows, boundary fixed: the thesis's route (5.6, NUMERICS 6); for clean meshes (noisy input "
+                "leaves its linear range: use total-absolute-curvature)",
+                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
+                {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
   r->add_class({"denoise",
                 "denoising: total-absolute-curvature's terms with closeness 1 (normal and tangential), the "
                 "face-normal weight 1 and nothing fixed (keeps low-frequency shape such as bumps; noisy "

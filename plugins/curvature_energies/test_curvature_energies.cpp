@@ -147,6 +147,16 @@ TEST_CASE("total-absolute-curvature on kink-and-buckle: the buckle goes, the cre
   CHECK(per_iteration.back() < 0.5 * e0);
 }
 
+TEST_CASE("total-absolute-curvature-shape-operator (the thesis's route) on kink-and-buckle: the same behaviour") {
+  const KinkResult k = kink_run("total-absolute-curvature-shape-operator", 60);
+  CHECK(k.angle >= 0.8 * k.angle0);
+  CHECK(k.height <= 0.2 * k.height0);
+  const double e0 = metric(k.r.report.initial_metrics, "total_absolute_curvature");
+  const double e = metric(k.r.report.best_metrics, "total_absolute_curvature");
+  MESSAGE("shape-operator total absolute curvature " << e0 << " -> " << e);
+  CHECK(e < e0);
+}
+
 TEST_CASE("willmore and total-curvature on kink-and-buckle round the crease") {
   for (const std::string cls : {"willmore", "total-curvature"}) {
     CAPTURE(cls);
