@@ -345,7 +345,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
                   {"jacobian_nnz", r.jacobian_nnz}, {"hessian_nnz", r.hessian_nnz}};
   h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
                  {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
-                 {"eliminated", r.solver.eliminated}};
+                 {"eliminated", r.solver.eliminated}, {"factor_flops", r.solver.factor_flops}};
   json terms = json::array();
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;
