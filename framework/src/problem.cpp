@@ -349,18 +349,29 @@ void Problem::evaluate(int iteration) {
   });
 }
 
-void Problem::term_sums(std::vector<double>& sums) const {
-  sums.assign(terms_.size(), 0.0);
-  for (size_t ti = 0; ti < terms_.size(); ++ti) {
-    const auto& t = terms_[ti];
+namespace {
+// sums[t] = sum of square(value(i)) over the rows i of term t.
+template <class RowValue>
+void sum_squares_per_term(const std::vector<TermInstance>& terms, std::vector<double>& sums, const RowValue& value) {
+  sums.assign(terms.size(), 0.0);
+  for (size_t ti = 0; ti < terms.size(); ++ti) {
+    const auto& t = terms[ti];
     sums[ti] = tbb::parallel_reduce(
         tbb::blocked_range<int>(t.first_row, t.first_row + t.row_count, 4096), 0.0,
         [&](const tbb::blocked_range<int>& r, double acc) {
-          for (int i = r.begin(); i < r.end(); ++i) acc += residual_[i] * residual_[i];
+          for (int i = r.begin(); i < r.end(); ++i) {
+            const double v = value(i);
+            acc += v * v;
+          }
           return acc;
         },
         [](double a, double b) { return a + b; });
   }
+}
+}  // namespace
+
+void Problem::term_sums(std::vector<double>& sums) const {
+  sum_squares_per_term(terms_, sums, [&](int i) { return residual_[i]; });
 }
 
 std::vector<int> Problem::elimination_groups() const {
@@ -381,24 +392,14 @@ std::vector<int> Problem::elimination_groups() const {
 }
 
 void Problem::predicted_term_sums(const std::vector<double>& dx, std::vector<double>& sums) const {
-  sums.assign(terms_.size(), 0.0);
-  for (size_t ti = 0; ti < terms_.size(); ++ti) {
-    const auto& t = terms_[ti];
-    sums[ti] = tbb::parallel_reduce(
-        tbb::blocked_range<int>(t.first_row, t.first_row + t.row_count, 4096), 0.0,
-        [&](const tbb::blocked_range<int>& r, double acc) {
-          for (int i = r.begin(); i < r.end(); ++i) {
-            double v = residual_[i];
-            for (std::int64_t k = row_start_[i]; k < row_start_[i + 1]; ++k) {
-              const int f = free_of_[support_[k]];
-              if (f >= 0) v += gradient_[k] * dx[f];
-            }
-            acc += v * v;
-          }
-          return acc;
-        },
-        [](double a, double b) { return a + b; });
-  }
+  sum_squares_per_term(terms_, sums, [&](int i) {
+    double v = residual_[i];
+    for (std::int64_t k = row_start_[i]; k < row_start_[i + 1]; ++k) {
+      const int f = free_of_[support_[k]];
+      if (f >= 0) v += gradient_[k] * dx[f];
+    }
+    return v;
+  });
 }
 
 void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vector<double>& out) const {
