@@ -38,6 +38,21 @@ double bounding_box_diagonal(const std::vector<Vec3>& positions) {
   return (hi - lo).norm();
 }
 
+void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
+  const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
+  t1 = (a - a.dot(n) * n).normalized();
+  t2 = n.cross(t1);
+}
+
+bool is_interior_vertex(const Mesh& mesh, int v) { return !mesh.is_boundary_vertex(v) && !mesh.is_isolated_vertex(v); }
+
+std::vector<int> interior_vertices(const Mesh& mesh) {
+  std::vector<int> out;
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (is_interior_vertex(mesh, v)) out.push_back(v);
+  return out;
+}
+
 void GeometryCache::update(const Mesh& mesh, const Vec3* positions) {
   const size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
   // Resize only when the mesh changed, so the per-iteration refresh does not allocate.

@@ -76,12 +76,6 @@ class FixedBoundary final : public Term {
 };
 
 
-// Orthonormal u1, u2 with t (unit).
-void orthogonal_pair(const Vec3& t, Vec3& u1, Vec3& u2) {
-  const Vec3 a = std::abs(t.x()) < 0.6 ? Vec3::UnitX() : (std::abs(t.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
-  u1 = (a - a.dot(t) * t).normalized();
-  u2 = t.cross(u1);
-}
 
 class GlideBoundary final : public Term {
  public:
@@ -148,7 +142,7 @@ class GlideBoundary final : public Term {
       if (best_t <= 0.0) t = (t + (a - L[(i - 1 + n) % n]).normalized()).normalized();
       if (best_t >= 1.0) t = (t + (L[(i + 2) % n] - b).normalized()).normalized();
       if (!t.allFinite()) t = (b - a).normalized();
-      orthogonal_pair(t, normal_[2 * k], normal_[2 * k + 1]);
+      tangent_basis(t, normal_[2 * k], normal_[2 * k + 1]);
     }
   }
   void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {

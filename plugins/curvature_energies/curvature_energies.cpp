@@ -17,14 +17,6 @@ namespace {
 
 using namespace kappa;
 
-bool has_curvature(const Mesh& m, int v) { return !m.is_boundary_vertex(v) && !m.is_isolated_vertex(v); }
-
-std::vector<int> curvature_vertices(const Mesh& m) {
-  std::vector<int> v;
-  for (int i = 0; i < m.num_vertices(); ++i)
-    if (has_curvature(m, i)) v.push_back(i);
-  return v;
-}
 
 // ---------------------------------------------------------------------------------------
 // Curvature energies, rows per interior vertex i (A_i per-iteration constant):
@@ -45,7 +37,7 @@ class CurvatureEnergy final : public Term {
   void declare_rows(RowSetup& s) override {
     const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
     offset_ = k.offset;
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     for (int v : vertices_) {
       if (kind_ == Kind::willmore) {
         s.add_row({k.index(v, 0), k.index(v, 1)}, v);
@@ -195,10 +187,10 @@ class FairnessCurvature final : public Term {
     start_.assign(1, 0);
     std::vector<int> support;
     for (int v = 0; v < m.num_vertices(); ++v) {
-      if (!has_curvature(m, v)) continue;
+      if (!is_interior_vertex(m, v)) continue;
       std::vector<int> ring;
       for (int o : m.vertex_out_halfedges(v))
-        if (has_curvature(m, m.to(o))) ring.push_back(m.to(o));
+        if (is_interior_vertex(m, m.to(o))) ring.push_back(m.to(o));
       if (ring.empty()) continue;
       vertices_.push_back(v);
       neighbours_.insert(neighbours_.end(), ring.begin(), ring.end());

@@ -28,12 +28,6 @@ std::vector<int> fair_vertices(const Mesh& m, bool include_boundary) {
   return v;
 }
 
-// Orthonormal t1, t2 with n.
-void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
-  const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
-  t1 = (a - a.dot(n) * n).normalized();
-  t2 = n.cross(t1);
-}
 
 class MidpointFairness final : public Term {
  public:

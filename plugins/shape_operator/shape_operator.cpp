@@ -53,29 +53,15 @@ Mat3 sym_matrix(const double* w) {
   return m;
 }
 
-bool has_curvature(const Mesh& m, int v) { return !m.is_boundary_vertex(v) && !m.is_isolated_vertex(v); }
-
-std::vector<int> curvature_vertices(const Mesh& m) {
-  std::vector<int> v;
-  for (int i = 0; i < m.num_vertices(); ++i)
-    if (has_curvature(m, i)) v.push_back(i);
-  return v;
-}
 
 void fix_other_vertices(VariableSetup& s, int block) {
   const Mesh& m = s.mesh();
   const VariableBlock& b = s.variables().block(block);
   for (int v = 0; v < m.num_vertices(); ++v)
-    if (!has_curvature(m, v))
+    if (!is_interior_vertex(m, v))
       for (int i = 0; i < b.dimension; ++i) s.fix(b.index(v, i));
 }
 
-// Orthonormal t1, t2 with n (n unit).
-void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
-  const Vec3 a = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
-  t1 = (a - a.dot(n) * n).normalized();
-  t2 = n.cross(t1);
-}
 
 // Eigen-decomposition of the 2x2 projection of w onto the tangent plane of the unit n:
 // k[0] >= k[1] and unit tangent eigenvectors a[0], a[1] (thesis 4.1, NUMERICS 2).
@@ -104,7 +90,7 @@ class NormalCrossNormal final : public Term {
     const VariableBlock& b = s.variables().block(block_);
     for (int e = 0; e < m.num_edges(); ++e) {
       const int h = m.edge_halfedge(e);
-      const bool used = !m.is_boundary_edge(e) && (has_curvature(m, m.from(h)) || has_curvature(m, m.to(h)));
+      const bool used = !m.is_boundary_edge(e) && (is_interior_vertex(m, m.from(h)) || is_interior_vertex(m, m.to(h)));
       if (used)
         edges_.push_back(e);
       else
@@ -120,7 +106,7 @@ class NormalCrossNormal final : public Term {
     for (int e : edges_) {
       const int h = m.edge_halfedge(e);
       const int fl = m.face(h), fr = m.face(Mesh::twin(h));
-      const int v = has_curvature(m, m.to(h)) ? m.to(h) : m.from(h);
+      const int v = is_interior_vertex(m, m.to(h)) ? m.to(h) : m.from(h);
       for (int k = 0; k < 3; ++k) {
         const int a = (k + 1) % 3, d = (k + 2) % 3;
         s.add_row({c.index(e, k), n.index(fl, a), n.index(fl, d), n.index(fr, a), n.index(fr, d)}, v);
@@ -186,7 +172,7 @@ class ShapeOperator final : public Term {
     const VariableBlock& c = s.variables().block(s.require_block("normal_cross_normal"));
     offset_ = w.offset;
     cross_offset_ = c.offset;
-    vertices_ = curvature_vertices(m);
+    vertices_ = interior_vertices(m);
     std::vector<int> support;
     for (int v : vertices_) {
       for (int k = 0; k < 6; ++k) {
@@ -380,7 +366,7 @@ class PrincipalCurvature final : public Term {
     w_offset_ = w.offset;
     k_offset_ = k.offset;
     a_offset_ = a.offset;
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     std::vector<int> support;
     for (int v : vertices_)
       for (int which = 0; which < 2; ++which)
@@ -466,7 +452,7 @@ class PrincipalDirection final : public Term {
   void declare_rows(RowSetup& s) override {
     const VariableBlock& a = s.variables().block(s.require_block("principal_direction"));
     a_offset_ = a.offset;
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     for (int v : vertices_) {
       const int a1 = a.index(v, 0), a2 = a.index(v, 3);
       s.add_row({a1, a1 + 1, a1 + 2}, v);
@@ -525,7 +511,7 @@ class CurvatureTrace final : public Term {
     const VariableBlock& k = s.variables().block(s.require_block("principal_curvature"));
     w_offset_ = w.offset;
     k_offset_ = k.offset;
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     for (int v : vertices_) s.add_row({k.index(v, 0), k.index(v, 1), w.index(v, 0), w.index(v, 1), w.index(v, 2)}, v);
   }
   void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
@@ -551,7 +537,7 @@ class ShapeOperatorNormal final : public Term {
   void declare_rows(RowSetup& s) override {
     const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
     w_offset_ = w.offset;
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     for (int v : vertices_)
       for (int row = 0; row < 3; ++row) {
         const int c1 = sym_index(row, 0), c2 = sym_index(row, 1), c3 = sym_index(row, 2);
@@ -597,7 +583,7 @@ class CurvatureTarget final : public Term {
   CurvatureTarget(Kind kind, double value) : kind_(kind), value_(value) {}
 
   void declare_rows(RowSetup& s) override {
-    vertices_ = curvature_vertices(s.mesh());
+    vertices_ = interior_vertices(s.mesh());
     if (kind_ == Kind::trace) {
       const VariableBlock& w = s.variables().block(s.require_block("shape_operator"));
       offset_ = w.offset;

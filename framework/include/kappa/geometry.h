@@ -12,6 +12,11 @@ namespace kappa {
 Vec3 face_vector_area2(const Mesh& mesh, const Vec3* positions, int f);
 double mean_edge_length(const Mesh& mesh, const Vec3* positions);
 double bounding_box_diagonal(const std::vector<Vec3>& positions);
+// Orthonormal t1, t2 orthogonal to the unit vector n (a fixed, deterministic choice).
+void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2);
+// Interior vertices (not on the boundary, not isolated): the ones that carry curvature.
+bool is_interior_vertex(const Mesh& mesh, int v);
+std::vector<int> interior_vertices(const Mesh& mesh);
 
 // Per-iteration geometric constants, refreshed from the current positions (in parallel).
 struct GeometryCache {
