@@ -1,5 +1,6 @@
 // kappa bench: timed runs of a surface class on given or generated meshes.
-//   kappa bench planar [MESH...] [--large FACES] [--iterations N]
+//   kappa bench planar [MESH...] [--large FACES] [--generate-faces N,...] [--solvers cholmod,cg]
+//                      [--eliminate-normals] [--analyze-only] [--max-factor-gib G] [--json FILE]
 // The general part (bench_job) runs a job and collects per-phase times, the iterations
 // and times at which a metric first falls below thresholds, and the memory peak; a
 // subcommand per class chooses meshes, recipe and thresholds (`kappa bench minimal`
@@ -11,10 +12,12 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <string>
 #include <thread>
@@ -32,6 +35,25 @@ double peak_memory_mib() {
   return 0.0;
 }
 
+// Current resident set size (VmRSS), in MiB; 0 if unknown.
+double resident_memory_mib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0.0;
+}
+
+// Resets VmHWM to the current RSS (Linux: "5" to /proc/self/clear_refs), so that the peak
+// after a job is that job's own; returns false where the kernel does not allow it.
+bool reset_peak_memory() {
+  std::ofstream out("/proc/self/clear_refs");
+  if (!out) return false;
+  out << "5";
+  out.flush();
+  return static_cast<bool>(out);
+}
+
 struct Threshold {
   double value = 0;
   int iteration = -1;    // first iteration at or below the value (-1: never)
@@ -39,48 +61,266 @@ struct Threshold {
   double wall = 0;       // wall time from job creation (set-up included)
 };
 
+// Symbolic analysis of a pattern before any numeric work: nnz(L) and the memory a
+// factorisation would need on top of what the process holds.
+struct FactorEstimate {
+  bool done = false;
+  std::int64_t factor_nnz = 0;
+  double analyze_seconds = 0;
+  double rss_mib = 0;       // resident after set-up (mesh, problem, pattern)
+  double estimate_mib = 0;  // rss + factor values + matrix copies (see estimate_memory_mib)
+  // Local elimination of the face blocks (Schur complement of the block-diagonal face
+  // normal blocks): unknowns, nnz of the reduced lower pattern, its nnz(L).
+  bool eliminated = false;
+  std::string eliminated_note;
+  std::int64_t reduced_unknowns = 0, reduced_nnz = 0, reduced_factor_nnz = 0;
+  double reduced_analyze_seconds = 0;
+};
+
 struct BenchResult {
   std::string name;
+  std::string solver;
   int vertices = 0, faces = 0, iterations = 0;
   std::int64_t free_unknowns = 0, rows = 0, hessian_nnz = 0;
   double setup_seconds = 0;  // job creation (mesh, terms, pattern) + optimizer set-up
   double run_seconds = 0;
   PhaseTimes mean;           // per iteration
+  PhaseTimes min;            // fastest iteration's phases (total: the fastest iteration)
   double metric_initial = 0, metric_final = 0;
+  double metric_best_seen = 0;  // smallest value over the iterations (and the input)
   std::vector<Threshold> thresholds;
   double peak_mib = 0;
+  bool peak_is_own = false;  // VmHWM was reset before the job
   std::string reason;
   std::int64_t factor_nnz = 0;  // as the solver reports it (cholmod: supernodal storage)
+  int factorizations = 0;       // factorize() calls, retried steps included
+  int retries = 0;              // rejected trial steps
+  int cg_last_iterations = 0;
+  double cg_last_residual = 0;
   double energy = 0;            // total energy of the best iterate
   bool converged = false;
+  bool skipped = false;         // not run: the estimate exceeded the memory limit
+  FactorEstimate estimate;
+};
+
+// Memory a CHOLMOD factorisation adds, in MiB: the factor's values (8 bytes per entry of
+// nnz(L) as supernodal storage; row indices are per supernode and small), CHOLMOD's copy
+// of the lower matrix (8 + 4 bytes per entry) and the assembled values (8 bytes).
+double estimate_memory_mib(std::int64_t factor_nnz, std::int64_t hessian_nnz) {
+  return (8.0 * static_cast<double>(factor_nnz) + 20.0 * static_cast<double>(hessian_nnz)) / (1024.0 * 1024.0);
+}
+
+// The lower pattern left after eliminating every free unknown of a face block locally
+// (each face's unknowns form one block; eliminating it joins all its neighbours into a
+// clique). Returns false (with a note) if face blocks couple with other faces' blocks,
+// i.e. the elimination is not block-diagonal.
+bool face_eliminated_pattern(const Problem& problem, SparsePattern& out, std::string& note) {
+  const SparsePattern& h = problem.hessian_pattern();
+  const int n = h.n;
+  const auto& free_of = problem.free_index();
+  std::vector<int> face_of(n, -1);  // free index -> face element, -1 for kept unknowns
+  for (const auto& b : problem.variables().blocks()) {
+    if (b.kind != ElementKind::face) continue;
+    for (int e = 0; e < b.count; ++e)
+      for (int c = 0; c < b.dimension; ++c) {
+        const int f = free_of[b.index(e, c)];
+        if (f >= 0) face_of[f] = e;
+      }
+  }
+  std::vector<int> new_index(n, -1);
+  int kept = 0;
+  for (int j = 0; j < n; ++j)
+    if (face_of[j] < 0) new_index[j] = kept++;
+  if (kept == n) {
+    note = "no face blocks";
+    return false;
+  }
+  // Full symmetric adjacency (without diagonal) in CSR.
+  std::vector<std::int64_t> start(n + 1, 0);
+  for (int j = 0; j < n; ++j)
+    for (int k = h.col_start[j]; k < h.col_start[j + 1]; ++k)
+      if (h.row_index[k] != j) ++start[j + 1], ++start[h.row_index[k] + 1];
+  for (int j = 0; j < n; ++j) start[j + 1] += start[j];
+  std::vector<int> adj(static_cast<std::size_t>(start[n]));
+  {
+    std::vector<std::int64_t> next(start.begin(), start.end() - 1);
+    for (int j = 0; j < n; ++j)
+      for (int k = h.col_start[j]; k < h.col_start[j + 1]; ++k) {
+        const int i = h.row_index[k];
+        if (i == j) continue;
+        adj[next[j]++] = i;
+        adj[next[i]++] = j;
+      }
+  }
+  // Per face: its kept neighbours (sorted, new numbering).
+  int faces = 0;
+  for (int f : face_of) faces = std::max(faces, f + 1);
+  std::vector<std::vector<int>> face_unknowns(faces), face_nbrs(faces);
+  for (int j = 0; j < n; ++j)
+    if (face_of[j] >= 0) face_unknowns[face_of[j]].push_back(j);
+  std::int64_t cross = 0;
+  for (int f = 0; f < faces; ++f) {
+    auto& nb = face_nbrs[f];
+    for (int j : face_unknowns[f])
+      for (std::int64_t k = start[j]; k < start[j + 1]; ++k) {
+        const int i = adj[k];
+        if (face_of[i] < 0) nb.push_back(new_index[i]);
+        else if (face_of[i] != f) ++cross;
+      }
+    std::sort(nb.begin(), nb.end());
+    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+  }
+  if (cross > 0) {
+    note = fmt::format("face blocks couple across faces ({} entries): not a block-diagonal elimination", cross / 2);
+    return false;
+  }
+  // Column j of the reduced lower pattern: j, its kept neighbours >= j, and every kept
+  // neighbour >= j of each face adjacent to j.
+  out = SparsePattern{};
+  out.n = kept;
+  out.col_start.assign(1, 0);
+  out.col_start.reserve(kept + 1);
+  std::vector<int> mark(kept, -1), column, adjacent_faces;
+  for (int j = 0; j < n; ++j) {
+    if (face_of[j] >= 0) continue;
+    const int nj = new_index[j];
+    column.assign(1, nj);
+    mark[nj] = nj;
+    adjacent_faces.clear();
+    for (std::int64_t k = start[j]; k < start[j + 1]; ++k) {
+      const int i = adj[k];
+      if (face_of[i] >= 0) {
+        adjacent_faces.push_back(face_of[i]);
+      } else if (new_index[i] > nj && mark[new_index[i]] != nj) {
+        mark[new_index[i]] = nj;
+        column.push_back(new_index[i]);
+      }
+    }
+    std::sort(adjacent_faces.begin(), adjacent_faces.end());
+    adjacent_faces.erase(std::unique(adjacent_faces.begin(), adjacent_faces.end()), adjacent_faces.end());
+    for (int f : adjacent_faces)
+      for (auto it = std::upper_bound(face_nbrs[f].begin(), face_nbrs[f].end(), nj); it != face_nbrs[f].end(); ++it)
+        if (mark[*it] != nj) mark[*it] = nj, column.push_back(*it);
+    std::sort(column.begin() + 1, column.end());
+    out.row_index.insert(out.row_index.end(), column.begin(), column.end());
+    if (out.row_index.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+      throw InputError("eliminated pattern too large for 32-bit indices");
+    out.col_start.push_back(static_cast<int>(out.row_index.size()));
+  }
+  note = fmt::format("{} face unknowns eliminated in {} blocks", n - kept, faces);
+  return true;
+}
+
+struct BenchSettings {
+  std::string metric;
+  std::vector<double> thresholds;
+  bool verbose = false;
+  bool estimate = false;         // symbolic analysis before running (cholmod)
+  bool eliminate = false;        // also analyse the face-eliminated pattern
+  bool analyze_only = false;     // stop after the estimate
+  double max_factor_gib = 16.0;  // skip the run if the estimate exceeds this
 };
 
 // Runs `recipe`, following `metric` against `thresholds`.
 BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, const Registry& registry,
-                      const std::string& metric, const std::vector<double>& thresholds, bool verbose) {
+                      const std::string& metric, const std::vector<double>& thresholds, bool verbose,
+                      const BenchSettings* settings = nullptr) {
   using Clock = std::chrono::steady_clock;
+  BenchResult b;
+  b.peak_is_own = reset_peak_memory();
   const auto t0 = Clock::now();
-  auto since = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  double excluded = 0;  // seconds of the bench's own analysis, not part of the run
+  auto since = [&] { return std::chrono::duration<double>(Clock::now() - t0).count() - excluded; };
   Job job = make_job(recipe, registry, ".");
   const double job_seconds = since();
-  BenchResult b;
   b.name = name;
+  b.solver = job.options.solver.name;
   b.vertices = job.problem->mesh().num_vertices();
   b.faces = job.problem->mesh().num_faces();
+  b.free_unknowns = job.problem->num_free();
+  b.hessian_nnz = job.problem->hessian_pattern().nnz();
+  b.rows = job.problem->num_rows();
   for (double t : thresholds) b.thresholds.push_back({t});
+  if (settings && settings->estimate && b.solver == "cholmod") {
+    const auto ta = Clock::now();
+    FactorEstimate& e = b.estimate;
+    e.rss_mib = resident_memory_mib();
+    std::string failed;
+    try {
+      auto solver = make_linear_solver(job.options.solver);
+      solver->analyze(job.problem->hessian_pattern());
+      e.factor_nnz = solver->stats().factor_nnz;
+    } catch (const Error& err) {
+      failed = err.what();  // e.g. CHOLMOD_TOO_LARGE: nnz(L) beyond the int interface
+    }
+    e.analyze_seconds = std::chrono::duration<double>(Clock::now() - ta).count();
+    e.estimate_mib = e.rss_mib + estimate_memory_mib(e.factor_nnz, b.hessian_nnz);
+    e.done = true;
+    if (!failed.empty()) {
+      std::fprintf(stderr, "  %s: symbolic analysis failed: %s\n", name.c_str(), failed.c_str());
+      b.skipped = true;
+      b.reason = "not factorised: symbolic analysis failed: " + failed;
+      e.estimate_mib = 0;
+    }
+    if (settings->eliminate) {
+      SparsePattern reduced;
+      e.eliminated = face_eliminated_pattern(*job.problem, reduced, e.eliminated_note);
+      if (e.eliminated) {
+        e.reduced_unknowns = reduced.n;
+        e.reduced_nnz = reduced.nnz();
+        const auto tr = Clock::now();
+        try {
+          auto solver = make_linear_solver(job.options.solver);
+          solver->analyze(reduced);
+          e.reduced_factor_nnz = solver->stats().factor_nnz;
+        } catch (const Error& err) {
+          e.eliminated = false;
+          e.eliminated_note = std::string("symbolic analysis failed: ") + err.what();
+        }
+        e.reduced_analyze_seconds = std::chrono::duration<double>(Clock::now() - tr).count();
+      }
+    }
+    std::fprintf(stderr, "  %s: %lld unknowns, nnz(H) %lld, nnz(L) %lld (analyze %.2f s), resident %.0f MiB, "
+                 "estimated peak with the factor %.0f MiB%s\n",
+                 name.c_str(), (long long)b.free_unknowns, (long long)b.hessian_nnz, (long long)e.factor_nnz,
+                 e.analyze_seconds, e.rss_mib, e.estimate_mib,
+                 e.eliminated ? fmt::format("; normals eliminated: {} unknowns, nnz {}, nnz(L) {} (analyze {:.2f} s)",
+                                            e.reduced_unknowns, e.reduced_nnz, e.reduced_factor_nnz,
+                                            e.reduced_analyze_seconds).c_str()
+                              : (settings->eliminate ? ("; elimination: " + e.eliminated_note).c_str() : ""));
+    excluded += std::chrono::duration<double>(Clock::now() - ta).count();
+    if (b.skipped) {
+      b.peak_mib = peak_memory_mib();
+      return b;
+    }
+    if (settings->analyze_only || e.estimate_mib > settings->max_factor_gib * 1024.0) {
+      b.skipped = true;
+      b.reason = settings->analyze_only
+                     ? "analyze only"
+                     : fmt::format("not factorised: estimated peak {:.1f} GiB exceeds the limit {:g} GiB",
+                                   e.estimate_mib / 1024.0, settings->max_factor_gib);
+      b.peak_mib = peak_memory_mib();
+      b.factor_nnz = e.factor_nnz;
+      return b;
+    }
+  }
   double cumulative = 0;
+  b.min.total = b.min.evaluate = b.min.assemble = b.min.factorize = b.min.solve = INFINITY;
+  b.metric_best_seen = INFINITY;
   auto on_iteration = [&](const IterationRecord& r, const Problem&) {
     cumulative += r.time.total;
     for (const auto& m : r.metrics)
-      if (m.name == metric)
+      if (m.name == metric) {
+        b.metric_best_seen = std::min(b.metric_best_seen, m.value);
         for (auto& t : b.thresholds)
           if (t.iteration < 0 && m.value <= t.value) t.iteration = r.iteration, t.seconds = cumulative, t.wall = since();
+      }
     if (verbose) {
       std::string ms;
       for (const auto& m : r.metrics) ms += fmt::format("  {} {:.3e}", m.name, m.value);
-      std::fprintf(stderr, "  %s iter %d  %.3f s (evaluate %.3f assemble %.3f factorize %.3f solve %.3f)%s\n",
+      std::fprintf(stderr, "  %s iter %d  %.3f s (evaluate %.3f assemble %.3f factorize %.3f solve %.3f) retries %d%s\n",
                    name.c_str(), r.iteration, r.time.total, r.time.evaluate, r.time.assemble, r.time.factorize,
-                   r.time.solve, ms.c_str());
+                   r.time.solve, r.retries, ms.c_str());
     }
   };
   const RunReport report = optimize(*job.problem, job.options, on_iteration);
@@ -92,6 +332,9 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
   b.hessian_nnz = report.hessian_nnz;
   b.reason = report.reason;
   b.factor_nnz = report.solver.factor_nnz;
+  b.factorizations = report.solver.factorize_count;
+  b.cg_last_iterations = report.solver.last_iterations;
+  b.cg_last_residual = report.solver.last_residual;
   b.energy = report.best.total;
   b.converged = report.converged;
   for (const auto& r : report.iterations) {
@@ -100,15 +343,20 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
     b.mean.factorize += r.time.factorize;
     b.mean.solve += r.time.solve;
     b.mean.total += r.time.total;
+    b.retries += r.retries;
+    if (r.time.total < b.min.total) b.min = r.time;
   }
   if (b.iterations > 0) {
     const double n = b.iterations;
     b.mean.evaluate /= n, b.mean.assemble /= n, b.mean.factorize /= n, b.mean.solve /= n, b.mean.total /= n;
+  } else {
+    b.min = PhaseTimes{};
   }
   for (const auto& m : report.initial_metrics)
-    if (m.name == metric) b.metric_initial = m.value;
+    if (m.name == metric) b.metric_initial = m.value, b.metric_best_seen = std::min(b.metric_best_seen, m.value);
   for (const auto& m : report.best_metrics)
     if (m.name == metric) b.metric_final = m.value;
+  if (!std::isfinite(b.metric_best_seen)) b.metric_best_seen = b.metric_final;
   b.peak_mib = peak_memory_mib();
   return b;
 }
@@ -131,6 +379,7 @@ void print_table(const std::vector<BenchResult>& results, const std::string& met
               metric.c_str());
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& b : results) {
+    if (b.skipped) continue;
     auto th = [](const Threshold& t) {
       return t.iteration < 0 ? std::string("not reached") : fmt::format("{} / {:.3f} ({:.3f})", t.iteration, t.seconds, t.wall);
     };
@@ -143,12 +392,112 @@ void print_table(const std::vector<BenchResult>& results, const std::string& met
   }
 }
 
+// The second table: sizes of the linear system, factorisations, the best value when a
+// threshold was not reached, the fastest iteration, the memory estimate.
+void print_detail_table(const std::vector<BenchResult>& results, const std::string& metric) {
+  std::printf("| mesh | solver | unknowns | nnz(H) | nnz(L) | factorisations (retries) | %s best | "
+              "fastest iteration s (evaluate / assemble / factorize / solve) | estimated peak MiB | peak MiB | "
+              "stop |\n",
+              metric.c_str());
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& b : results) {
+    const std::string est = b.estimate.done ? fmt::format("{:.0f}", b.estimate.estimate_mib) : std::string("-");
+    const std::string nnzl = b.solver == "cholmod" ? fmt::format("{}", b.factor_nnz) : std::string("-");
+    if (b.skipped) {
+      std::printf("| %s | %s | %lld | %lld | %s | - | - | - | %s | %.0f | %s |\n", b.name.c_str(), b.solver.c_str(),
+                  (long long)b.free_unknowns, (long long)b.hessian_nnz, nnzl.c_str(), est.c_str(), b.peak_mib,
+                  b.reason.c_str());
+      continue;
+    }
+    std::printf("| %s | %s | %lld | %lld | %s | %d (%d) | %.2e | %.4f (%.4f / %.4f / %.4f / %.4f) | %s | %.0f | %s |\n",
+                b.name.c_str(), b.solver.c_str(), (long long)b.free_unknowns, (long long)b.hessian_nnz, nnzl.c_str(),
+                b.factorizations, b.retries, b.metric_best_seen, b.min.total, b.min.evaluate, b.min.assemble,
+                b.min.factorize, b.min.solve, est.c_str(), b.peak_mib, b.reason.c_str());
+  }
+  bool any = false;
+  for (const auto& b : results) any = any || b.estimate.eliminated;
+  if (any) {
+    std::printf("\nface normals eliminated locally (Schur complement of the face blocks), symbolic only:\n\n");
+    std::printf("| mesh | unknowns | nnz(L) | reduced unknowns | reduced nnz (lower) | reduced nnz(L) | ratio |\n");
+    std::printf("|---|---|---|---|---|---|---|\n");
+    for (const auto& b : results)
+      if (b.estimate.eliminated)
+        std::printf("| %s | %lld | %lld | %lld | %lld | %lld | %.2f |\n", b.name.c_str(), (long long)b.free_unknowns,
+                    (long long)b.estimate.factor_nnz, (long long)b.estimate.reduced_unknowns,
+                    (long long)b.estimate.reduced_nnz, (long long)b.estimate.reduced_factor_nnz,
+                    static_cast<double>(b.estimate.reduced_factor_nnz) / static_cast<double>(b.estimate.factor_nnz));
+  }
+  std::fflush(stdout);
+}
+
+nlohmann::json result_json(const BenchResult& b) {
+  auto phases = [](const PhaseTimes& t) {
+    return nlohmann::json{{"evaluate", t.evaluate}, {"assemble", t.assemble}, {"factorize", t.factorize},
+                          {"solve", t.solve}, {"total", t.total}};
+  };
+  nlohmann::json th = nlohmann::json::array();
+  for (const auto& t : b.thresholds)
+    th.push_back({{"value", t.value}, {"reached", t.iteration >= 0}, {"iteration", t.iteration},
+                  {"iteration_seconds", t.seconds}, {"wall_seconds", t.wall}});
+  nlohmann::json j = {{"mesh", b.name}, {"solver", b.solver}, {"vertices", b.vertices}, {"faces", b.faces},
+                      {"unknowns", b.free_unknowns}, {"rows", b.rows}, {"hessian_nnz", b.hessian_nnz},
+                      {"factor_nnz", b.factor_nnz}, {"skipped", b.skipped}, {"reason", b.reason},
+                      {"iterations", b.iterations}, {"factorizations", b.factorizations}, {"retries", b.retries},
+                      {"metric_initial", b.metric_initial}, {"metric_final", b.metric_final},
+                      {"metric_best", b.metric_best_seen}, {"thresholds", th},
+                      {"per_iteration_mean", phases(b.mean)}, {"per_iteration_min", phases(b.min)},
+                      {"setup_seconds", b.setup_seconds}, {"run_seconds", b.run_seconds},
+                      {"peak_mib", b.peak_mib}, {"peak_is_own", b.peak_is_own}};
+  if (b.solver == "cg") j["cg"] = {{"last_iterations", b.cg_last_iterations}, {"last_residual", b.cg_last_residual}};
+  if (b.estimate.done) {
+    const auto& e = b.estimate;
+    j["estimate"] = {{"factor_nnz", e.factor_nnz}, {"analyze_seconds", e.analyze_seconds}, {"resident_mib", e.rss_mib},
+                     {"estimated_peak_mib", e.estimate_mib}};
+    if (e.eliminated)
+      j["eliminated_normals"] = {{"unknowns", e.reduced_unknowns}, {"nnz", e.reduced_nnz},
+                                 {"factor_nnz", e.reduced_factor_nnz}, {"analyze_seconds", e.reduced_analyze_seconds}};
+  }
+  return j;
+}
+
 struct PlanarBenchArgs {
   std::vector<std::string> meshes;
   long large = 0;
   int large_iterations = 3;
+  std::vector<long> generate_faces;
+  std::string shape = "saddle";
+  std::vector<std::string> solvers{"cholmod"};
+  std::string ordering;
+  int iterations = -1;
+  double cg_tolerance = 0;
+  int cg_max_iterations = -1;
+  double max_factor_gib = 16.0;
+  bool analyze_only = false, eliminate_normals = false, estimate = false;
+  std::string json_out;
   bool verbose = false;
 };
+
+// A generated, perturbed quad mesh with about `faces` faces: a saddle grid (open, with a
+// boundary that glides) or a torus (closed).
+nlohmann::json generated_mesh(const std::string& shape, long faces, std::string& name) {
+  if (shape == "saddle") {
+    const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(faces)))) + 1;
+    const double spacing = 1.0 / (n - 1);
+    name = fmt::format("saddle {}x{} quads, perturbed", n - 1, n - 1);
+    return {{"generate", "saddle"}, {"n", n}, {"size", 1.0}, {"a", 0.5}, {"quad", true},
+            {"perturb", 0.2 * spacing}, {"seed", 1}};
+  }
+  if (shape == "torus") {
+    // R = 1, r = 0.4: segments / rings = R / r keeps the quads near square.
+    const int rings = std::max(3, static_cast<int>(std::lround(std::sqrt(static_cast<double>(faces) * 0.4))));
+    const int segments = std::max(3, static_cast<int>(std::lround(static_cast<double>(faces) / rings)));
+    const double spacing = 2 * 3.141592653589793 * 0.4 / rings;
+    name = fmt::format("torus {}x{} quads, perturbed", segments, rings);
+    return {{"generate", "torus"}, {"R", 1.0}, {"r", 0.4}, {"segments", segments}, {"rings", rings},
+            {"quad", true}, {"perturb", 0.2 * spacing}, {"seed", 1}};
+  }
+  throw InputError("kappa bench planar: --shape must be saddle or torus, got '" + shape + "'");
+}
 
 void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
   auto a = std::make_shared<PlanarBenchArgs>();
@@ -156,31 +505,81 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
   c->add_option("meshes", a->meshes, "quad / polygon meshes to run (default class settings)")->type_name("MESH");
   c->add_option("--large", a->large, "also a generated, perturbed quad saddle with about this many faces")
       ->type_name("FACES");
-  c->add_option("--large-iterations", a->large_iterations, "iterations on the generated mesh (default 3)");
+  c->add_option("--large-iterations", a->large_iterations, "iterations on generated meshes (default 3)");
+  c->add_option("--generate-faces", a->generate_faces,
+                "generated, perturbed quad meshes of about these many faces (a ladder, comma separated)")
+      ->delimiter(',')
+      ->type_name("FACES");
+  c->add_option("--shape", a->shape, "generated mesh: saddle (default, open) or torus (closed)");
+  c->add_option("--solvers", a->solvers, "linear solvers to run each mesh with (default cholmod; e.g. cholmod,cg)")
+      ->delimiter(',');
+  c->add_option("--ordering", a->ordering, "cholmod fill-reducing ordering: amd (class default), metis, nesdis");
+  c->add_option("--iterations", a->iterations, "iteration limit on the given meshes (default: the class's)");
+  c->add_option("--cg-tolerance", a->cg_tolerance, "cg relative residual (default: the solver's, 1e-10)");
+  c->add_option("--cg-max-iterations", a->cg_max_iterations, "cg iterations per solve (default: the solver's, 2 n)");
+  c->add_flag("--estimate", a->estimate,
+              "symbolic analysis first on every mesh (always on for generated meshes with cholmod): nnz(L) and the "
+              "estimated memory peak");
+  c->add_option("--max-factor-gib", a->max_factor_gib,
+                "do not factorise when the estimated peak exceeds this (GiB, default 16)");
+  c->add_flag("--analyze-only", a->analyze_only, "only the symbolic analysis and the estimate, no iterations");
+  c->add_flag("--eliminate-normals", a->eliminate_normals,
+              "also analyse the pattern with the face normals eliminated locally (nnz(L) of the Schur complement)");
+  c->add_option("--json", a->json_out, "also write every result as JSON");
   c->add_flag("--verbose", a->verbose, "one line per iteration on stderr");
   c->final_callback([a, &g] {
-    if (a->meshes.empty() && a->large <= 0) throw InputError("kappa bench planar: give meshes and/or --large FACES");
+    if (a->meshes.empty() && a->large <= 0 && a->generate_faces.empty())
+      throw InputError("kappa bench planar: give meshes and/or --large FACES or --generate-faces N,...");
     Session s;
     s.load(g.plugin_dirs);
     const std::string metric = "planarity_max";
     std::printf("kappa bench planar: %s, %d hardware threads, %s\n\n", cpu_model().c_str(),
                 static_cast<int>(std::thread::hardware_concurrency()), "class planar defaults");
     std::vector<BenchResult> results;
-    auto run = [&](const std::string& name, const nlohmann::json& recipe) {
-      results.push_back(bench_job(name, recipe, s.registry, metric, {1e-3, 1e-4}, a->verbose || g.verbose));
+    BenchSettings settings;
+    settings.metric = metric;
+    settings.thresholds = {1e-3, 1e-4};
+    settings.verbose = a->verbose || g.verbose;
+    settings.eliminate = a->eliminate_normals;
+    settings.analyze_only = a->analyze_only;
+    settings.max_factor_gib = a->max_factor_gib;
+    auto run = [&](const std::string& name, nlohmann::json recipe, bool generated) {
+      for (const auto& solver : a->solvers) {
+        nlohmann::json so = {{"name", solver}};
+        if (!a->ordering.empty()) so["ordering"] = a->ordering;
+        if (a->cg_tolerance > 0) so["cg_tolerance"] = a->cg_tolerance;
+        if (a->cg_max_iterations >= 0) so["cg_max_iterations"] = a->cg_max_iterations;
+        recipe["solver"] = so;
+        BenchSettings here = settings;
+        here.estimate = generated || a->estimate || a->analyze_only || a->eliminate_normals;
+        const std::string label = a->solvers.size() > 1 ? fmt::format("{} [{}]", name, solver) : name;
+        results.push_back(bench_job(label, recipe, s.registry, metric, settings.thresholds, settings.verbose, &here));
+      }
     };
-    for (const auto& m : a->meshes) run(m, {{"mesh", {{"file", m}}}, {"class", "planar"}});
-    if (a->large > 0) {
-      const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(a->large)))) + 1;
-      const double spacing = 1.0 / (n - 1);
-      nlohmann::json r = {{"mesh", {{"generate", "saddle"}, {"n", n}, {"size", 1.0}, {"a", 0.5}, {"quad", true},
-                                    {"perturb", 0.2 * spacing}, {"seed", 1}}},
-                          {"class", "planar"},
-                          {"stop", {{"max_iterations", a->large_iterations}}}};
-      run(fmt::format("saddle {}x{} quads, perturbed", n - 1, n - 1), r);
+    for (const auto& m : a->meshes) {
+      nlohmann::json r = {{"mesh", {{"file", m}}}, {"class", "planar"}};
+      if (a->iterations > 0) r["stop"] = {{"max_iterations", a->iterations}};
+      run(m, r, false);
+    }
+    // --large (a contract): one saddle; --generate-faces: a ladder of --shape.
+    std::vector<std::pair<long, std::string>> ladder;
+    for (const long faces : a->generate_faces) ladder.emplace_back(faces, a->shape);
+    if (a->large > 0) ladder.emplace_back(a->large, "saddle");
+    for (const auto& [faces, shape] : ladder) {
+      if (faces <= 0) throw InputError("kappa bench planar: --generate-faces needs positive counts");
+      std::string name;
+      const nlohmann::json mesh = generated_mesh(shape, faces, name);
+      run(name, {{"mesh", mesh}, {"class", "planar"}, {"stop", {{"max_iterations", a->large_iterations}}}}, true);
     }
     std::printf("\n");
     print_table(results, metric);
+    std::printf("\n");
+    print_detail_table(results, metric);
+    if (!a->json_out.empty()) {
+      nlohmann::json rows = nlohmann::json::array();
+      for (const auto& b : results) rows.push_back(result_json(b));
+      write_file_atomically(a->json_out, rows.dump(1) + "\n");
+    }
   });
 }
 
