@@ -22,6 +22,8 @@
 #include <string>
 #include <thread>
 
+#include <sys/resource.h>
+
 namespace kappa::cli {
 
 namespace {
@@ -42,6 +44,14 @@ double resident_memory_mib() {
   while (std::getline(in, line))
     if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
   return 0.0;
+}
+
+// User + system CPU time of this process so far, in seconds (all threads).
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 // Resets VmHWM to the current RSS (Linux: "5" to /proc/self/clear_refs), so that the peak
@@ -84,6 +94,7 @@ struct BenchResult {
   std::int64_t free_unknowns = 0, rows = 0, hessian_nnz = 0;
   double setup_seconds = 0;  // job creation (mesh, terms, pattern) + optimizer set-up
   double run_seconds = 0;
+  double run_cpu_seconds = 0;  // user + system CPU time of the process during optimize()
   PhaseTimes mean;           // per iteration
   PhaseTimes min;            // fastest iteration's phases (total: the fastest iteration)
   double metric_initial = 0, metric_final = 0;
@@ -323,7 +334,9 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
                    r.time.solve, r.retries, ms.c_str());
     }
   };
+  const double cpu0 = cpu_seconds();
   const RunReport report = optimize(*job.problem, job.options, on_iteration);
+  b.run_cpu_seconds = cpu_seconds() - cpu0;
   b.setup_seconds = job_seconds + report.setup_seconds;
   b.run_seconds = report.seconds - report.setup_seconds;
   b.iterations = static_cast<int>(report.iterations.size());
@@ -353,7 +366,11 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
     b.min = PhaseTimes{};
   }
   for (const auto& m : report.initial_metrics)
-    if (m.name == metric) b.metric_initial = m.value, b.metric_best_seen = std::min(b.metric_best_seen, m.value);
+    if (m.name == metric) {
+      b.metric_initial = m.value, b.metric_best_seen = std::min(b.metric_best_seen, m.value);
+      for (auto& t : b.thresholds)  // the input already meets it: iteration 0
+        if (m.value <= t.value) t.iteration = 0, t.seconds = 0, t.wall = b.setup_seconds;
+    }
   for (const auto& m : report.best_metrics)
     if (m.name == metric) b.metric_final = m.value;
   if (!std::isfinite(b.metric_best_seen)) b.metric_best_seen = b.metric_final;
@@ -380,8 +397,9 @@ void print_table(const std::vector<BenchResult>& results, const std::string& met
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& b : results) {
     if (b.skipped) continue;
-    auto th = [](const Threshold& t) {
-      return t.iteration < 0 ? std::string("not reached") : fmt::format("{} / {:.3f} ({:.3f})", t.iteration, t.seconds, t.wall);
+    auto th = [&b](const Threshold& t) {
+      return t.iteration < 0 ? fmt::format("not reached (best {:.2e})", b.metric_best_seen)
+                             : fmt::format("{} / {:.3f} ({:.3f})", t.iteration, t.seconds, t.wall);
     };
     std::printf("| %s | %d | %d | %lld | %d | %.2e -> %.2e | %s | %s | %.4f (%.4f / %.4f / %.4f / %.4f) | %.2f | %.0f |\n",
                 b.name.c_str(), b.vertices, b.faces, static_cast<long long>(b.free_unknowns), b.iterations,
@@ -447,6 +465,7 @@ nlohmann::json result_json(const BenchResult& b) {
                       {"metric_best", b.metric_best_seen}, {"thresholds", th},
                       {"per_iteration_mean", phases(b.mean)}, {"per_iteration_min", phases(b.min)},
                       {"setup_seconds", b.setup_seconds}, {"run_seconds", b.run_seconds},
+                      {"run_cpu_seconds", b.run_cpu_seconds},
                       {"peak_mib", b.peak_mib}, {"peak_is_own", b.peak_is_own}};
   if (b.solver == "cg") j["cg"] = {{"last_iterations", b.cg_last_iterations}, {"last_residual", b.cg_last_residual}};
   if (b.estimate.done) {
