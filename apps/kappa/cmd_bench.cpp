@@ -79,12 +79,13 @@ struct FactorEstimate {
   double analyze_seconds = 0;
   double rss_mib = 0;       // resident after set-up (mesh, problem, pattern)
   double estimate_mib = 0;  // rss + factor values + matrix copies (see estimate_memory_mib)
-  // Local elimination of the face blocks (Schur complement of the block-diagonal face
-  // normal blocks): unknowns, nnz of the reduced lower pattern, its nnz(L).
-  bool eliminated = false;
-  std::string eliminated_note;
-  std::int64_t reduced_unknowns = 0, reduced_nnz = 0, reduced_factor_nnz = 0;
-  double reduced_analyze_seconds = 0;
+  int eliminated_by_run = 0;  // unknowns the run's solver eliminates locally (solver.eliminate)
+  // The other choice of solver.eliminate ("always" if the run eliminates nothing, else
+  // "never"), analysed for comparison: unknowns of the factorised system and its nnz(L).
+  bool compared = false;
+  std::string compared_note;
+  std::int64_t other_unknowns = 0, other_factor_nnz = 0;
+  double other_analyze_seconds = 0;
 };
 
 struct BenchResult {
@@ -121,113 +122,12 @@ double estimate_memory_mib(std::int64_t factor_nnz, std::int64_t hessian_nnz) {
   return (8.0 * static_cast<double>(factor_nnz) + 20.0 * static_cast<double>(hessian_nnz)) / (1024.0 * 1024.0);
 }
 
-// The lower pattern left after eliminating every free unknown of a face block locally
-// (each face's unknowns form one block; eliminating it joins all its neighbours into a
-// clique). Returns false (with a note) if face blocks couple with other faces' blocks,
-// i.e. the elimination is not block-diagonal.
-bool face_eliminated_pattern(const Problem& problem, SparsePattern& out, std::string& note) {
-  const SparsePattern& h = problem.hessian_pattern();
-  const int n = h.n;
-  const auto& free_of = problem.free_index();
-  std::vector<int> face_of(n, -1);  // free index -> face element, -1 for kept unknowns
-  for (const auto& b : problem.variables().blocks()) {
-    if (b.kind != ElementKind::face) continue;
-    for (int e = 0; e < b.count; ++e)
-      for (int c = 0; c < b.dimension; ++c) {
-        const int f = free_of[b.index(e, c)];
-        if (f >= 0) face_of[f] = e;
-      }
-  }
-  std::vector<int> new_index(n, -1);
-  int kept = 0;
-  for (int j = 0; j < n; ++j)
-    if (face_of[j] < 0) new_index[j] = kept++;
-  if (kept == n) {
-    note = "no face blocks";
-    return false;
-  }
-  // Full symmetric adjacency (without diagonal) in CSR.
-  std::vector<std::int64_t> start(n + 1, 0);
-  for (int j = 0; j < n; ++j)
-    for (int k = h.col_start[j]; k < h.col_start[j + 1]; ++k)
-      if (h.row_index[k] != j) ++start[j + 1], ++start[h.row_index[k] + 1];
-  for (int j = 0; j < n; ++j) start[j + 1] += start[j];
-  std::vector<int> adj(static_cast<std::size_t>(start[n]));
-  {
-    std::vector<std::int64_t> next(start.begin(), start.end() - 1);
-    for (int j = 0; j < n; ++j)
-      for (int k = h.col_start[j]; k < h.col_start[j + 1]; ++k) {
-        const int i = h.row_index[k];
-        if (i == j) continue;
-        adj[next[j]++] = i;
-        adj[next[i]++] = j;
-      }
-  }
-  // Per face: its kept neighbours (sorted, new numbering).
-  int faces = 0;
-  for (int f : face_of) faces = std::max(faces, f + 1);
-  std::vector<std::vector<int>> face_unknowns(faces), face_nbrs(faces);
-  for (int j = 0; j < n; ++j)
-    if (face_of[j] >= 0) face_unknowns[face_of[j]].push_back(j);
-  std::int64_t cross = 0;
-  for (int f = 0; f < faces; ++f) {
-    auto& nb = face_nbrs[f];
-    for (int j : face_unknowns[f])
-      for (std::int64_t k = start[j]; k < start[j + 1]; ++k) {
-        const int i = adj[k];
-        if (face_of[i] < 0) nb.push_back(new_index[i]);
-        else if (face_of[i] != f) ++cross;
-      }
-    std::sort(nb.begin(), nb.end());
-    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
-  }
-  if (cross > 0) {
-    note = fmt::format("face blocks couple across faces ({} entries): not a block-diagonal elimination", cross / 2);
-    return false;
-  }
-  // Column j of the reduced lower pattern: j, its kept neighbours >= j, and every kept
-  // neighbour >= j of each face adjacent to j.
-  out = SparsePattern{};
-  out.n = kept;
-  out.col_start.assign(1, 0);
-  out.col_start.reserve(kept + 1);
-  std::vector<int> mark(kept, -1), column, adjacent_faces;
-  for (int j = 0; j < n; ++j) {
-    if (face_of[j] >= 0) continue;
-    const int nj = new_index[j];
-    column.assign(1, nj);
-    mark[nj] = nj;
-    adjacent_faces.clear();
-    for (std::int64_t k = start[j]; k < start[j + 1]; ++k) {
-      const int i = adj[k];
-      if (face_of[i] >= 0) {
-        adjacent_faces.push_back(face_of[i]);
-      } else if (new_index[i] > nj && mark[new_index[i]] != nj) {
-        mark[new_index[i]] = nj;
-        column.push_back(new_index[i]);
-      }
-    }
-    std::sort(adjacent_faces.begin(), adjacent_faces.end());
-    adjacent_faces.erase(std::unique(adjacent_faces.begin(), adjacent_faces.end()), adjacent_faces.end());
-    for (int f : adjacent_faces)
-      for (auto it = std::upper_bound(face_nbrs[f].begin(), face_nbrs[f].end(), nj); it != face_nbrs[f].end(); ++it)
-        if (mark[*it] != nj) mark[*it] = nj, column.push_back(*it);
-    std::sort(column.begin() + 1, column.end());
-    out.row_index.insert(out.row_index.end(), column.begin(), column.end());
-    if (out.row_index.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-      throw InputError("eliminated pattern too large for 32-bit indices");
-    out.col_start.push_back(static_cast<int>(out.row_index.size()));
-  }
-  note = fmt::format("{} face unknowns eliminated in {} blocks", n - kept, faces);
-  return true;
-}
-
 struct BenchSettings {
   std::string metric;
   std::vector<double> thresholds;
   bool verbose = false;
   bool estimate = false;         // symbolic analysis before running (cholmod)
-  bool eliminate = false;        // also analyse the face-eliminated pattern
+  bool eliminate = false;        // also analyse the other choice of solver.eliminate
   bool analyze_only = false;     // stop after the estimate
   double max_factor_gib = 16.0;  // skip the run if the estimate exceeds this
 };
@@ -257,10 +157,13 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
     FactorEstimate& e = b.estimate;
     e.rss_mib = resident_memory_mib();
     std::string failed;
+    // The analysis the run's solver does (with its local elimination, if any).
+    const auto groups = job.problem->elimination_groups();
     try {
-      auto solver = make_linear_solver(job.options.solver);
+      auto solver = make_schur_solver(job.options.solver, groups);
       solver->analyze(job.problem->hessian_pattern());
       e.factor_nnz = solver->stats().factor_nnz;
+      e.eliminated_by_run = solver->stats().eliminated;
     } catch (const Error& err) {
       failed = err.what();  // e.g. CHOLMOD_TOO_LARGE: nnz(L) beyond the int interface
     }
@@ -274,31 +177,29 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
       e.estimate_mib = 0;
     }
     if (settings->eliminate) {
-      SparsePattern reduced;
-      e.eliminated = face_eliminated_pattern(*job.problem, reduced, e.eliminated_note);
-      if (e.eliminated) {
-        e.reduced_unknowns = reduced.n;
-        e.reduced_nnz = reduced.nnz();
-        const auto tr = Clock::now();
-        try {
-          auto solver = make_linear_solver(job.options.solver);
-          solver->analyze(reduced);
-          e.reduced_factor_nnz = solver->stats().factor_nnz;
-        } catch (const Error& err) {
-          e.eliminated = false;
-          e.eliminated_note = std::string("symbolic analysis failed: ") + err.what();
-        }
-        e.reduced_analyze_seconds = std::chrono::duration<double>(Clock::now() - tr).count();
+      SolverOptions other = job.options.solver;
+      other.eliminate = e.eliminated_by_run > 0 ? "never" : "always";
+      const auto tr = Clock::now();
+      try {
+        auto solver = make_schur_solver(other, groups);
+        solver->analyze(job.problem->hessian_pattern());
+        e.other_unknowns = b.free_unknowns - solver->stats().eliminated;
+        e.other_factor_nnz = solver->stats().factor_nnz;
+        e.compared = true;
+        e.compared_note = "solver.eliminate " + other.eliminate;
+      } catch (const Error& err) {
+        e.compared_note = std::string("symbolic analysis failed: ") + err.what();
       }
+      e.other_analyze_seconds = std::chrono::duration<double>(Clock::now() - tr).count();
     }
-    std::fprintf(stderr, "  %s: %lld unknowns, nnz(H) %lld, nnz(L) %lld (analyze %.2f s), resident %.0f MiB, "
-                 "estimated peak with the factor %.0f MiB%s\n",
-                 name.c_str(), (long long)b.free_unknowns, (long long)b.hessian_nnz, (long long)e.factor_nnz,
-                 e.analyze_seconds, e.rss_mib, e.estimate_mib,
-                 e.eliminated ? fmt::format("; normals eliminated: {} unknowns, nnz {}, nnz(L) {} (analyze {:.2f} s)",
-                                            e.reduced_unknowns, e.reduced_nnz, e.reduced_factor_nnz,
-                                            e.reduced_analyze_seconds).c_str()
-                              : (settings->eliminate ? ("; elimination: " + e.eliminated_note).c_str() : ""));
+    std::fprintf(stderr, "  %s: %lld unknowns (%d eliminated locally), nnz(H) %lld, nnz(L) %lld (analyze %.2f s), "
+                 "resident %.0f MiB, estimated peak with the factor %.0f MiB%s\n",
+                 name.c_str(), (long long)b.free_unknowns, e.eliminated_by_run, (long long)b.hessian_nnz,
+                 (long long)e.factor_nnz, e.analyze_seconds, e.rss_mib, e.estimate_mib,
+                 e.compared ? fmt::format("; with {}: {} unknowns factorised, nnz(L) {} (analyze {:.2f} s)",
+                                          e.compared_note, e.other_unknowns, e.other_factor_nnz,
+                                          e.other_analyze_seconds).c_str()
+                            : (settings->eliminate ? ("; comparison: " + e.compared_note).c_str() : ""));
     excluded += std::chrono::duration<double>(Clock::now() - ta).count();
     if (b.skipped) {
       b.peak_mib = peak_memory_mib();
@@ -433,17 +334,18 @@ void print_detail_table(const std::vector<BenchResult>& results, const std::stri
                 b.min.factorize, b.min.solve, est.c_str(), b.peak_mib, b.reason.c_str());
   }
   bool any = false;
-  for (const auto& b : results) any = any || b.estimate.eliminated;
+  for (const auto& b : results) any = any || b.estimate.compared;
   if (any) {
-    std::printf("\nface normals eliminated locally (Schur complement of the face blocks), symbolic only:\n\n");
-    std::printf("| mesh | unknowns | nnz(L) | reduced unknowns | reduced nnz (lower) | reduced nnz(L) | ratio |\n");
+    std::printf("\nlocal elimination of auxiliary unknowns (solver.eliminate), symbolic only:\n\n");
+    std::printf("| mesh | run: unknowns factorised | run: nnz(L) | other choice | unknowns factorised | nnz(L) | ratio |\n");
     std::printf("|---|---|---|---|---|---|---|\n");
     for (const auto& b : results)
-      if (b.estimate.eliminated)
-        std::printf("| %s | %lld | %lld | %lld | %lld | %lld | %.2f |\n", b.name.c_str(), (long long)b.free_unknowns,
-                    (long long)b.estimate.factor_nnz, (long long)b.estimate.reduced_unknowns,
-                    (long long)b.estimate.reduced_nnz, (long long)b.estimate.reduced_factor_nnz,
-                    static_cast<double>(b.estimate.reduced_factor_nnz) / static_cast<double>(b.estimate.factor_nnz));
+      if (b.estimate.compared)
+        std::printf("| %s | %lld | %lld | %s | %lld | %lld | %.2f |\n", b.name.c_str(),
+                    (long long)(b.free_unknowns - b.estimate.eliminated_by_run), (long long)b.estimate.factor_nnz,
+                    b.estimate.compared_note.c_str(), (long long)b.estimate.other_unknowns,
+                    (long long)b.estimate.other_factor_nnz,
+                    static_cast<double>(b.estimate.other_factor_nnz) / static_cast<double>(b.estimate.factor_nnz));
   }
   std::fflush(stdout);
 }
@@ -472,9 +374,10 @@ nlohmann::json result_json(const BenchResult& b) {
     const auto& e = b.estimate;
     j["estimate"] = {{"factor_nnz", e.factor_nnz}, {"analyze_seconds", e.analyze_seconds}, {"resident_mib", e.rss_mib},
                      {"estimated_peak_mib", e.estimate_mib}};
-    if (e.eliminated)
-      j["eliminated_normals"] = {{"unknowns", e.reduced_unknowns}, {"nnz", e.reduced_nnz},
-                                 {"factor_nnz", e.reduced_factor_nnz}, {"analyze_seconds", e.reduced_analyze_seconds}};
+    j["estimate"]["eliminated"] = e.eliminated_by_run;
+    if (e.compared)
+      j["other_elimination"] = {{"choice", e.compared_note}, {"unknowns_factorised", e.other_unknowns},
+                                {"factor_nnz", e.other_factor_nnz}, {"analyze_seconds", e.other_analyze_seconds}};
   }
   return j;
 }
@@ -532,7 +435,7 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
   c->add_option("--shape", a->shape, "generated mesh: saddle (default, open) or torus (closed)");
   c->add_option("--solvers", a->solvers, "linear solvers to run each mesh with (default cholmod; e.g. cholmod,cg)")
       ->delimiter(',');
-  c->add_option("--ordering", a->ordering, "cholmod fill-reducing ordering: amd (class default), metis, nesdis");
+  c->add_option("--ordering", a->ordering, "cholmod fill-reducing ordering: amd, metis (class default), nesdis");
   c->add_option("--iterations", a->iterations, "iteration limit on the given meshes (default: the class's)");
   c->add_option("--cg-tolerance", a->cg_tolerance, "cg relative residual (default: the solver's, 1e-10)");
   c->add_option("--cg-max-iterations", a->cg_max_iterations, "cg iterations per solve (default: the solver's, 2 n)");
@@ -543,7 +446,8 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
                 "do not factorise when the estimated peak exceeds this (GiB, default 16)");
   c->add_flag("--analyze-only", a->analyze_only, "only the symbolic analysis and the estimate, no iterations");
   c->add_flag("--eliminate-normals", a->eliminate_normals,
-              "also analyse the pattern with the face normals eliminated locally (nnz(L) of the Schur complement)");
+              "also analyse the other choice of solver.eliminate (local elimination of auxiliary unknowns such as "
+              "the face normals): nnz(L) of both");
   c->add_option("--json", a->json_out, "also write every result as JSON");
   c->add_flag("--verbose", a->verbose, "one line per iteration on stderr");
   c->final_callback([a, &g] {
