@@ -15,6 +15,8 @@
 #include <kappa/kappa.h>
 
 #include <cmath>
+#include <span>
+#include <vector>
 
 namespace {
 
@@ -28,6 +30,20 @@ std::vector<int> fair_vertices(const Mesh& m, bool include_boundary) {
   return v;
 }
 
+
+// v - the mean of its ring, and 1 / |ring|.
+Vec3 ring_offset(const Vec3* p, int v, std::span<const int> ring, double& inv_deg) {
+  inv_deg = 1.0 / static_cast<double>(ring.size());
+  Vec3 mean = Vec3::Zero();
+  for (int u : ring) mean += p[u];
+  return p[v] - mean * inv_deg;
+}
+
+// Appends coordinate c of v, then coordinate c of every ring vertex.
+void append_ring_coordinate(std::vector<int>& support, int v, std::span<const int> ring, int c) {
+  support.push_back(3 * v + c);
+  for (int u : ring) support.push_back(3 * u + c);
+}
 
 class MidpointFairness final : public Term {
  public:
@@ -48,8 +64,8 @@ class MidpointFairness final : public Term {
         for (int k = 0; k < 2; ++k) s.add_row(support, v);
       } else {
         for (int c = 0; c < 3; ++c) {
-          support.assign(1, 3 * v + c);
-          for (int u : ring) support.push_back(3 * u + c);
+          support.clear();
+          append_ring_coordinate(support, v, ring, c);
           s.add_row(support, v);
         }
       }
@@ -76,11 +92,8 @@ class MidpointFairness final : public Term {
       const int k = r / per, comp = r % per;
       const int v = vertices_[k];
       const auto ring = m.vertex_neighbors(v);
-      const double inv_deg = 1.0 / static_cast<double>(ring.size());
-      Vec3 mean = Vec3::Zero();
-      for (int u : ring) mean += p[u];
-      mean *= inv_deg;
-      const Vec3 d = p[v] - mean;
+      double inv_deg;
+      const Vec3 d = ring_offset(p, v, ring, inv_deg);
       const double s = inv_area_[k];
       double* g = out.gradient(r);
       if (tangential_) {
@@ -117,10 +130,8 @@ class SquaredMidpoint final : public Term {
       const int rows = per_coordinate_ ? 3 : 1;
       for (int c = 0; c < rows; ++c) {
         support.clear();
-        for (int k = per_coordinate_ ? c : 0; k < (per_coordinate_ ? c + 1 : 3); ++k) {
-          support.push_back(3 * v + k);
-          for (int u : ring) support.push_back(3 * u + k);
-        }
+        for (int k = per_coordinate_ ? c : 0; k < (per_coordinate_ ? c + 1 : 3); ++k)
+          append_ring_coordinate(support, v, ring, k);
         s.add_row(support, v);
       }
     }
@@ -140,10 +151,8 @@ class SquaredMidpoint final : public Term {
       const int k = r / per, comp = r % per;
       const int v = vertices_[k];
       const auto ring = m.vertex_neighbors(v);
-      const double inv_deg = 1.0 / static_cast<double>(ring.size());
-      Vec3 mean = Vec3::Zero();
-      for (int u : ring) mean += p[u];
-      const Vec3 d = p[v] - mean * inv_deg;
+      double inv_deg;
+      const Vec3 d = ring_offset(p, v, ring, inv_deg);
       const double s = inv_area2_[k];
       double* g = out.gradient(r);
       const int c0 = per_coordinate_ ? comp : 0, c1 = per_coordinate_ ? comp + 1 : 3;
