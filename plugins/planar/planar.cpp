@@ -153,7 +153,7 @@ void register_planar(Registry* r) {
                   "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10,
                            "metrics": {"planarity_max": 1e-4}},
                   "solver": {"eps": {"from": 0.3, "to": 1e-3, "iterations": 3}, "damping": "adaptive",
-                             "ordering": "metis", "eliminate": "always"}
+                             "ordering": "metis"}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
                  {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)"},

@@ -203,10 +203,10 @@ class SchurSolver final : public LinearSolver {
       // clique): keep the cheaper of the two analyses.
       auto full = make_linear_solver(options_);
       full->analyze(h);
+      // nnz(L) decides: it predicted the measured factorisation times of the classes
+      // (docs/architecture.md) where CHOLMOD's flop count did not.
       const SolverStats a = inner_->stats(), b = full->stats();
-      const bool known = a.factor_flops > 0 && b.factor_flops > 0;
-      const bool cheaper = known ? a.factor_flops < b.factor_flops
-                                 : (a.factor_nnz > 0 && b.factor_nnz > 0 && a.factor_nnz < b.factor_nnz);
+      const bool cheaper = a.factor_nnz > 0 && b.factor_nnz > 0 && a.factor_nnz < b.factor_nnz;
       if (!cheaper) direct_ = std::move(full);
     } else if (s_.n == n_) {
       use_direct(h);

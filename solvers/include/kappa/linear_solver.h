@@ -25,8 +25,8 @@ struct SolverOptions {
   std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
   double cg_tolerance = 1e-10;    // cg: relative residual
   int cg_max_iterations = 0;      // cg: 0 means 2 n
-  // make_schur_solver: "auto" eliminates when the symbolic analysis predicts a cheaper
-  // factorisation than without, "always", or "never".
+  // make_schur_solver: "auto" eliminates when the symbolic analysis predicts a smaller
+  // factor than without, "always", or "never".
   std::string eliminate = "auto";
 };
 
@@ -71,8 +71,8 @@ std::vector<std::string> linear_solver_names();
 // greedily with larger groups first, is eliminated with their own dense Cholesky
 // factors, and the back end solves the Schur complement on the other unknowns (its
 // pattern is fixed by the matrix's, so it is analysed once). Exact up to rounding.
-// options.eliminate "auto" analyses both systems and keeps the one whose factorisation
-// is predicted cheaper (flops, else nnz(L); without either prediction, no elimination).
+// options.eliminate "auto" analyses both systems and keeps the one with the smaller
+// nnz(L) (without that prediction, e.g. for cg, no elimination).
 std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
 
 }  // namespace kappa
