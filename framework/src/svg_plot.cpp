@@ -66,29 +66,40 @@ std::string tick_label(double v, double step) {
   return fmt::format("{:.6g}", v);
 }
 
+// Points that can be drawn: finite, and positive on a log y axis.
+struct Axes {
+  Axis x, y;
+};
+bool drawable_point(const PlotOptions& o, double x, double y) {
+  return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
+}
+// Checks the options and series (errors name `who`) and fits the axes to every
+// drawable point.
+Axes fit_axes(const char* who, const PlotOptions& o, const std::vector<Series>& series) {
+  if (o.width < 200 || o.height < 200)
+    throw InputError(fmt::format("{}: size {}x{} is below 200x200", who, o.width, o.height));
+  for (const Series& s : series)
+    if (s.x.size() != s.y.size())
+      throw InputError(fmt::format("{}: series '{}' has {} x and {} y values", who, s.name, s.x.size(), s.y.size()));
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const Series& s : series)
+    for (size_t i = 0; i < s.x.size(); ++i)
+      if (drawable_point(o, s.x[i], s.y[i])) {
+        x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
+        y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
+      }
+  return {linear_axis(x0, x1), o.log_y ? log_axis(y0, y1) : linear_axis(y0, y1)};
+}
+
 std::string num(double v) { return fmt::format("{:.2f}", v); }
 
 }  // namespace
 
 std::string svg_line_plot(const PlotOptions& o, const std::vector<Series>& series) {
-  if (o.width < 200 || o.height < 200)
-    throw InputError(fmt::format("svg_line_plot: size {}x{} is below 200x200", o.width, o.height));
-  for (const Series& s : series)
-    if (s.x.size() != s.y.size())
-      throw InputError(fmt::format("svg_line_plot: series '{}' has {} x and {} y values", s.name,
-                                   s.x.size(), s.y.size()));
-  auto drawable = [&](double x, double y) {
-    return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
-  };
-  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
-  for (const Series& s : series)
-    for (size_t i = 0; i < s.x.size(); ++i)
-      if (drawable(s.x[i], s.y[i])) {
-        x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
-        y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
-      }
-  const Axis ax = linear_axis(x0, x1);
-  const Axis ay = o.log_y ? log_axis(y0, y1) : linear_axis(y0, y1);
+  auto drawable = [&](double x, double y) { return drawable_point(o, x, y); };
+  const Axes axes = fit_axes("svg_line_plot", o, series);
+  const Axis& ax = axes.x;
+  const Axis& ay = axes.y;
 
   // Plot area in pixels.
   const double left = 78, right = o.width - 20.0, top = o.title.empty() ? 20.0 : 42.0,
@@ -281,24 +292,10 @@ std::string upper(std::string s) {
 }  // namespace
 
 Image raster_line_plot(const PlotOptions& o, const std::vector<Series>& series) {
-  if (o.width < 200 || o.height < 200)
-    throw InputError(fmt::format("raster_line_plot: size {}x{} is below 200x200", o.width, o.height));
-  for (const Series& s : series)
-    if (s.x.size() != s.y.size())
-      throw InputError(fmt::format("raster_line_plot: series '{}' has {} x and {} y values", s.name,
-                                   s.x.size(), s.y.size()));
-  auto drawable = [&](double x, double y) {
-    return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
-  };
-  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
-  for (const Series& s : series)
-    for (size_t i = 0; i < s.x.size(); ++i)
-      if (drawable(s.x[i], s.y[i])) {
-        x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
-        y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
-      }
-  const Axis ax = linear_axis(x0, x1);
-  const Axis ay = o.log_y ? log_axis(y0, y1) : linear_axis(y0, y1);
+  auto drawable = [&](double x, double y) { return drawable_point(o, x, y); };
+  const Axes axes = fit_axes("raster_line_plot", o, series);
+  const Axis& ax = axes.x;
+  const Axis& ay = axes.y;
 
   Image img;
   img.width = o.width, img.height = o.height;
