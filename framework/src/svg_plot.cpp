@@ -66,10 +66,10 @@ std::string tick_label(double v, double step) {
   return fmt::format("{:.6g}", v);
 }
 
-// Points that can be drawn: finite, and positive on a log y axis.
 struct Axes {
   Axis x, y;
 };
+// Points that can be drawn: finite, and positive on a log y axis.
 bool drawable_point(const PlotOptions& o, double x, double y) {
   return std::isfinite(x) && std::isfinite(y) && (!o.log_y || y > 0);
 }
