@@ -196,6 +196,7 @@ class SchurSolver final : public LinearSolver {
     x_.assign(c_start_.back(), 0.0);
     g_reduced_.assign(s_.n, 0.0);
     x_reduced_.assign(s_.n, 0.0);
+    y_.assign(members_.size(), 0.0);
     inner_->analyze(s_);
     factor_valid_ = false;
     if (options_.eliminate == "auto" && s_.n < n_) {
@@ -261,9 +262,9 @@ class SchurSolver final : public LinearSolver {
     if (direct_) return direct_->solve(rhs, solution);
     if (!factor_valid_) throw SolverError("schur: solve() without a successful factorize()");
     for (int r = 0; r < s_.n; ++r) g_reduced_[r] = rhs[retained_[r]];
-    double y[kMaxGroupSize];
     for (int g = 0; g < groups_; ++g) {
       const int d = members(g), q = neighbors(g);
+      double* y = y_.data() + member_start_[g];  // L^{-1} g_e, kept for the second pass
       local_rhs(g, rhs, y);
       forward(l_.data() + d_start_[g], d, y, 1);
       const double* x = x_.data() + c_start_[g];
@@ -277,9 +278,8 @@ class SchurSolver final : public LinearSolver {
     for (int r = 0; r < s_.n; ++r) solution[retained_[r]] = x_reduced_[r];
     for (int g = 0; g < groups_; ++g) {
       const int d = members(g), q = neighbors(g);
-      local_rhs(g, rhs, y);
+      double* y = y_.data() + member_start_[g];
       const double* l = l_.data() + d_start_[g];
-      forward(l, d, y, 1);
       const double* x = x_.data() + c_start_[g];
       for (int m = 0; m < d; ++m)
         for (int c = 0; c < q; ++c) y[m] -= x[m * q + c] * x_reduced_[neighbors_[neighbor_start_[g] + c]];
@@ -356,7 +356,7 @@ class SchurSolver final : public LinearSolver {
   std::vector<std::int64_t> d_start_, c_start_, pair_start_, d_index_, c_index_, pair_index_;
   std::vector<std::pair<std::int64_t, std::int64_t>> rr_map_;
   SparsePattern s_;
-  std::vector<double> s_values_, l_, x_, g_reduced_, x_reduced_;
+  std::vector<double> s_values_, l_, x_, g_reduced_, x_reduced_, y_;
   bool factor_valid_ = false;
 };
 
