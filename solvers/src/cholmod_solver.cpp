@@ -134,6 +134,25 @@ std::int64_t supernodal_nnz(const cholmod_factor& L) {
   return nnz;
 }
 
+// Relaxed supernodal amalgamation: CHOLMOD merges a child supernode into its parent when
+// the merged one has at most nrelax[k] columns and a fraction of explicit zeros below
+// zrelax[k]. Larger supernodes give BLAS larger blocks at the cost of stored zeros.
+// Measured on planarisation (docs/benchmarks.md, "Supernodes"): with CHOLMOD's defaults
+// (4, 16, 48 / 0.8, 0.1, 0.05) the numeric factorisation of the 5k-unknown tutorial
+// system took 25.8 ms, with (32, 96, 192 / 0.9, 0.5, 0.2) 16.3 ms (+ nnz(L) 40%); at 96k
+// and 386k unknowns (8, 32, 96 / 0.9, 0.3, 0.1) was 1.15x and 1.23x faster for 11% more
+// nnz(L). Beyond a million unknowns memory decides: CHOLMOD's defaults.
+void set_supernode_relaxation(cholmod_common& c, int n) {
+  if (n >= 1000000) return;
+  const bool small = n < 20000;
+  const std::size_t nrelax[3] = {small ? 32u : 8u, small ? 96u : 32u, small ? 192u : 96u};
+  const double zrelax[3] = {0.9, small ? 0.5 : 0.3, small ? 0.2 : 0.1};
+  for (int k = 0; k < 3; ++k) {
+    c.nrelax[k] = nrelax[k];
+    c.zrelax[k] = zrelax[k];
+  }
+}
+
 class CholmodSolver final : public LinearSolver {
  public:
   explicit CholmodSolver(const SolverOptions& options)
@@ -162,6 +181,7 @@ class CholmodSolver final : public LinearSolver {
     c.nmethods = 1;
     c.method[0].ordering = ordering_;
     c.postorder = 1;
+    set_supernode_relaxation(c, pattern.n);
     context_.factor = cholmod_analyze(context_.matrix, &c);
     ++stats_.analyze_count;
     if (context_.factor == nullptr || c.status < 0) {
