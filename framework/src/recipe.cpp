@@ -45,7 +45,8 @@ json overlay(json base, const json& over) {
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
-const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled"};
+// "class" is informational (resolved recipes carry it); it must match the term's class.
+const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",      "damping",
                                               "cg_tolerance", "cg_max_iterations", "eliminate"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
@@ -105,6 +106,14 @@ json resolve_recipe(const json& in, const Registry& registry) {
       check_type(e, "enabled", where, [](const json& j) { return j.is_boolean(); }, "true or false");
       check_type(e, "params", where, [](const json& j) { return j.is_object(); }, "an object");
       const auto name = e["term"].get<std::string>();
+      if (e.contains("class")) {
+        const TermInfo* info = registry.find_term(name);
+        if (!info) throw RecipeError(fmt::format("unknown term '{}'; valid: {}", name, join(registry.term_names())));
+        if (!e["class"].is_string() || e["class"].get<std::string>() != to_string(info->row_class))
+          throw RecipeError(fmt::format("{}.class is {} but term '{}' is a '{}' term; a term's class is fixed (the "
+                                        "key only records it, as --recipe-out writes it)",
+                                        where, e["class"].dump(), name, to_string(info->row_class)));
+      }
       auto it = std::find_if(terms.begin(), terms.end(), [&](const json& t) { return t["term"] == name; });
       size_t idx;
       if (it == terms.end()) {

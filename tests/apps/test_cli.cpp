@@ -139,6 +139,36 @@ TEST_CASE("a boundary no minimal surface spans ends with a statement and a sane 
   for (const auto& p : out.mesh.positions()) CHECK(p.allFinite());
 }
 
+TEST_CASE("the resolved recipe of --recipe-out runs as it is, with the same result") {
+  TempDir d;
+  auto r = test::kappa("gen cylinder --segments 12 --rings 7 -o c.obj", d);
+  REQUIRE(r.status == 0);
+  r = test::kappa("optimize c.obj --class minimal --iterations 4 -o a.obj --history a.json --recipe-out r.json", d);
+  CAPTURE(r.err);
+  REQUIRE(r.status == 0);
+  auto recipe = nlohmann::json::parse(test::read_text(d / "r.json"));
+  CHECK(recipe["terms"][0].contains("class"));
+  recipe["output"] = {{"mesh", "b.obj"}, {"history", "b.json"}};
+  {
+    std::ofstream(d / "r2.json") << recipe.dump(2);
+  }
+  r = test::kappa("run r2.json", d);
+  CAPTURE(r.err);
+  REQUIRE(r.status == 0);
+  const auto a = nlohmann::json::parse(test::read_text(d / "a.json"));
+  const auto b = nlohmann::json::parse(test::read_text(d / "b.json"));
+  CHECK(a["best"]["total"] == b["best"]["total"]);
+  CHECK(test::read_text(d / "a.obj") == test::read_text(d / "b.obj"));
+  // The key records the class; it cannot change it.
+  recipe["terms"][0]["class"] = recipe["terms"][0]["class"] == "hard" ? "fairness" : "hard";
+  {
+    std::ofstream(d / "r3.json") << recipe.dump(2);
+  }
+  r = test::kappa("run r3.json", d);
+  CHECK(r.status != 0);
+  CHECK(r.err.find("a term's class is fixed") != std::string::npos);
+}
+
 TEST_CASE("kappa run and kappa plugins") {
   TempDir d;
   {
