@@ -178,9 +178,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         problem.predicted_term_sums(dx, predicted_sums);
         predicted = energies(problem, predicted_sums, w).total;
       }
-      if (step_ok) problem.apply_step(dx);
       t0 = Clock::now();
       if (step_ok) {
+        problem.apply_step(dx);
+        problem.project(it + 1);
         problem.refresh(it + 1);
         problem.evaluate(it + 1);
         problem.term_sums(new_sums);
@@ -188,13 +189,20 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       rec.time.evaluate += seconds_since(t0);
       const Energies e_new = step_ok ? energies(problem, new_sums, w) : Energies{};
       const double allowed = options.adaptive_damping ? e_cur.total : options.reject_factor * std::max(e_cur.total, 1e-300);
-      if (step_ok && std::isfinite(e_new.total) && e_new.total <= allowed) {
+      // Under adaptive damping a step that collapses a face is rejected like one that
+      // raises the energy: with more damping (carried to the next iterations) the retry
+      // usually keeps the faces; shrinking a face lowers the residuals of rows that are
+      // not scale-invariant, so the energy alone allows it. The plain schedule resets eps
+      // every iteration, so there a degenerating mesh stops the run instead (below).
+      const double area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
+      const bool degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
+      if (step_ok && std::isfinite(e_new.total) && e_new.total <= allowed && !degenerate) {
         accepted = true;
         rec.energy = e_new;
         if (options.adaptive_damping) {
           const double expected = e_cur.total - predicted;
           rec.gain = expected > 0 ? (e_cur.total - e_new.total) / expected : 1.0;
-          eps_state = rec.gain > 0.75 ? eps / 3.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
+          eps_state = rec.gain > 0.75 ? eps / 2.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
         }
         break;
       }
@@ -203,9 +211,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       problem.refresh(it);
       problem.evaluate(it);
       if (++rec.retries > options.max_retries) {
-        report.reason = fmt::format(
-            "diverged: {} damped retries at iteration {} gave no acceptable step (energy {} -> {})",
-            options.max_retries, it + 1, e_cur.total, e_new.total);
+        report.reason =
+            degenerate
+                ? fmt::format("stopped: the mesh is degenerating (after {} damped retries at iteration {} the "
+                              "smallest face area is {:.2g} of the mean, limit {:.2g}); the best iterate (iteration "
+                              "{}) is kept",
+                              options.max_retries, it + 1, area_ratio, area_limit, report.best_iteration)
+                : fmt::format("diverged: {} damped retries at iteration {} gave no acceptable step (energy {} -> {})",
+                              options.max_retries, it + 1, e_cur.total, e_new.total);
         stopped = true;
         break;
       }

@@ -169,9 +169,11 @@ Context Problem::context(int iteration) const {
 
 void Problem::setup() {
   if (set_up_) throw RecipeError("Problem::setup() called twice");
-  for (auto& t : terms_) {
-    VariableSetupImpl vs(mesh_, variables_, t.name);
-    t.term->declare_variables(vs);
+  std::vector<int> block_owner(variables_.blocks().size(), -1);  // term index, -1: framework
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    VariableSetupImpl vs(mesh_, variables_, terms_[ti].name);
+    terms_[ti].term->declare_variables(vs);
+    block_owner.resize(variables_.blocks().size(), static_cast<int>(ti));
   }
   x_.resize(variables_.size(), 0.0);
   for (auto& t : terms_) {
@@ -308,6 +310,33 @@ void Problem::setup() {
 
   residual_.assign(num_rows_, 0.0);
   gradient_.assign(support_.size(), 0.0);
+
+  // Terms that may project their blocks: they own at least one block and no row of
+  // another term reads it.
+  std::vector<int> owner_of(n_all, -1);
+  for (size_t b = 0; b < block_owner.size(); ++b) {
+    const auto& block = variables_.block(static_cast<int>(b));
+    for (int i = block.offset; i < block.offset + block.size(); ++i) owner_of[i] = block_owner[b];
+  }
+  projecting_.assign(terms_.size(), 0);
+  for (int i = 0; i < n_all; ++i)
+    if (owner_of[i] >= 0) projecting_[owner_of[i]] = 1;
+  for (int r = 0; r < num_rows_; ++r)
+    for (auto q = row_start_[r]; q < row_start_[r + 1]; ++q) {
+      const int o = owner_of[support_[q]];
+      if (o >= 0 && o != m.term_of_row[r]) projecting_[o] = 0;
+    }
+}
+
+bool Problem::project(int iteration) {
+  const Context c = context(iteration);
+  bool any = false;
+  for (size_t t = 0; t < terms_.size(); ++t)
+    if (projecting_[t]) {
+      terms_[t].term->project(c, std::span<double>(x_));
+      any = true;
+    }
+  return any;
 }
 
 void Problem::reinitialize() {

@@ -2,10 +2,20 @@
 //   n_f . (v_j - v_i) = 0   for every edge (v_i, v_j) of f     (deg(f) rows)
 //   n_f . n_f - 1     = 0                                      (1 row)
 // Block "face_normal" (face, 3), initialised to the unit Newell normal.
+// Variable projection (Term::project, when no other term reads the normals): after a
+// step each n_f becomes the exact minimiser of its own rows for the new positions,
+// n = sqrt(1 - lambda/2) u with (lambda, u) the smallest eigenpair of sum_e s_e^2 e e^T.
+// The bilinear rows n . e then no longer carry the second-order error of a long step
+// (measured on planarisation: most rejected steps were that error).
 // With scale_by_length, each edge row is divided by the edge's current length (a
 // per-iteration constant): the residual is then the sine of the angle between edge and
 // face plane, so shrinking a face no longer lowers it (planarisation needs this).
 #include <kappa/kappa.h>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/parallel_for.h>
+
+#include <cmath>
 
 namespace {
 
@@ -52,6 +62,33 @@ class FaceNormals final : public Term {
     const Mesh& m = *c.mesh;
     for (int f = 0; f < m.num_faces(); ++f)
       for (int i = 0; i < 3; ++i) x[offset_ + 3 * f + i] = c.geometry->face_normal[f][i];
+  }
+  void project(const Context& c, std::span<double> x) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* p = c.positions();
+    tbb::parallel_for(tbb::blocked_range<int>(0, m.num_faces(), 1024), [&](const tbb::blocked_range<int>& range) {
+      for (int f = range.begin(); f < range.end(); ++f) {
+        const int i0 = offset_ + 3 * f;
+        if (c.variables->is_fixed(i0) || c.variables->is_fixed(i0 + 1) || c.variables->is_fixed(i0 + 2)) continue;
+        const auto fv = m.face_vertices(f);
+        const int d = static_cast<int>(fv.size());
+        Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+        for (int k = 0; k < d; ++k) {
+          const Vec3 e = p[fv[(k + 1) % d]] - p[fv[k]];
+          const double l2 = e.squaredNorm();
+          scatter += (scale_by_length_ ? (l2 > 0 ? 1.0 / l2 : 1.0) : 1.0) * e * e.transpose();
+        }
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+        if (eig.info() != Eigen::Success) continue;
+        const double lambda = eig.eigenvalues()[0];
+        Vec3 u = eig.eigenvectors().col(0);
+        const Eigen::Map<const Vec3> old(x.data() + i0);
+        if (u.dot(old) < 0) u = -u;
+        const Vec3 n = std::sqrt(std::max(0.0, 1.0 - 0.5 * lambda)) * u;
+        if (!n.allFinite()) continue;
+        for (int i = 0; i < 3; ++i) x[i0 + i] = n[i];
+      }
+    });
   }
   void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
     const Mesh& m = *c.mesh;

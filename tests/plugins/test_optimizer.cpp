@@ -129,3 +129,85 @@ TEST_CASE("stop.metrics: converged when the metrics reach their tolerances, on t
                              {"solver", {{"damping", "trust"}}}}),
                   RecipeError);
 }
+
+TEST_CASE("variable projection: face normals become the exact minimisers of their rows, only where no other term reads them") {
+  Job job = test::job(planar_saddle({{"eps", 1e-3}}));
+  Problem& p = *job.problem;
+  const auto& terms = p.terms();
+  const auto normals = std::find_if(terms.begin(), terms.end(), [](const auto& t) { return t.name == "face_normals"; });
+  REQUIRE(normals != terms.end());
+  const size_t ti = static_cast<size_t>(normals - terms.begin());
+  CHECK(p.projecting_terms()[ti]);
+
+  // Move the vertices (faces less planar) and the normals off their minimisers.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  for (double& x : p.x()) x += 0.05 * n01(rng);
+  p.refresh(0);
+  p.evaluate(0);
+  std::vector<double> before, after;
+  p.term_sums(before);
+  REQUIRE(p.project(0));
+  p.refresh(0);
+  p.evaluate(0);
+  p.term_sums(after);
+  MESSAGE("face_normals rows " << before[ti] << " -> " << after[ti]);
+  CHECK(after[ti] < 0.5 * before[ti]);
+  CHECK(after[ti] > 0);  // the faces are not planar: the minimum is not zero
+  for (size_t t = 0; t < terms.size(); ++t)
+    if (t != ti) CHECK(after[t] == doctest::Approx(before[t]).epsilon(1e-12));  // nothing else moved
+
+  // At the minimiser the gradient of the term's energy in the normals vanishes: for every
+  // face, sum over its rows of r * dr/dn = 0.
+  const auto& r = p.residuals();
+  const auto& g = p.gradients();
+  const auto& start = p.row_start();
+  const auto& support = p.row_support();
+  const int offset = p.variables().block(p.variables().find("face_normal")).offset;
+  std::vector<double> grad(p.x().size(), 0.0);
+  for (int row = normals->first_row; row < normals->first_row + normals->row_count; ++row)
+    for (auto q = start[row]; q < start[row + 1]; ++q) grad[support[q]] += r[row] * g[q];
+  double worst = 0, scale = 0;
+  for (size_t i = offset; i < offset + 3 * p.mesh().num_faces(); ++i) worst = std::max(worst, std::abs(grad[i]));
+  for (int row = normals->first_row; row < normals->first_row + normals->row_count; ++row)
+    scale = std::max(scale, std::abs(r[row]));
+  MESSAGE("largest normal gradient " << worst << " (largest residual " << scale << ")");
+  CHECK(worst < 1e-10 * std::max(1.0, scale));
+
+  // Where another term reads the normals (the edge form of total absolute curvature), they
+  // are not projected.
+  Job tac = test::job({{"mesh", {{"generate", "cylinder"}, {"segments", 12}, {"rings", 5}}},
+                       {"class", "total-absolute-curvature"}});
+  for (size_t t = 0; t < tac.problem->terms().size(); ++t)
+    if (tac.problem->terms()[t].name == "face_normals") CHECK(!tac.problem->projecting_terms()[t]);
+}
+
+TEST_CASE("adaptive damping rejects a step that collapses a face and retries with more damping") {
+  json r = planar_saddle({{"eps", 1e-4}, {"damping", "adaptive"}});
+  r["mesh"]["perturb"] = 0.2;
+  r["stop"]["max_iterations"] = 6;
+  r["stop"]["min_area_ratio"] = 0.5;
+  Job job = test::job(r);
+  // The limit is the smaller of stop.min_area_ratio and a tenth of the input's own ratio.
+  const auto& area = job.problem->geometry().face_area;
+  double lo = INFINITY, sum = 0;
+  for (double a : area) lo = std::min(lo, a), sum += a;
+  const double limit = std::min(0.5, 0.1 * lo / (sum / area.size()));
+  const RunReport run = optimize(*job.problem, job.options);
+  int retries = 0;
+  for (const auto& it : run.iterations) {
+    retries += it.retries;
+    CHECK(it.min_area_ratio >= limit);  // no accepted step went below it
+  }
+  MESSAGE(run.iterations.size() << " iterations, " << retries << " retries, limit " << limit << ": " << run.reason);
+  CHECK(retries > 0);
+  if (!run.converged && run.iterations.size() < 6) CHECK(run.reason.find("degenerating") != std::string::npos);
+
+  // Under the plain schedule the same mesh is not protected: a step may collapse a face,
+  // and the run stops there.
+  r["solver"]["damping"] = "schedule";
+  Job plain = test::job(r);
+  const RunReport rp = optimize(*plain.problem, plain.options);
+  MESSAGE("schedule: " << rp.iterations.size() << " iterations: " << rp.reason);
+  CHECK(rp.reason.find("degenerating") != std::string::npos);
+}

@@ -76,6 +76,11 @@ class Problem {
                 std::vector<double>& hessian_values, std::vector<double>& rhs) const;
   // x[free[k]] += dx[k].
   void apply_step(const std::vector<double>& dx, double scale = 1.0);
+  // Term::project() of every term whose owned blocks no other term's rows read (after a
+  // step, before refresh()); false when no term may project.
+  bool project(int iteration);
+  // Per term: whether project() calls it (set up by setup()).
+  const std::vector<char>& projecting_terms() const { return projecting_; }
   double max_abs_step(const std::vector<double>& dx) const;
   // Every term's metrics() and fields() at the current state.
   void metrics(int iteration, std::vector<Metric>& out) const;
@@ -106,6 +111,7 @@ class Problem {
   std::vector<double> residual_, gradient_;
   std::vector<int> free_of_;              // x index -> free index or -1
   std::vector<int> x_of_free_;            // free index -> x index
+  std::vector<char> projecting_;          // per term: owns blocks no other term reads
   SparsePattern pattern_;
   std::unique_ptr<Impl> impl_;            // column views and assembly maps
 };

@@ -102,6 +102,12 @@ class Term {
   virtual void initialize(const Context&, std::span<double> x) {}
   virtual void refresh(const Context&) {}
   virtual void evaluate(const Context&, int begin, int end, const RowOutput&) const = 0;
+  // Optional (variable projection): after each step, set the free unknowns of the blocks
+  // this term owns to the minimiser of this term's own rows, the other unknowns held.
+  // The problem calls it only where no other term's rows read those blocks, so the step's
+  // energy can only fall; the vertex block is never owned by a term. `x` is the whole
+  // unknown vector, c.x points into it.
+  virtual void project(const Context&, std::span<double> x) const {}
   // Optional: quantities to report after each accepted step (constants are refreshed).
   virtual void metrics(const Context&, std::vector<Metric>& out) const {}
   // Optional: per-vertex / per-face fields of the result (written to the fields PLY).
