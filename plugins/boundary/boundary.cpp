@@ -115,6 +115,7 @@ class GlideBoundary final : public Term {
       for (int k = 0; k < 2; ++k) s.add_row({3 * g.vertex, 3 * g.vertex + 1, 3 * g.vertex + 2}, g.vertex);
     point_.assign(gliders_.size(), Vec3::Zero());
     normal_.assign(2 * gliders_.size(), Vec3::Zero());
+    distance_.assign(gliders_.size(), 0.0);
   }
   void initialize(const Context& c, std::span<double> x) override {
     if (!loops_.empty() || gliders_.empty()) return;  // the polylines are those of the input
@@ -124,6 +125,14 @@ class GlideBoundary final : public Term {
       for (int v : loop) pts.emplace_back(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
       loops_.push_back(std::move(pts));
     }
+    Vec3 lo = Vec3::Constant(INFINITY), hi = -lo;
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      if (m.is_isolated_vertex(v)) continue;
+      const Vec3 q(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    diagonal_ = (hi - lo).norm();
   }
   void refresh(const Context& c) override {
     const Vec3* p = c.positions();
@@ -137,6 +146,7 @@ class GlideBoundary final : public Term {
       const int i = f.segment;
       const Vec3 &a = L[i], &b = L[(i + 1) % n];
       point_[k] = a + best_t * (b - a);
+      distance_[k] = (p[g.vertex] - point_[k]).norm();
       Vec3 t = (b - a).normalized();
       // At a polyline vertex the tangent is the mean of the two segments' directions.
       if (best_t <= 0.0) t = (t + (a - L[(i - 1 + n) % n]).normalized()).normalized();
@@ -154,6 +164,20 @@ class GlideBoundary final : public Term {
       double* g = out.gradient(r);
       for (int i = 0; i < 3; ++i) g[i] = u[i];
     }
+  }
+  // How far the gliding vertices are from the input's boundary polylines (the rows are
+  // soft: where a face cannot become planar otherwise, a glider leaves its polyline).
+  void metrics(const Context&, std::vector<Metric>& out) const override {
+    if (gliders_.empty()) return;
+    double dmax = 0;
+    for (double d : distance_) dmax = std::max(dmax, d);
+    out.push_back({"boundary_distance_max", diagonal_ > 0 ? dmax / diagonal_ : dmax});
+  }
+  void fields(const Context& c, Fields& out) const override {
+    if (gliders_.empty()) return;
+    std::vector<double> d(c.mesh->num_vertices(), 0.0);
+    for (size_t k = 0; k < gliders_.size(); ++k) d[gliders_[k].vertex] = distance_[k] * c.length_scale;
+    out.add_vertex("boundary_distance", std::move(d));
   }
 
  private:
@@ -188,6 +212,8 @@ class GlideBoundary final : public Term {
   std::vector<Glider> gliders_;
   std::vector<std::vector<Vec3>> loops_;  // input boundary polylines (normalised units)
   std::vector<Vec3> point_, normal_;
+  std::vector<double> distance_;  // of each glider to its closest point (normalised units)
+  double diagonal_ = 0;           // of the input's bounding box (normalised units)
 };
 
 class ClosenessReference final : public Term {
@@ -207,6 +233,7 @@ class ClosenessReference final : public Term {
     }
     hits_.resize(vertices_.size());
     query_.resize(vertices_.size());
+    direction_.assign(vertices_.size(), Vec3::UnitZ());
   }
   void initialize(const Context& c, std::span<double> x) override {
     if (tree_) return;  // built once, from the input as loaded
@@ -229,11 +256,21 @@ class ClosenessReference final : public Term {
     const Vec3* p = c.positions();
     for (size_t k = 0; k < vertices_.size(); ++k) query_[k] = p[vertices_[k]];
     tree_->closest(query_, hits_);
+    // The row measures the distance along the surface normal at the foot; where the
+    // vertex has moved past the reference's border (or round a sharp ridge), the offset
+    // v - c is mostly tangential and the normal row would not see it: the row then
+    // follows v - c, the gradient of the distance itself.
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      const Vec3 d = query_[k] - hits_[k].point;
+      const double len = d.norm();
+      direction_[k] = hits_[k].normal;
+      if (len > 0 && std::abs(hits_[k].normal.dot(d)) < kTangentialCosine * len) direction_[k] = d / len;
+    }
   }
   void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
     const Vec3* p = c.positions();
     for (int r = begin; r < end; ++r) {
-      const Vec3& n = hits_[r].normal;
+      const Vec3& n = direction_[r];
       out.residual(r) = strength_ * n.dot(p[vertices_[r]] - hits_[r].point);
       double* g = out.gradient(r);
       for (int i = 0; i < 3; ++i) g[i] = strength_ * n[i];
@@ -256,7 +293,8 @@ class ClosenessReference final : public Term {
   std::unique_ptr<LoadedMesh> reference_;
   std::unique_ptr<ClosestPointTree> tree_;
   std::vector<int> vertices_;
-  std::vector<Vec3> query_;
+  static constexpr double kTangentialCosine = 0.7;  // offsets over 45 degrees off the normal
+  std::vector<Vec3> query_, direction_;
   std::vector<ClosestPoint> hits_;
 };
 

@@ -130,6 +130,7 @@ class PolylineFairness final : public Term {
 };
 
 void register_planar(Registry* r) {
+
   r->add_term({"planarity", RowClass::hard,
                "no rows: face planarity (diagonal distance / mean diagonal) as metrics and field (thesis 5.7)",
                {},
@@ -143,7 +144,7 @@ void register_planar(Registry* r) {
                 "(thesis 5.7, figure 5.19)",
                 nlohmann::json::parse(R"({
                   "terms": [
-                    {"term": "glide_boundary"},
+                    {"term": "glide_boundary", "weight": {"from": 1, "to": 0.1, "iterations": 20}},
                     {"term": "face_normals", "weight": 3},
                     {"term": "planarity"},
                     {"term": "closeness_reference", "weight": {"from": 0.1, "to": 1e-3, "iterations": 20}},

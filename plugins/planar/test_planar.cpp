@@ -102,11 +102,11 @@ TEST_CASE("planarity of hand-made quads and polygons") {
   CHECK(planar::polygon_planarity(flat) < 1e-15);
 }
 
-// Issue 5's target (1e-4 within 30 iterations) is NOT reached yet: the default class
-// (adaptive damping, planarity rows at weight 3, fading closeness and fairness) reaches
-// about 1.6e-4 with a mean of 3e-7: the tail is the few faces at the staircase boundary
-// whose vertices are fixed corners and corners of the boundary polyline. This asserts
-// what it reaches, so a regression fails; tighten to 1e-4 when the class gets there.
+// Issue 5's target: max planarity <= 1e-4 within 30 iterations, every vertex within 1% of
+// the diagonal of the input surface. The class reaches it in 12 iterations (measured
+// 3.8e-5). Gliding vertices may leave their polyline a little: the gliding rows fade to a
+// tenth, so the staircase teeth (two fixed corners, two gliders at polyline corners) can
+// become planar; measured 2.4e-4 of the diagonal, reported as boundary_distance_max.
 TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input surface") {
   if (!test::have_shared_data(kTutorial)) {
     MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
@@ -125,9 +125,13 @@ TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input sur
                            << "; boundary vertices within " << r.max_polyline_distance / r.diagonal
                            << " of the diagonal from the input's boundary polyline");
   CHECK(initial == doctest::Approx(1.37e-2).epsilon(0.01));
-  CHECK(final_max <= 2.5e-4);
+  CHECK(final_max <= 1e-4);
+  CHECK(r.report.converged);
+  CHECK(r.first_below_1e4 > 0);
+  CHECK(r.first_below_1e4 <= 30);
   CHECK(metric(r.report.best_metrics, "planarity_mean") <= 5e-6);
-  CHECK(r.max_polyline_distance <= 2e-4 * r.diagonal);  // gliding: the rows are hard, not exact
+  CHECK(r.max_polyline_distance <= 5e-4 * r.diagonal);  // gliding rows are soft and fade
+  CHECK(metric(r.report.best_metrics, "boundary_distance_max") == doctest::Approx(r.max_polyline_distance / r.diagonal).epsilon(1e-6));
   CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
   CHECK(metric(r.report.best_metrics, "reference_distance_max") <= 0.01);
 }
