@@ -108,6 +108,7 @@ struct BenchResult {
   int factorizations = 0;       // factorize() calls, retried steps included
   int retries = 0;              // rejected trial steps
   int cg_last_iterations = 0;
+  std::int64_t cg_total_iterations = 0;
   double cg_last_residual = 0;
   double energy = 0;            // total energy of the best iterate
   bool converged = false;
@@ -248,6 +249,7 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
   b.factor_nnz = report.solver.factor_nnz;
   b.factorizations = report.solver.factorize_count;
   b.cg_last_iterations = report.solver.last_iterations;
+  b.cg_total_iterations = report.solver.total_iterations;
   b.cg_last_residual = report.solver.last_residual;
   b.energy = report.best.total;
   b.converged = report.converged;
@@ -369,7 +371,9 @@ nlohmann::json result_json(const BenchResult& b) {
                       {"setup_seconds", b.setup_seconds}, {"run_seconds", b.run_seconds},
                       {"run_cpu_seconds", b.run_cpu_seconds},
                       {"peak_mib", b.peak_mib}, {"peak_is_own", b.peak_is_own}};
-  if (b.solver == "cg") j["cg"] = {{"last_iterations", b.cg_last_iterations}, {"last_residual", b.cg_last_residual}};
+  if (b.solver == "cg" || b.solver == "pcg") j["cg"] = {{"last_iterations", b.cg_last_iterations},
+                                                           {"total_iterations", b.cg_total_iterations},
+                                                           {"last_residual", b.cg_last_residual}};
   if (b.estimate.done) {
     const auto& e = b.estimate;
     j["estimate"] = {{"factor_nnz", e.factor_nnz}, {"analyze_seconds", e.analyze_seconds}, {"resident_mib", e.rss_mib},

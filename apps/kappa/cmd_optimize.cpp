@@ -38,7 +38,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--class", a->class_name, "surface class (see `kappa plugins`)")->required();
   c->add_option("-o,--output", a->output, "result mesh (.obj or .ply); default: <input stem>.<class>.obj");
   c->add_option("--iterations", a->iterations, "maximum number of iterations");
-  c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg");
+  c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg, pcg");
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");
   c->add_option("--boundary", a->boundary, "boundary vertices (class planar): glide (default), fixed or free")
       ->check(CLI::IsMember({"glide", "fixed", "free"}));

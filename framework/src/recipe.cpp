@@ -355,6 +355,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
                  {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
                  {"eliminated", r.solver.eliminated}, {"factor_flops", r.solver.factor_flops}};
+  if (r.solver.total_iterations > 0) h["solver"]["cg_iterations"] = r.solver.total_iterations;
   json terms = json::array();
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;

@@ -128,6 +128,7 @@ class CgSolver final : public LinearSolver {
     Eigen::Map<Eigen::VectorXd> x(solution.data(), pattern_.n);
     x = cg_.solve(b);  // zero initial guess
     stats_.last_iterations = static_cast<int>(cg_.iterations());
+    stats_.total_iterations += stats_.last_iterations;
     stats_.last_residual = cg_.error();
     if (!std::isfinite(stats_.last_residual) || !x.allFinite())
       throw SolverError("cg: solve produced a non-finite result");

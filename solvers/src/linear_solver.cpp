@@ -10,12 +10,13 @@
 
 namespace kappa {
 
-std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg"}; }
+std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg", "pcg"}; }
 
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options) {
   if (options.name == "cholmod") return detail::make_cholmod_solver(options);
   if (options.name == "ldlt") return detail::make_ldlt_solver(options);
   if (options.name == "cg") return detail::make_cg_solver(options);
+  if (options.name == "pcg") return detail::make_pcg_solver(options);
   throw SolverError(fmt::format("unknown linear solver '{}'; valid names: {}", options.name,
                                 detail::join_names(linear_solver_names())));
 }

@@ -199,7 +199,9 @@ class SchurSolver final : public LinearSolver {
     y_.assign(members_.size(), 0.0);
     inner_->analyze(s_);
     factor_valid_ = false;
-    if (options_.eliminate == "auto" && s_.n < n_) {
+    if (options_.eliminate == "auto" && s_.n < n_ && options_.name == "pcg") {
+      // No factor to compare: the Schur complement is the smaller, better-conditioned system.
+    } else if (options_.eliminate == "auto" && s_.n < n_) {
       // Eliminating can also add fill (the eliminated unknowns' neighbours become a
       // clique): keep the cheaper of the two analyses.
       auto full = make_linear_solver(options_);

@@ -46,6 +46,7 @@ std::string shift_message(int column, double shift, bool ok);
 std::unique_ptr<LinearSolver> make_cholmod_solver(const SolverOptions& options);
 std::unique_ptr<LinearSolver> make_ldlt_solver(const SolverOptions& options);
 std::unique_ptr<LinearSolver> make_cg_solver(const SolverOptions& options);
+std::unique_ptr<LinearSolver> make_pcg_solver(const SolverOptions& options);
 
 // "a, b, c" for error messages.
 std::string join_names(const std::vector<std::string>& names);

@@ -9,7 +9,7 @@
 
 using namespace kappa;
 
-TEST_CASE("cholmod, ldlt and cg give the same step on a minimal-surface system") {
+TEST_CASE("cholmod, ldlt, cg and pcg give the same step on a minimal-surface system") {
   Job job = test::job({{"mesh", {{"generate", "cylinder"}, {"segments", 20}, {"rings", 11}, {"perturb", 0.05}}},
                        {"class", "minimal"}});
   Problem& p = *job.problem;
@@ -30,7 +30,7 @@ TEST_CASE("cholmod, ldlt and cg give the same step on a minimal-surface system")
     s->solve(rhs, dx);
     steps.push_back(dx);
   }
-  REQUIRE(steps.size() == 3);
+  REQUIRE(steps.size() == linear_solver_names().size());
   double norm = 0;
   for (double v : steps[0]) norm = std::max(norm, std::abs(v));
   REQUIRE(norm > 1e-6);

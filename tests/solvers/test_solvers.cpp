@@ -118,6 +118,9 @@ Eigen::VectorXd dense_reference(const Sparse& a, const std::vector<double>& b) {
   return llt.solve(as_vector(b));
 }
 
+// cg and pcg solve to a relative residual (1e-10 by default), not to rounding.
+bool iterative(const std::string& name) { return name == "cg" || name == "pcg"; }
+
 SolverOptions options_for(const std::string& name, const std::string& ordering = "amd") {
   SolverOptions o;
   o.name = name;
@@ -154,7 +157,7 @@ std::string thrown_message(auto&& f) {
 }  // namespace
 
 TEST_CASE("solver names and factory") {
-  CHECK(kappa::linear_solver_names() == std::vector<std::string>{"cholmod", "ldlt", "cg"});
+  CHECK(kappa::linear_solver_names() == std::vector<std::string>{"cholmod", "ldlt", "cg", "pcg"});
   for (const auto& name : kappa::linear_solver_names())
     CHECK(kappa::make_linear_solver(options_for(name))->name() == name);
   CHECK(kappa::make_linear_solver(SolverOptions{})->name() == "cholmod");  // the default
@@ -189,11 +192,11 @@ TEST_CASE("grid Laplacian: every back end matches dense Cholesky") {
     CHECK(r.shift == 0.0);
     CHECK(r.attempts == 1);
     CHECK(r.message.empty());
-    CHECK(relative_error(solutions.back(), reference) < (name == "cg" ? 1e-6 : 1e-8));
+    CHECK(relative_error(solutions.back(), reference) < (iterative(name) ? 1e-6 : 1e-8));
     const auto s = solver->stats();
     CHECK(s.analyze_count == 1);
     CHECK(s.factorize_count == 1);
-    if (name == "cg") {
+    if (iterative(name)) {
       CHECK(s.factor_nnz == 0);
       CHECK(s.last_iterations > 10);  // a 2500-unknown Laplacian takes real CG work
       CHECK(s.last_iterations <= 2 * m.pattern.n);
@@ -220,7 +223,7 @@ TEST_CASE("random normal equations J^T J + eps^2 I: every back end matches dense
     const auto x = solve_once(*solver, m, b, &r);
     CHECK(r.ok);
     CHECK(r.shift == 0.0);
-    CHECK(relative_error(x, reference) < (name == "cg" ? 1e-6 : 1e-8));
+    CHECK(relative_error(x, reference) < (iterative(name) ? 1e-6 : 1e-8));
   }
 }
 
@@ -280,7 +283,7 @@ TEST_CASE("symbolic analysis is reused over 20 factorize/solve cycles with new v
       CHECK(r.shift == 0.0);
       std::vector<double> x(n);
       solver->solve(b, x);
-      CHECK(relative_residual(full_of(current), x, b) < (name == "cg" ? 1e-9 : 1e-13));
+      CHECK(relative_residual(full_of(current), x, b) < (iterative(name) ? 1e-9 : 1e-13));
     }
     CHECK(solver->stats().analyze_count == 1);
     CHECK(solver->stats().factorize_count == 20);
@@ -291,7 +294,7 @@ TEST_CASE("symbolic analysis is reused over 20 factorize/solve cycles with new v
     REQUIRE(solver->factorize(m.values).ok);
     std::vector<double> x(n);
     solver->solve(b, x);
-    CHECK(relative_residual(base, x, b) < (name == "cg" ? 1e-9 : 1e-13));
+    CHECK(relative_residual(base, x, b) < (iterative(name) ? 1e-9 : 1e-13));
   }
 }
 
@@ -314,7 +317,7 @@ TEST_CASE("indefinite matrix: shifted, reported with its column, finite solution
     CHECK(r.message.find("column " + std::to_string(bad_column)) != std::string::npos);
     CHECK(r.message.find("shifted by") != std::string::npos);
     CHECK(all_finite(x));
-    if (name != "cg") {
+    if (!iterative(name)) {
       // The pivot -0.5 - l^T l needs a shift > 0.5: of 1e-10 s ... s (s = max|diag|)
       // only the last, s itself, is enough: 7 factorisations (1 plain + 6 shifted).
       CHECK(r.shift == doctest::Approx(scale).epsilon(1e-12));
@@ -326,7 +329,7 @@ TEST_CASE("indefinite matrix: shifted, reported with its column, finite solution
     Sparse identity(m.pattern.n, m.pattern.n);
     identity.setIdentity();
     const Sparse shifted = full_of(m) + r.shift * identity;
-    CHECK(relative_residual(shifted, x, b) < (name == "cg" ? 1e-9 : 1e-12));
+    CHECK(relative_residual(shifted, x, b) < (iterative(name) ? 1e-9 : 1e-12));
   }
 }
 
@@ -362,7 +365,7 @@ TEST_CASE("hopelessly indefinite matrix: ok = false, solve refuses") {
     solver->analyze(m.pattern);
     const FactorResult r = solver->factorize(m.values);
     CAPTURE(r.message);
-    if (name == "cg") {
+    if (iterative(name)) {
       // cg only checks the diagonal: -400 + 400 = 0 is still not positive.
       CHECK_FALSE(r.ok);
     } else {
@@ -407,8 +410,8 @@ TEST_CASE("explicit zeros in the pattern are kept and harmless") {
     const auto x = solve_once(*with_zeros, padded, b, &r);
     CHECK(r.ok);
     CHECK(r.shift == 0.0);
-    CHECK(relative_error(x, reference) < (name == "cg" ? 1e-6 : 1e-10));
-    if (name != "cg") {
+    CHECK(relative_error(x, reference) < (iterative(name) ? 1e-6 : 1e-10));
+    if (!iterative(name)) {
       auto without = kappa::make_linear_solver(options_for(name));
       solve_once(*without, plain, b);
       // The structural zeros are part of the analysed pattern, so they may only add fill.
@@ -543,4 +546,66 @@ TEST_CASE("local elimination (schur): same solution, uncoupled groups eliminated
   CHECK(plain->stats().eliminated == 0);
   CHECK(relative_error(x, reference) < 1e-9);
   CHECK_THROWS_AS(kappa::make_schur_solver(options_for("cholmod"), {1, 2})->analyze(m.pattern), kappa::SolverError);
+}
+
+TEST_CASE("pcg: 3 x 3 block Jacobi beats the diagonal on coupled blocks, warm starts, eliminates with auto") {
+  // A vector Laplacian whose three components are strongly coupled at every node (as a
+  // vertex's coordinates are through the face-normal rows): K = L (x) I3 + D (x) C with
+  // C a dense SPD 3 x 3 block of large entries.
+  const Sparse lap = grid_laplacian(30, 30, 1e-3);
+  const int nodes = lap.rows(), n = 3 * nodes;
+  Eigen::Matrix3d c;
+  c << 100, 99.5, 99, 99.5, 100, 99.5, 99, 99.5, 100;  // condition number ~ 1e3
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < lap.outerSize(); ++k)
+    for (Sparse::InnerIterator it(lap, k); it; ++it)
+      for (int a = 0; a < 3; ++a) t.emplace_back(3 * it.row() + a, 3 * it.col() + a, it.value());
+  for (int v = 0; v < nodes; ++v)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) t.emplace_back(3 * v + a, 3 * v + b, c(a, b));
+  Sparse a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  const LowerMatrix m = lower_of(a);
+  const auto b = random_vector(n, 9);
+  const Eigen::VectorXd reference = dense_reference(a, b);
+
+  SolverOptions o = options_for("pcg");
+  o.cg_tolerance = 1e-10;
+  auto pcg = kappa::make_linear_solver(o);
+  const auto x = solve_once(*pcg, m, b);
+  CHECK(relative_error(x, reference) < 1e-7);
+  const int block_iterations = pcg->stats().last_iterations;
+  auto cg = kappa::make_linear_solver(options_for("cg"));
+  solve_once(*cg, m, b);
+  const int diagonal_iterations = cg->stats().last_iterations;
+  MESSAGE("pcg (3 x 3 blocks) " << block_iterations << " iterations, cg (diagonal) " << diagonal_iterations);
+  CHECK(block_iterations < 0.6 * diagonal_iterations);  // measured 52 against 107
+
+  // The same system again starts from the previous solution: nothing left to do.
+  std::vector<double> again(n);
+  REQUIRE(pcg->factorize(m.values).ok);
+  pcg->solve(b, again);
+  CHECK(pcg->stats().last_iterations == 0);
+  CHECK(pcg->stats().total_iterations == block_iterations);
+  // A nearby right-hand side takes fewer iterations than from zero.
+  auto near = b;
+  for (size_t i = 0; i < near.size(); i += 7) near[i] *= 1.01;
+  pcg->solve(near, again);
+  CHECK(pcg->stats().last_iterations < block_iterations);
+  // A right-hand side unlike the last one falls back to a zero start (the residual of
+  // the previous solution would be larger than ||b||).
+  auto opposite = b;
+  for (double& v : opposite) v = -v;
+  pcg->solve(opposite, again);
+  CHECK(relative_error(again, -reference) < 1e-7);
+
+  // With eliminate "auto" make_schur_solver eliminates for pcg (there is no factor size
+  // to compare): the groups are every third node's coordinates.
+  std::vector<int> group(n, -1);
+  for (int v = 0; v < nodes; v += 3)
+    for (int k = 0; k < 3; ++k) group[3 * v + k] = v;
+  auto schur = kappa::make_schur_solver(o, group);
+  const auto xs = solve_once(*schur, m, b);
+  CHECK(schur->stats().eliminated > 0);
+  CHECK(relative_error(xs, reference) < 1e-7);
 }

@@ -21,7 +21,7 @@ struct SparsePattern {
 };
 
 struct SolverOptions {
-  std::string name = "cholmod";   // cholmod | ldlt | cg
+  std::string name = "cholmod";   // cholmod | ldlt | cg | pcg
   std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
   double cg_tolerance = 1e-10;    // cg: relative residual
   int cg_max_iterations = 0;      // cg: 0 means 2 n
@@ -43,6 +43,7 @@ struct SolverStats {
   std::int64_t factor_nnz = 0;  // nnz(L); 0 for cg
   double factor_flops = 0;      // predicted by the symbolic analysis (cholmod); 0 if unknown
   int last_iterations = 0;      // cg iterations of the last solve
+  std::int64_t total_iterations = 0;  // cg, pcg: iterations of all solves so far
   double last_residual = 0.0;   // cg relative residual of the last solve
   std::string ordering;
   int eliminated = 0;           // unknowns eliminated locally before the global solve
@@ -72,7 +73,8 @@ std::vector<std::string> linear_solver_names();
 // factors, and the back end solves the Schur complement on the other unknowns (its
 // pattern is fixed by the matrix's, so it is analysed once). Exact up to rounding.
 // options.eliminate "auto" analyses both systems and keeps the one with the smaller
-// nnz(L) (without that prediction, e.g. for cg, no elimination).
+// nnz(L); without that prediction it does not eliminate for cg (the thesis's baseline)
+// and always eliminates for pcg (the Schur complement is smaller and better conditioned).
 std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
 
 }  // namespace kappa
