@@ -168,7 +168,7 @@ TEST_CASE("variable projection: face normals become the exact minimisers of thei
   for (int row = normals->first_row; row < normals->first_row + normals->row_count; ++row)
     for (auto q = start[row]; q < start[row + 1]; ++q) grad[support[q]] += r[row] * g[q];
   double worst = 0, scale = 0;
-  for (size_t i = offset; i < offset + 3 * p.mesh().num_faces(); ++i) worst = std::max(worst, std::abs(grad[i]));
+  for (size_t i = offset; i < static_cast<size_t>(offset + 3 * p.mesh().num_faces()); ++i) worst = std::max(worst, std::abs(grad[i]));
   for (int row = normals->first_row; row < normals->first_row + normals->row_count; ++row)
     scale = std::max(scale, std::abs(r[row]));
   MESSAGE("largest normal gradient " << worst << " (largest residual " << scale << ")");
