@@ -78,33 +78,8 @@ class CgSolver final : public LinearSolver {
     check_value_count("cg", pattern_, values);
     ready_ = false;
     ++stats_.factorize_count;
-    FactorResult result;
-    if (const auto bad = first_non_finite(values); bad >= 0) {
-      result.ok = false;
-      result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad,
-                                   column_of_entry(pattern_, bad));
-      return result;
-    }
-    double min_diagonal = INFINITY;
-    int column = -1;
-    for (int j = 0; j < pattern_.n; ++j) {
-      const double d = values[pattern_.col_start[j]];
-      if (d <= 0.0 && column < 0) column = j;
-      min_diagonal = std::min(min_diagonal, d);
-    }
-    if (column >= 0) {
-      result.ok = false;
-      for (const double shift : shift_schedule(diagonal_scale(pattern_, values))) {
-        result.shift = shift;
-        if (min_diagonal + shift > 0.0) {
-          result.ok = true;
-          break;
-        }
-      }
-      result.message = fmt::format("cg: diagonal not positive at column {}; ", column) +
-                       shift_message(column, result.shift, result.ok);
-      if (!result.ok) return result;
-    }
+    const FactorResult result = check_diagonal("cg", pattern_, values);
+    if (!result.ok) return result;
     double* x = matrix_.valuePtr();
     for (std::size_t k = 0; k < values.size(); ++k) {
       x[lower_slot_[k]] = values[k];

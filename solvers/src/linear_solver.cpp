@@ -102,6 +102,34 @@ std::string shift_message(int column, double shift, bool ok) {
             : fmt::format("not positive definite{}; failed even with shift {:.3g}", where, shift);
 }
 
+FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::span<const double> values) {
+  FactorResult result;
+  if (const auto bad = first_non_finite(values); bad >= 0) {
+    result.ok = false;
+    result.message = fmt::format("non-finite matrix value at entry {} (column {})", bad, column_of_entry(pattern, bad));
+    return result;
+  }
+  double min_diagonal = INFINITY;
+  int column = -1;
+  for (int j = 0; j < pattern.n; ++j) {
+    const double d = values[pattern.col_start[j]];
+    if (d <= 0.0 && column < 0) column = j;
+    min_diagonal = std::min(min_diagonal, d);
+  }
+  if (column < 0) return result;
+  result.ok = false;
+  for (const double shift : shift_schedule(diagonal_scale(pattern, values))) {
+    result.shift = shift;
+    if (min_diagonal + shift > 0.0) {
+      result.ok = true;
+      break;
+    }
+  }
+  result.message = fmt::format("{}: diagonal not positive at column {}; ", who, column) +
+                   shift_message(column, result.shift, result.ok);
+  return result;
+}
+
 FactorResult factorize_with_shifts(
     const SparsePattern& pattern, std::span<const double> values,
     const std::function<void(std::span<const double>)>& load,

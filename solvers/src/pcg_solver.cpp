@@ -110,35 +110,9 @@ class PcgSolver final : public LinearSolver {
     check_value_count("pcg", pattern_, values);
     ready_ = false;
     ++stats_.factorize_count;
-    FactorResult result;
-    if (const auto bad = first_non_finite(values); bad >= 0) {
-      result.ok = false;
-      result.message =
-          fmt::format("non-finite matrix value at entry {} (column {})", bad, column_of_entry(pattern_, bad));
-      return result;
-    }
-    // As cg: no factor, so only "every diagonal entry > 0" can be checked; where it
-    // fails, the first shift of the schedule that makes the diagonal positive is used.
-    double min_diagonal = INFINITY;
-    int column = -1;
-    for (int j = 0; j < pattern_.n; ++j) {
-      const double d = values[diagonal_entry_[j]];
-      if (d <= 0.0 && column < 0) column = j;
-      min_diagonal = std::min(min_diagonal, d);
-    }
-    if (column >= 0) {
-      result.ok = false;
-      for (const double shift : shift_schedule(diagonal_scale(pattern_, values))) {
-        result.shift = shift;
-        if (min_diagonal + shift > 0.0) {
-          result.ok = true;
-          break;
-        }
-      }
-      result.message = fmt::format("pcg: diagonal not positive at column {}; ", column) +
-                       shift_message(column, result.shift, result.ok);
-      if (!result.ok) return result;
-    }
+    // As cg: no factor, so only a positive diagonal can be checked (shifted where not).
+    const FactorResult result = check_diagonal("pcg", pattern_, values);
+    if (!result.ok) return result;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, values.size(), kGrain),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t k = r.begin(); k < r.end(); ++k) {

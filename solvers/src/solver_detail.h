@@ -41,6 +41,14 @@ std::vector<double> shift_schedule(double scale);
 // means the column is unknown and is left out.
 std::string shift_message(int column, double shift, bool ok);
 
+// For back ends without a factor (cg, pcg), where positive definiteness cannot be
+// checked: rejects non-finite values (naming entry and column), then checks the
+// necessary condition "every diagonal entry > 0"; where it fails, result.shift is the
+// first shift of shift_schedule() that makes the whole diagonal positive (ok = false
+// when none does), and the message ("<who>: diagonal not positive at column N; ...")
+// says so.
+FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::span<const double> values);
+
 // Back ends. Each validates options.ordering and throws SolverError listing the valid
 // orderings for an unknown one.
 std::unique_ptr<LinearSolver> make_cholmod_solver(const SolverOptions& options);
