@@ -481,6 +481,21 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
         here.estimate = generated || a->estimate || a->analyze_only || a->eliminate_normals;
         const std::string label = a->solvers.size() > 1 ? fmt::format("{} [{}]", name, solver) : name;
         results.push_back(bench_job(label, recipe, s.registry, metric, settings.thresholds, settings.verbose, &here));
+        // A mesh whose factor does not fit is still run, with the iterative back end.
+        const bool over_budget = results.back().skipped && !a->analyze_only &&
+                                 results.back().reason.find("not factorised") != std::string::npos;
+        const bool pcg_listed = std::find(a->solvers.begin(), a->solvers.end(), "pcg") != a->solvers.end();
+        if (over_budget && solver != "pcg" && !pcg_listed) {
+          std::fprintf(stderr, "  %s: %s; running it with solver pcg instead (--solvers pcg skips the analysis)\n",
+                       name.c_str(), results.back().reason.c_str());
+          recipe["solver"]["name"] = "pcg";
+          recipe["solver"].erase("cg_tolerance");
+          if (a->cg_tolerance > 0) recipe["solver"]["cg_tolerance"] = a->cg_tolerance;
+          BenchSettings iterative = settings;
+          iterative.estimate = false;
+          results.push_back(bench_job(fmt::format("{} [pcg: the factor exceeds the budget]", name), recipe, s.registry,
+                                      metric, settings.thresholds, settings.verbose, &iterative));
+        }
       }
     };
     for (const auto& m : a->meshes) {

@@ -45,6 +45,7 @@ json overlay(json base, const json& over) {
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
+constexpr double kPcgTolerance = 1e-3;  // default cg_tolerance of solver "pcg"
 // "class" is informational (resolved recipes carry it); it must match the term's class.
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",      "damping",
@@ -183,23 +184,30 @@ json resolve_recipe(const json& in, const Registry& registry) {
   json solver = overlay(base.value("solver", json::object()), in.value("solver", json::object()));
   check_keys(solver, "solver", kSolverKeys);
   SolverOptions so;
-  solver["name"] = solver.value("name", so.name);
+  // Defaults fill only what is absent, so that a present value of the wrong type reaches
+  // the type checks below (json::value would throw its own exception instead).
+  const auto fill = [&solver](const char* key, const json& value) {
+    if (!solver.contains(key)) solver[key] = value;
+  };
+  fill("name", so.name);
   const auto names = linear_solver_names();
   if (!solver["name"].is_string() ||
       std::find(names.begin(), names.end(), solver["name"].get<std::string>()) == names.end())
     throw RecipeError(fmt::format("unknown solver '{}'; valid: {}",
                                   solver["name"].is_string() ? solver["name"].get<std::string>() : solver["name"].dump(),
                                   join(names)));
-  solver["ordering"] = solver.value("ordering", so.ordering);
-  solver["eps"] = solver.value("eps", json(1e-3));
+  fill("ordering", so.ordering);
+  fill("eps", 1e-3);
   Schedule::from_json(solver["eps"], "solver.eps");
-  solver["damping"] = solver.value("damping", json("schedule"));
+  fill("damping", "schedule");
   if (!solver["damping"].is_string() ||
       (solver["damping"] != "schedule" && solver["damping"] != "adaptive"))
     throw RecipeError(fmt::format("solver.damping must be 'schedule' or 'adaptive', not {}", solver["damping"].dump()));
-  solver["cg_tolerance"] = solver.value("cg_tolerance", so.cg_tolerance);
-  solver["cg_max_iterations"] = solver.value("cg_max_iterations", so.cg_max_iterations);
-  solver["eliminate"] = solver.value("eliminate", so.eliminate);
+  // pcg serves Levenberg-Marquardt steps, which need little accuracy: a relative residual
+  // of 1e-3 kept the planar class on the direct solver's path (docs/benchmarks.md).
+  fill("cg_tolerance", solver["name"] == "pcg" ? kPcgTolerance : so.cg_tolerance);
+  fill("cg_max_iterations", so.cg_max_iterations);
+  fill("eliminate", so.eliminate);
   if (!solver["eliminate"].is_string() ||
       (solver["eliminate"] != "auto" && solver["eliminate"] != "always" && solver["eliminate"] != "never"))
     throw RecipeError(fmt::format("solver.eliminate must be 'auto', 'always' or 'never', not {}",
