@@ -113,6 +113,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.hessian_nnz = problem.hessian_pattern().nnz();
 
   auto solver = make_schur_solver(options.solver, problem.elimination_groups());
+  if (options.solver.name == "pcg") solver->set_lines(problem.solver_lines());
   solver->analyze(problem.hessian_pattern());
 
   const Weights weights{problem, options};

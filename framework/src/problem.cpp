@@ -328,6 +328,30 @@ void Problem::setup() {
     }
 }
 
+LineFamilies Problem::solver_lines() const {
+  LineFamilies out;
+  for (const auto& family : quad_polylines(mesh_)) {
+    auto& f = out.emplace_back();
+    for (const auto& chain : family) {
+      std::vector<int> piece;
+      auto flush = [&] {
+        if (piece.size() >= 2) f.push_back(piece);
+        piece.clear();
+      };
+      for (int v : chain) {
+        const int a = free_of_[3 * v], b = free_of_[3 * v + 1], c = free_of_[3 * v + 2];
+        if (a >= 0 && b == a + 1 && c == a + 2) {
+          piece.push_back(a);
+        } else {
+          flush();
+        }
+      }
+      flush();
+    }
+  }
+  return out;
+}
+
 bool Problem::project(int iteration) {
   const Context c = context(iteration);
   bool any = false;

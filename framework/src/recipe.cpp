@@ -364,6 +364,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
                  {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
                  {"eliminated", r.solver.eliminated}, {"factor_flops", r.solver.factor_flops}};
   if (r.solver.total_iterations > 0) h["solver"]["cg_iterations"] = r.solver.total_iterations;
+  if (r.solver.lines > 0) h["solver"]["lines"] = r.solver.lines;
   json terms = json::array();
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;

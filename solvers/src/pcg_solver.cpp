@@ -7,7 +7,16 @@
 //   - starts from the previous solution when that is a better guess than zero (the
 //     Levenberg-Marquardt steps of consecutive iterations are alike);
 //   - is eliminated onto by make_schur_solver with eliminate "auto" (the face normals'
-//     3 x 3 blocks are solved exactly, cg then runs on the vertex system).
+//     3 x 3 blocks are solved exactly, cg then runs on the vertex system);
+//   - given lines (set_lines: the quad net's polylines in two families), preconditions
+//     with line relaxation instead: M^-1 = sum over the two families of the exact
+//     block-tridiagonal solves along that family's lines (block Jacobi for blocks on no
+//     line of it). The planarity rows measure each quad's twist, and every normal
+//     displacement f(u) + g(v) has none: those modes, smooth along one polyline family
+//     and arbitrary along the other, are held only by the damping, and block Jacobi
+//     needs ~sqrt(planarity weight / damping) times more iterations for them; a line
+//     solve along the family in which a mode is arbitrary removes it. Measured on a 16k
+//     quad saddle: 3531 -> 316 cg iterations over the run (docs/benchmarks.md).
 // Tolerance: ||b - A x|| <= cg_tolerance ||b||, at most cg_max_iterations (0: 2 n).
 #include <kappa/error.h>
 #include <kappa/linear_solver.h>
@@ -48,6 +57,7 @@ class PcgSolver final : public LinearSolver {
   }
 
   std::string name() const override { return "pcg"; }
+  void set_lines(LineFamilies lines) override { lines_in_ = std::move(lines); }
 
   void analyze(const SparsePattern& pattern) override {
     validate_pattern(pattern);
@@ -100,6 +110,7 @@ class PcgSolver final : public LinearSolver {
     p_.assign(n, 0.0);
     q_.assign(n, 0.0);
     have_previous_ = false;
+    build_lines();
     ++stats_.analyze_count;
     stats_.ordering = "none";
     stats_.factor_nnz = 0;
@@ -146,6 +157,7 @@ class PcgSolver final : public LinearSolver {
         for (int c = 0; c < d; ++c) inv[4 * c] = 1.0 / (values[diagonal_entry_[j0 + c]] + result.shift);
       }
     });
+    factor_lines();
     ready_ = true;
     return result;
   }
@@ -224,16 +236,145 @@ class PcgSolver final : public LinearSolver {
       }
     });
   }
+  using Block = Eigen::Matrix3d;
+  struct Line {
+    std::vector<int> blocks;  // along the line
+    std::size_t offset = 0;   // of its first position in line_inverse_ / line_lower_
+    bool ok = true;           // false: not positive definite, its blocks fall back to block Jacobi
+  };
+
+  // Lines of blocks from the given lines of unknowns (a line is cut where an index does
+  // not start a 3 x 3 block).
+  void build_lines() {
+    families_.clear();
+    covered_.clear();
+    positions_ = 0;
+    const int blocks = static_cast<int>(block_start_.size()) - 1;
+    std::vector<int> block_at(pattern_.n, -1);
+    for (int b = 0; b < blocks; ++b)
+      if (block_start_[b + 1] - block_start_[b] == 3) block_at[block_start_[b]] = b;
+    int count = 0;
+    for (const auto& family : lines_in_) {
+      auto& lines = families_.emplace_back();
+      auto& covered = covered_.emplace_back(blocks, 0);
+      for (const auto& in : family) {
+        Line line;
+        auto flush = [&] {
+          if (line.blocks.size() >= 2) {
+            line.offset = positions_;
+            positions_ += line.blocks.size();
+            for (int b : line.blocks) covered[b] = 1;
+            lines.push_back(std::move(line));
+            ++count;
+          }
+          line = Line{};
+        };
+        for (int i : in) {
+          const int b = i >= 0 && i < pattern_.n ? block_at[i] : -1;
+          if (b < 0 || covered[b]) {
+            flush();
+            continue;
+          }
+          line.blocks.push_back(b);
+        }
+        flush();
+      }
+    }
+    line_inverse_.assign(positions_, Block::Zero());
+    line_lower_.assign(positions_, Block::Zero());
+    stats_.lines = count;
+  }
+
+  Block block_of(int bi, int bj) const {
+    Block m = Block::Zero();
+    for (int a = 0; a < 3; ++a) {
+      const int row = block_start_[bi] + a;
+      const auto begin = column_.begin() + row_start_[row], end = column_.begin() + row_start_[row + 1];
+      auto it = std::lower_bound(begin, end, block_start_[bj]);
+      for (; it != end && *it < block_start_[bj] + 3; ++it) m(a, *it - block_start_[bj]) = value_[it - column_.begin()];
+    }
+    return m;
+  }
+
+  // Block LDL^T along each line: S_0 = A_00, S_k = A_kk - E_k S_{k-1}^-1 E_k^T with
+  // E_k = A_{k,k-1}; keeps S_k^-1 and E_k.
+  void factor_lines() {
+    for (auto& lines : families_)
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, lines.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t l = r.begin(); l < r.end(); ++l) {
+          Line& line = lines[l];
+          line.ok = true;
+          Block s = block_of(line.blocks[0], line.blocks[0]);
+          for (std::size_t k = 0; k < line.blocks.size() && line.ok; ++k) {
+            if (k > 0) {
+              const Block e = block_of(line.blocks[k], line.blocks[k - 1]);
+              line_lower_[line.offset + k] = e;
+              s = block_of(line.blocks[k], line.blocks[k]) - e * line_inverse_[line.offset + k - 1] * e.transpose();
+            }
+            const Eigen::LLT<Block> llt(s);
+            line.ok = llt.info() == Eigen::Success;
+            if (line.ok) line_inverse_[line.offset + k] = llt.solve(Block::Identity());
+          }
+        }
+      });
+    // A line that is not positive definite (not expected: its matrix is a principal
+    // submatrix of a positive definite one) falls back to block Jacobi.
+    for (std::size_t f = 0; f < families_.size(); ++f) {
+      std::fill(covered_[f].begin(), covered_[f].end(), 0);
+      for (const auto& line : families_[f])
+        if (line.ok)
+          for (int b : line.blocks) covered_[f][b] = 1;
+    }
+  }
+
+  // z += the exact solve along one line of A_line z_line = r_line.
+  void line_solve(const Line& line, const std::vector<double>& r, std::vector<double>& z,
+                  std::vector<Eigen::Vector3d>& y) const {
+    const std::size_t m = line.blocks.size(), o = line.offset;
+    y.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const int j = block_start_[line.blocks[k]];
+      y[k] = Eigen::Vector3d(r[j], r[j + 1], r[j + 2]);
+      if (k > 0) y[k] -= line_lower_[o + k] * (line_inverse_[o + k - 1] * y[k - 1]);
+    }
+    Eigen::Vector3d x = line_inverse_[o + m - 1] * y[m - 1];
+    for (std::size_t k = m; k-- > 0;) {
+      if (k + 1 < m) x = line_inverse_[o + k] * (y[k] - line_lower_[o + k + 1].transpose() * x);
+      const int j = block_start_[line.blocks[k]];
+      for (int a = 0; a < 3; ++a) z[j + a] += x[a];
+    }
+  }
+
   void precondition(const std::vector<double>& r, std::vector<double>& z) const {
+    if (families_.empty()) {
+      block_jacobi(r, z, false, nullptr);
+      return;
+    }
+    std::fill(z.begin(), z.end(), 0.0);
+    for (std::size_t f = 0; f < families_.size(); ++f) {
+      const auto& lines = families_[f];
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, lines.size(), 16), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<Eigen::Vector3d> y;
+        for (std::size_t l = range.begin(); l < range.end(); ++l)
+          if (lines[l].ok) line_solve(lines[l], r, z, y);
+      });
+      block_jacobi(r, z, true, &covered_[f]);
+    }
+  }
+
+  // Block Jacobi: z = D^-1 r, or z += D^-1 r on the blocks `skip` does not mark (or
+  // whose line failed).
+  void block_jacobi(const std::vector<double>& r, std::vector<double>& z, bool add, const std::vector<char>* skip) const {
     const int blocks = static_cast<int>(block_start_.size()) - 1;
     tbb::parallel_for(tbb::blocked_range<int>(0, blocks, 4096), [&](const tbb::blocked_range<int>& range) {
       for (int b = range.begin(); b < range.end(); ++b) {
+        if (skip && (*skip)[b]) continue;
         const int j0 = block_start_[b], d = block_start_[b + 1] - j0;
         const double* inv = inverse_.data() + 9 * b;
         for (int c = 0; c < d; ++c) {
           double s = 0.0;
           for (int k = 0; k < d; ++k) s += inv[3 * k + c] * r[j0 + k];  // column-major, symmetric
-          z[j0 + c] = s;
+          z[j0 + c] = add ? z[j0 + c] + s : s;
         }
       }
     });
@@ -241,6 +382,11 @@ class PcgSolver final : public LinearSolver {
 
   double tolerance_;
   int max_iterations_;
+  LineFamilies lines_in_;
+  std::vector<std::vector<Line>> families_;
+  std::vector<std::vector<char>> covered_;  // per family and block: on one of its lines
+  std::vector<Block> line_inverse_, line_lower_;
+  std::size_t positions_ = 0;
   SparsePattern pattern_;
   std::vector<std::int64_t> row_start_, slot_lower_, slot_upper_;
   std::vector<int> column_, block_start_, diagonal_entry_;

@@ -29,6 +29,7 @@ class SchurSolver final : public LinearSolver {
   }
 
   std::string name() const override { return inner_->name(); }
+  void set_lines(LineFamilies lines) override { lines_ = std::move(lines); }
 
   void analyze(const SparsePattern& h) override {
     detail::validate_pattern(h);
@@ -191,6 +192,7 @@ class SchurSolver final : public LinearSolver {
         for (int b = a; b < neighbor_start_[g + 1]; ++b) pair_index_[p++] = s_entry(neighbors_[b], neighbors_[a]);
     }
 
+    if (!lines_.empty()) inner_->set_lines(reduced_lines());
     s_values_.assign(s_.nnz(), 0.0);
     l_.assign(d_start_.back(), 0.0);
     x_.assign(c_start_.back(), 0.0);
@@ -205,6 +207,7 @@ class SchurSolver final : public LinearSolver {
       // Eliminating can also add fill (the eliminated unknowns' neighbours become a
       // clique): keep the cheaper of the two analyses.
       auto full = make_linear_solver(options_);
+      if (!lines_.empty()) full->set_lines(lines_);
       full->analyze(h);
       // nnz(L) decides: it predicted the measured factorisation times of the classes
       // (docs/architecture.md) where CHOLMOD's flop count did not.
@@ -345,10 +348,35 @@ class SchurSolver final : public LinearSolver {
   // No elimination: the back end on the whole matrix.
   void use_direct(const SparsePattern& h) {
     direct_ = make_linear_solver(options_);
+    if (!lines_.empty()) direct_->set_lines(lines_);
     direct_->analyze(h);
+  }
+  // The lines in the numbering of the Schur complement; a block with an eliminated
+  // unknown (not expected: lines are of vertex coordinates) cuts its line.
+  LineFamilies reduced_lines() const {
+    LineFamilies out;
+    for (const auto& family : lines_) {
+      auto& f = out.emplace_back();
+      for (const auto& line : family) {
+        std::vector<int> piece;
+        for (int i : line) {
+          const bool kept = i >= 0 && i + 2 < n_ && of_[i] < 0 && of_[i + 1] < 0 && of_[i + 2] < 0 &&
+                            reduced_of_[i + 1] == reduced_of_[i] + 1 && reduced_of_[i + 2] == reduced_of_[i] + 2;
+          if (kept) {
+            piece.push_back(reduced_of_[i]);
+            continue;
+          }
+          if (piece.size() >= 2) f.push_back(piece);
+          piece.clear();
+        }
+        if (piece.size() >= 2) f.push_back(piece);
+      }
+    }
+    return out;
   }
 
   SolverOptions options_;
+  LineFamilies lines_;
   std::unique_ptr<LinearSolver> inner_, direct_;
   std::vector<int> group_;
   int n_ = -1, groups_ = 0;

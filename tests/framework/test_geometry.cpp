@@ -150,3 +150,47 @@ TEST_CASE("GeometryCache refreshes in place and leaves isolated vertices at zero
 TEST_CASE("bounding box of no points is zero") {
   CHECK(kappa::bounding_box_diagonal({}) == 0.0);
 }
+
+TEST_CASE("quad_polylines: the rows and columns of a grid; disjoint chains of neighbours on any net") {
+  // A 6 x 5 grid of vertices (5 x 4 quads).
+  const int nx = 6, ny = 5;
+  PolygonSoup s;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) s.points.emplace_back(i, j, 0.1 * i * j);
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) s.add_face({j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i});
+  const Mesh grid = Mesh::build(s);
+  const auto families = kappa::quad_polylines(grid);
+  // The four corners (valence 2) end the boundary rows and columns; every vertex lies on
+  // one row and one column, and a row and a column are never in the same family.
+  std::array<int, 2> rows{0, 0}, columns{0, 0};
+  for (int f = 0; f < 2; ++f)
+    for (const auto& chain : families[f]) {
+      const bool row = chain[0] / nx == chain[1] / nx;
+      for (size_t k = 1; k < chain.size(); ++k) {
+        if (row) {
+          CHECK(chain[k] / nx == chain[0] / nx);
+          CHECK(std::abs(chain[k] - chain[k - 1]) == 1);
+        } else {
+          CHECK(std::abs(chain[k] - chain[k - 1]) == nx);
+        }
+      }
+      (row ? rows : columns)[f] += 1;
+      CHECK(chain.size() == static_cast<size_t>(row ? nx : ny));
+    }
+  CHECK(rows[0] + rows[1] == ny);
+  CHECK(columns[0] + columns[1] == nx);
+  CHECK(((rows[0] == ny && columns[1] == nx) || (rows[1] == ny && columns[0] == nx)));
+
+  // A net with an irregular vertex: the quad cube (valence 3 everywhere, no regular
+  // vertex) gives only single edges, so no chain of 2 vertices is lost and none repeats.
+  const Mesh cube = unit_cube();
+  const auto cf = kappa::quad_polylines(cube);
+  for (int f = 0; f < 2; ++f) {
+    std::vector<int> seen(cube.num_vertices(), 0);
+    for (const auto& chain : cf[f]) {
+      CHECK(chain.size() == 2);
+      for (int v : chain) CHECK(++seen[v] == 1);
+    }
+  }
+}

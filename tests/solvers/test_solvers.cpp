@@ -599,6 +599,58 @@ TEST_CASE("pcg: 3 x 3 block Jacobi beats the diagonal on coupled blocks, warm st
   pcg->solve(opposite, again);
   CHECK(relative_error(again, -reference) < 1e-7);
 
+  // Lines (rows and columns of the grid) on the planarity model problem: the normal
+  // component h of every node, 9 x (quad twist h00 - h10 + h11 - h01)^2 summed over the
+  // quads, plus a damping of 1e-4 on every unknown. Every h = f(x) + g(y) has no twist,
+  // so block Jacobi needs hundreds of iterations; solving along the rows and along the
+  // columns removes those modes.
+  {
+    const int g = 30, unknowns = 3 * g * g;
+    std::vector<Eigen::Triplet<double>> rows;
+    int row = 0;
+    for (int y = 0; y + 1 < g; ++y)
+      for (int x = 0; x + 1 < g; ++x, ++row) {
+        const int q[4] = {y * g + x, y * g + x + 1, (y + 1) * g + x + 1, (y + 1) * g + x};
+        for (int k = 0; k < 4; ++k) rows.emplace_back(row, 3 * q[k], 3.0 * (k % 2 == 0 ? 1.0 : -1.0));
+      }
+    for (int v = 0; v < g * g; ++v, row += 2)  // a node's three components coupled weakly
+      for (int c = 0; c < 3; ++c) {
+        rows.emplace_back(row, 3 * v + c, 0.1);
+        if (c > 0) rows.emplace_back(row + 1, 3 * v + c, c == 1 ? 0.1 : -0.1);
+      }
+    Sparse j(row, unknowns);
+    j.setFromTriplets(rows.begin(), rows.end());
+    Sparse id(unknowns, unknowns);
+    id.setIdentity();
+    Sparse twist = Sparse(j.transpose()) * j + 1e-4 * id;
+    twist.makeCompressed();
+    const LowerMatrix tm = lower_of(twist);
+    const auto tb = random_vector(unknowns, 13);
+    const Eigen::VectorXd tref = dense_reference(twist, tb);
+    kappa::LineFamilies lines(2);
+    for (int y = 0; y < g; ++y) {
+      std::vector<int> along_x, along_y;
+      for (int x = 0; x < g; ++x) {
+        along_x.push_back(3 * (y * g + x));
+        along_y.push_back(3 * (x * g + y));
+      }
+      lines[0].push_back(along_x);
+      lines[1].push_back(along_y);
+    }
+    SolverOptions lo = options_for("pcg");
+    lo.cg_tolerance = 1e-8;
+    auto blocks = kappa::make_linear_solver(lo);
+    CHECK(relative_error(solve_once(*blocks, tm, tb), tref) < 1e-5);
+    auto lined = kappa::make_linear_solver(lo);
+    lined->set_lines(lines);
+    CHECK(relative_error(solve_once(*lined, tm, tb), tref) < 1e-5);
+    CHECK(lined->stats().lines == 2 * g);
+    CHECK(blocks->stats().lines == 0);
+    MESSAGE("twist model: block Jacobi " << blocks->stats().last_iterations << " iterations, lines "
+                                         << lined->stats().last_iterations);
+    CHECK(lined->stats().last_iterations * 5 < blocks->stats().last_iterations);
+  }
+
   // With eliminate "auto" make_schur_solver eliminates for pcg (there is no factor size
   // to compare): the groups are every third node's coordinates.
   std::vector<int> group(n, -1);

@@ -51,6 +51,10 @@ class Problem {
   // Per free unknown: a group id for the unknowns of one element of a block other than
   // "vertex" (the candidates for local elimination), -1 for vertex coordinates.
   std::vector<int> elimination_groups() const;
+  // The mesh's quad polylines (quad_polylines) as lines of free unknowns for iterative
+  // solvers: each vertex by the free index of its x coordinate, lines cut at vertices
+  // with a fixed coordinate.
+  LineFamilies solver_lines() const;
   std::int64_t jacobian_nnz() const { return static_cast<std::int64_t>(support_.size()); }
   double length_scale() const { return scale_; }
   const GeometryCache& geometry() const { return geometry_; }

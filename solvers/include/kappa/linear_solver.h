@@ -47,12 +47,21 @@ struct SolverStats {
   double last_residual = 0.0;   // cg relative residual of the last solve
   std::string ordering;
   int eliminated = 0;           // unknowns eliminated locally before the global solve
+  int lines = 0;                // pcg: lines solved along (0: block Jacobi only)
 };
+
+// Optional structure for iterative back ends: families of lines, each line a list of
+// unknown indices i whose unknowns i, i+1, i+2 form one block (a vertex's coordinates),
+// consecutive blocks of a line coupled along it (a mesh polyline), the lines of one
+// family disjoint. pcg solves along them (line relaxation); direct back ends ignore them.
+using LineFamilies = std::vector<std::vector<std::vector<int>>>;
 
 class LinearSolver {
  public:
   virtual ~LinearSolver() = default;
   virtual std::string name() const = 0;
+  // Before analyze(): lines of the matrix's unknowns (see LineFamilies). Default: unused.
+  virtual void set_lines(LineFamilies) {}
   // Symbolic analysis (ordering, elimination tree, supernodes). Call once.
   virtual void analyze(const SparsePattern& pattern) = 0;
   // Numeric factorisation of the matrix with `values` on the analysed pattern. If the
