@@ -45,7 +45,7 @@ json overlay(json base, const json& over) {
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
-constexpr double kPcgTolerance = 1e-3;  // default cg_tolerance of solver "pcg"
+constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 // "class" is informational (resolved recipes carry it); it must match the term's class.
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",      "damping",
@@ -204,7 +204,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
       (solver["damping"] != "schedule" && solver["damping"] != "adaptive"))
     throw RecipeError(fmt::format("solver.damping must be 'schedule' or 'adaptive', not {}", solver["damping"].dump()));
   // pcg serves Levenberg-Marquardt steps, which need little accuracy: a relative residual
-  // of 1e-3 kept the planar class on the direct solver's path (docs/benchmarks.md).
+  // of 1e-4 kept the planar class on the direct solver's path on every shared quad mesh
+  // (1e-3 did not on flower_cmc1; docs/benchmarks.md).
   fill("cg_tolerance", solver["name"] == "pcg" ? kPcgTolerance : so.cg_tolerance);
   fill("cg_max_iterations", so.cg_max_iterations);
   fill("eliminate", so.eliminate);

@@ -9,6 +9,7 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <fmt/format.h>
 
 #include "solver_detail.h"
@@ -37,34 +38,16 @@ class CgSolver final : public LinearSolver {
     pattern_ = pattern;
     ready_ = false;
     const int n = pattern.n;
-    std::vector<int> count(n, 0);
-    for (int j = 0; j < n; ++j)
-      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
-        ++count[j];
-        if (pattern.row_index[k] != j) ++count[pattern.row_index[k]];
-      }
-    std::vector<int> start(n + 1, 0);
-    for (int j = 0; j < n; ++j) start[j + 1] = start[j] + count[j];
+    FullPattern full = full_pattern(pattern);
+    if (full.start[n] > std::numeric_limits<int>::max())
+      throw SolverError(fmt::format("cg: {} entries exceed Eigen's int index", full.start[n]));
     matrix_ = SparseMatrix(n, n);
-    matrix_.resizeNonZeros(start[n]);
-    std::copy(start.begin(), start.end(), matrix_.outerIndexPtr());
-    // Visiting lower columns in ascending order fills each full column with its upper
-    // rows (< j, ascending) before its lower rows (>= j, ascending): rows stay sorted.
-    std::vector<int> next(start.begin(), start.end() - 1);
-    lower_slot_.assign(pattern.row_index.size(), -1);
-    upper_slot_.assign(pattern.row_index.size(), -1);
-    int* inner = matrix_.innerIndexPtr();
-    for (int j = 0; j < n; ++j)
-      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
-        const int i = pattern.row_index[k];
-        lower_slot_[k] = next[j];
-        inner[next[j]++] = i;
-        if (i != j) {
-          upper_slot_[k] = next[i];
-          inner[next[i]++] = j;
-        }
-      }
-    std::fill_n(matrix_.valuePtr(), start[n], 0.0);
+    matrix_.resizeNonZeros(static_cast<int>(full.start[n]));
+    std::copy(full.start.begin(), full.start.end(), matrix_.outerIndexPtr());
+    std::copy(full.index.begin(), full.index.end(), matrix_.innerIndexPtr());
+    lower_slot_ = std::move(full.lower_slot);
+    upper_slot_ = std::move(full.upper_slot);
+    std::fill_n(matrix_.valuePtr(), full.start[n], 0.0);
     ++stats_.analyze_count;
     stats_.ordering = "none";
     stats_.factor_nnz = 0;
@@ -116,7 +99,7 @@ class CgSolver final : public LinearSolver {
   int max_iterations_;
   SparsePattern pattern_;
   SparseMatrix matrix_;
-  std::vector<int> lower_slot_, upper_slot_;
+  std::vector<std::int64_t> lower_slot_, upper_slot_;
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::DiagonalPreconditioner<double>>
       cg_;

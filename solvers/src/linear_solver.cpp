@@ -102,6 +102,35 @@ std::string shift_message(int column, double shift, bool ok) {
             : fmt::format("not positive definite{}; failed even with shift {:.3g}", where, shift);
 }
 
+FullPattern full_pattern(const SparsePattern& pattern) {
+  const int n = pattern.n;
+  FullPattern f;
+  f.start.assign(n + 1, 0);
+  for (int j = 0; j < n; ++j)
+    for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
+      ++f.start[j + 1];
+      if (pattern.row_index[k] != j) ++f.start[pattern.row_index[k] + 1];
+    }
+  for (int j = 0; j < n; ++j) f.start[j + 1] += f.start[j];
+  f.index.assign(f.start[n], 0);
+  f.lower_slot.assign(pattern.nnz(), -1);
+  f.upper_slot.assign(pattern.nnz(), -1);
+  // Visiting lower columns in ascending order fills each full column with its upper rows
+  // (< j, from earlier columns) before its own lower rows (>= j): indices stay sorted.
+  std::vector<std::int64_t> next(f.start.begin(), f.start.end() - 1);
+  for (int j = 0; j < n; ++j)
+    for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
+      const int i = pattern.row_index[k];
+      if (i != j) {
+        f.upper_slot[k] = next[i];
+        f.index[next[i]++] = j;
+      }
+      f.lower_slot[k] = next[j];
+      f.index[next[j]++] = i;
+    }
+  return f;
+}
+
 FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::span<const double> values) {
   FactorResult result;
   if (const auto bad = first_non_finite(values); bad >= 0) {

@@ -65,30 +65,12 @@ class PcgSolver final : public LinearSolver {
     ready_ = false;
     const int n = pattern.n;
     // Full CSR (both triangles); slot_lower / slot_upper: where pattern entry k goes.
-    row_start_.assign(n + 1, 0);
-    for (int j = 0; j < n; ++j)
-      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
-        ++row_start_[j + 1];
-        if (pattern.row_index[k] != j) ++row_start_[pattern.row_index[k] + 1];
-      }
-    for (int j = 0; j < n; ++j) row_start_[j + 1] += row_start_[j];
-    column_.assign(row_start_[n], 0);
+    FullPattern full = full_pattern(pattern);
+    row_start_ = std::move(full.start);
+    column_ = std::move(full.index);
+    slot_lower_ = std::move(full.lower_slot);
+    slot_upper_ = std::move(full.upper_slot);
     value_.assign(row_start_[n], 0.0);
-    slot_lower_.assign(pattern.nnz(), -1);
-    slot_upper_.assign(pattern.nnz(), -1);
-    std::vector<std::int64_t> next(row_start_.begin(), row_start_.end() - 1);
-    // Row i holds the upper entries (columns < i, from earlier lower columns) first, then
-    // its own lower column: columns stay ascending.
-    for (int j = 0; j < n; ++j)
-      for (int k = pattern.col_start[j]; k < pattern.col_start[j + 1]; ++k) {
-        const int i = pattern.row_index[k];
-        if (i != j) {
-          slot_upper_[k] = next[i];
-          column_[next[i]++] = j;
-        }
-        slot_lower_[k] = next[j];
-        column_[next[j]++] = i;
-      }
     // Diagonal blocks: j, j+1, j+2 form one when the 3 x 3 block is dense in the pattern.
     block_start_.clear();
     for (int j = 0; j < n;) {

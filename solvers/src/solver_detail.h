@@ -49,6 +49,17 @@ std::string shift_message(int column, double shift, bool ok);
 // says so.
 FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::span<const double> values);
 
+// Both triangles of a lower-stored pattern (for iterative back ends that multiply by the
+// matrix): per column of the full matrix (= row, it is symmetric) its entries in
+// ascending order, and for each lower entry k the positions lower_slot[k] and
+// upper_slot[k] (-1 on the diagonal) its value fills.
+struct FullPattern {
+  std::vector<std::int64_t> start;  // n + 1
+  std::vector<int> index;
+  std::vector<std::int64_t> lower_slot, upper_slot;
+};
+FullPattern full_pattern(const SparsePattern& pattern);
+
 // Back ends. Each validates options.ordering and throws SolverError listing the valid
 // orderings for an unknown one.
 std::unique_ptr<LinearSolver> make_cholmod_solver(const SolverOptions& options);

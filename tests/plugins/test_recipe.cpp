@@ -47,7 +47,7 @@ TEST_CASE("recipe terms override the class's by name, add new ones, and can be d
   CHECK(r["terms"][0]["params"]["strength"] == 100.0);  // default filled in
 }
 
-TEST_CASE("the default cg tolerance depends on the solver: 1e-10 for cg, 1e-3 for pcg; a given one is kept") {
+TEST_CASE("the default cg tolerance depends on the solver: 1e-10 for cg, 1e-4 for pcg; a given one is kept") {
   const auto tolerance = [](const json& solver) {
     return resolve_recipe({{"mesh", kMesh}, {"class", "minimal"}, {"solver", solver}}, test::plugins().registry)["solver"]
                          ["cg_tolerance"]
@@ -55,7 +55,7 @@ TEST_CASE("the default cg tolerance depends on the solver: 1e-10 for cg, 1e-3 fo
   };
   CHECK(tolerance({{"name", "cg"}}) == 1e-10);
   CHECK(tolerance({{"name", "cholmod"}}) == 1e-10);
-  CHECK(tolerance({{"name", "pcg"}}) == 1e-3);
+  CHECK(tolerance({{"name", "pcg"}}) == 1e-4);
   CHECK(tolerance({{"name", "pcg"}, {"cg_tolerance", 1e-6}}) == 1e-6);
   CHECK(error_of({{"mesh", kMesh}, {"class", "minimal"}, {"solver", {{"name", "pcg"}, {"cg_tolerance", "tight"}}}})
             .find("cg_tolerance") != std::string::npos);
