@@ -45,9 +45,8 @@ class CgSolver final : public LinearSolver {
     matrix_.resizeNonZeros(static_cast<int>(full.start[n]));
     std::copy(full.start.begin(), full.start.end(), matrix_.outerIndexPtr());
     std::copy(full.index.begin(), full.index.end(), matrix_.innerIndexPtr());
-    lower_slot_ = std::move(full.lower_slot);
-    upper_slot_ = std::move(full.upper_slot);
     std::fill_n(matrix_.valuePtr(), full.start[n], 0.0);
+    full_ = std::move(full);
     ++stats_.analyze_count;
     stats_.ordering = "none";
     stats_.factor_nnz = 0;
@@ -61,14 +60,8 @@ class CgSolver final : public LinearSolver {
     check_value_count("cg", pattern_, values);
     ready_ = false;
     ++stats_.factorize_count;
-    const FactorResult result = check_diagonal("cg", pattern_, values);
+    const FactorResult result = load_full("cg", pattern_, full_, values, matrix_.valuePtr());
     if (!result.ok) return result;
-    double* x = matrix_.valuePtr();
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      x[lower_slot_[k]] = values[k];
-      if (upper_slot_[k] >= 0) x[upper_slot_[k]] = values[k];
-    }
-    for (int j = 0; j < pattern_.n; ++j) x[lower_slot_[pattern_.col_start[j]]] += result.shift;
     cg_.setTolerance(tolerance_);
     cg_.setMaxIterations(max_iterations_ > 0 ? max_iterations_ : 2 * pattern_.n);
     cg_.compute(matrix_);  // Jacobi preconditioner; keeps a reference to matrix_
@@ -99,7 +92,7 @@ class CgSolver final : public LinearSolver {
   int max_iterations_;
   SparsePattern pattern_;
   SparseMatrix matrix_;
-  std::vector<std::int64_t> lower_slot_, upper_slot_;
+  FullPattern full_;
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::DiagonalPreconditioner<double>>
       cg_;

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "solver_detail.h"
 
@@ -129,6 +131,21 @@ FullPattern full_pattern(const SparsePattern& pattern) {
       f.index[next[j]++] = i;
     }
   return f;
+}
+
+FactorResult load_full(const char* who, const SparsePattern& pattern, const FullPattern& f,
+                       std::span<const double> values, double* full) {
+  const FactorResult result = check_diagonal(who, pattern, values);
+  if (!result.ok) return result;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, values.size(), 1 << 14),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t k = r.begin(); k < r.end(); ++k) {
+                        full[f.lower_slot[k]] = values[k];
+                        if (f.upper_slot[k] >= 0) full[f.upper_slot[k]] = values[k];
+                      }
+                    });
+  for (int j = 0; j < pattern.n; ++j) full[f.lower_slot[pattern.col_start[j]]] += result.shift;
+  return result;
 }
 
 FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::span<const double> values) {

@@ -65,12 +65,8 @@ class PcgSolver final : public LinearSolver {
     ready_ = false;
     const int n = pattern.n;
     // Full CSR (both triangles); slot_lower / slot_upper: where pattern entry k goes.
-    FullPattern full = full_pattern(pattern);
-    row_start_ = std::move(full.start);
-    column_ = std::move(full.index);
-    slot_lower_ = std::move(full.lower_slot);
-    slot_upper_ = std::move(full.upper_slot);
-    value_.assign(row_start_[n], 0.0);
+    full_ = full_pattern(pattern);
+    value_.assign(full_.start[n], 0.0);
     // Diagonal blocks: j, j+1, j+2 form one when the 3 x 3 block is dense in the pattern.
     block_start_.clear();
     for (int j = 0; j < n;) {
@@ -104,16 +100,8 @@ class PcgSolver final : public LinearSolver {
     ready_ = false;
     ++stats_.factorize_count;
     // As cg: no factor, so only a positive diagonal can be checked (shifted where not).
-    const FactorResult result = check_diagonal("pcg", pattern_, values);
+    const FactorResult result = load_full("pcg", pattern_, full_, values, value_.data());
     if (!result.ok) return result;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, values.size(), kGrain),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t k = r.begin(); k < r.end(); ++k) {
-                          value_[slot_lower_[k]] = values[k];
-                          if (slot_upper_[k] >= 0) value_[slot_upper_[k]] = values[k];
-                        }
-                      });
-    for (int j = 0; j < pattern_.n; ++j) value_[slot_lower_[diagonal_entry_[j]]] += result.shift;
     // Block inverses; a block that is not positive definite falls back to its diagonal.
     const int blocks = static_cast<int>(block_start_.size()) - 1;
     tbb::parallel_for(tbb::blocked_range<int>(0, blocks, 1024), [&](const tbb::blocked_range<int>& r) {
@@ -213,7 +201,7 @@ class PcgSolver final : public LinearSolver {
     tbb::parallel_for(tbb::blocked_range<int>(0, pattern_.n, 2048), [&](const tbb::blocked_range<int>& r) {
       for (int i = r.begin(); i < r.end(); ++i) {
         double s = 0.0;
-        for (std::int64_t k = row_start_[i]; k < row_start_[i + 1]; ++k) s += value_[k] * v[column_[k]];
+        for (std::int64_t k = full_.start[i]; k < full_.start[i + 1]; ++k) s += value_[k] * v[full_.index[k]];
         out[i] = s;
       }
     });
@@ -271,9 +259,9 @@ class PcgSolver final : public LinearSolver {
     Block m = Block::Zero();
     for (int a = 0; a < 3; ++a) {
       const int row = block_start_[bi] + a;
-      const auto begin = column_.begin() + row_start_[row], end = column_.begin() + row_start_[row + 1];
+      const auto begin = full_.index.begin() + full_.start[row], end = full_.index.begin() + full_.start[row + 1];
       auto it = std::lower_bound(begin, end, block_start_[bj]);
-      for (; it != end && *it < block_start_[bj] + 3; ++it) m(a, *it - block_start_[bj]) = value_[it - column_.begin()];
+      for (; it != end && *it < block_start_[bj] + 3; ++it) m(a, *it - block_start_[bj]) = value_[it - full_.index.begin()];
     }
     return m;
   }
@@ -370,8 +358,8 @@ class PcgSolver final : public LinearSolver {
   std::vector<Block> line_inverse_, line_lower_;
   std::size_t positions_ = 0;
   SparsePattern pattern_;
-  std::vector<std::int64_t> row_start_, slot_lower_, slot_upper_;
-  std::vector<int> column_, block_start_, diagonal_entry_;
+  FullPattern full_;  // the CSR of both triangles: full_.start, full_.index
+  std::vector<int> block_start_, diagonal_entry_;
   std::vector<double> value_, inverse_, x_, r_, z_, p_, q_;
   bool have_previous_ = false, ready_ = false;
   SolverStats stats_;

@@ -59,6 +59,10 @@ struct FullPattern {
   std::vector<std::int64_t> lower_slot, upper_slot;
 };
 FullPattern full_pattern(const SparsePattern& pattern);
+// check_diagonal(), then, if ok, the values (plus the shift on the diagonal) into the
+// full matrix's value array `full` at the slots of `f`.
+FactorResult load_full(const char* who, const SparsePattern& pattern, const FullPattern& f,
+                       std::span<const double> values, double* full);
 
 // Back ends. Each validates options.ordering and throws SolverError listing the valid
 // orderings for an unknown one.
