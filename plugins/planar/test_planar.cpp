@@ -136,6 +136,26 @@ TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input sur
   CHECK(metric(r.report.best_metrics, "reference_distance_max") <= 0.01);
 }
 
+// The iterative solver with line relaxation on the same mesh: the quad net's polylines
+// are found (cut at its irregular vertices), and the run meets the same targets on the
+// direct solver's path (measured: 12 iterations, 3.8e-5, 111 lines, 1917 cg iterations).
+TEST_CASE("planar with solver pcg: lines along the polylines, the issue's targets on the tutorial mesh") {
+  if (!test::have_shared_data(kTutorial)) {
+    MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
+    return;
+  }
+  const PlanarRun r = run_planar(test::shared_data(kTutorial), {{"solver", {{"name", "pcg"}}}});
+  MESSAGE("pcg: " << r.report.iterations.size() << " iterations, planarity_max "
+                  << metric(r.report.best_metrics, "planarity_max") << ", " << r.report.solver.lines << " lines, "
+                  << r.report.solver.total_iterations << " cg iterations");
+  CHECK(r.report.converged);
+  CHECK(metric(r.report.best_metrics, "planarity_max") <= 1e-4);
+  CHECK(r.report.iterations.size() <= 30);
+  CHECK(r.report.solver.lines > 50);
+  CHECK(r.report.solver.eliminated > 0);  // the normals are eliminated onto the vertex system
+  CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
+}
+
 // A free boundary meets the class's planarity tolerance (1e-4) and stays within 1% of
 // the diagonal of the input surface.
 TEST_CASE("planar: a free boundary with closeness does not drift") {
