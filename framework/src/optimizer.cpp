@@ -200,6 +200,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       if (step_ok && std::isfinite(e_new.total) && e_new.total <= allowed && !degenerate) {
         accepted = true;
         rec.energy = e_new;
+        rec.min_area_ratio = area_ratio;
         if (options.adaptive_damping) {
           const double expected = e_cur.total - predicted;
           rec.gain = expected > 0 ? (e_cur.total - e_new.total) / expected : 1.0;
@@ -232,7 +233,6 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     }
     rec.step = problem.max_abs_step(dx);
     rec.max_target = max_target(problem, w, vertex_scratch);
-    rec.min_area_ratio = min_area_ratio(problem);
     problem.metrics(it + 1, rec.metrics);
     rec.term_energy.resize(new_sums.size());
     for (size_t t = 0; t < new_sums.size(); ++t) rec.term_energy[t] = w[t] * w[t] * new_sums[t];
