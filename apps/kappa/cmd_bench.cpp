@@ -28,23 +28,20 @@ namespace kappa::cli {
 
 namespace {
 
-// Peak resident set size of this process (VmHWM), in MiB; 0 if unknown.
-double peak_memory_mib() {
+// A "Vm...:" line of /proc/self/status (kB there), in MiB; 0 if unknown.
+double status_mib(const std::string& key) {
   std::ifstream in("/proc/self/status");
   std::string line;
   while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    if (line.rfind(key, 0) == 0) return std::stod(line.substr(key.size())) / 1024.0;
   return 0.0;
 }
 
-// Current resident set size (VmRSS), in MiB; 0 if unknown.
-double resident_memory_mib() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  return 0.0;
-}
+// Peak resident set size of this process (VmHWM), in MiB.
+double peak_memory_mib() { return status_mib("VmHWM:"); }
+
+// Current resident set size (VmRSS), in MiB.
+double resident_memory_mib() { return status_mib("VmRSS:"); }
 
 // User + system CPU time of this process so far, in seconds (all threads).
 double cpu_seconds() {

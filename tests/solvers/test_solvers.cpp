@@ -73,6 +73,18 @@ Sparse grid_laplacian(int nx, int ny, double eps) {
   return a;
 }
 
+// J^T J + damping I for the m x n matrix J given by its triplets (rows of the least
+// squares problem, as the optimizer assembles them).
+Sparse normal_matrix(int m, int n, const std::vector<Eigen::Triplet<double>>& rows, double damping) {
+  Sparse j(m, n);
+  j.setFromTriplets(rows.begin(), rows.end());
+  Sparse identity(n, n);
+  identity.setIdentity();
+  Sparse a = Sparse(j.transpose()) * j + damping * identity;
+  a.makeCompressed();
+  return a;
+}
+
 // J^T J + eps^2 I for a random m x n sparse J with `per_row` entries in [-1, 1] per row.
 Sparse random_normal_matrix(int m, int n, int per_row, double eps, unsigned seed) {
   std::mt19937 rng(seed);
@@ -81,13 +93,7 @@ Sparse random_normal_matrix(int m, int n, int per_row, double eps, unsigned seed
   std::vector<Eigen::Triplet<double>> t;
   for (int r = 0; r < m; ++r)
     for (int k = 0; k < per_row; ++k) t.emplace_back(r, column(rng), value(rng));
-  Sparse j(m, n);
-  j.setFromTriplets(t.begin(), t.end());
-  Sparse identity(n, n);
-  identity.setIdentity();
-  Sparse a = Sparse(j.transpose()) * j + eps * eps * identity;
-  a.makeCompressed();
-  return a;
+  return normal_matrix(m, n, t, eps * eps);
 }
 
 std::vector<double> random_vector(int n, unsigned seed) {
@@ -501,12 +507,7 @@ TEST_CASE("local elimination (schur): same solution, uncoupled groups eliminated
   }
   t.emplace_back(row, kept + 0, 1.0);
   t.emplace_back(row++, kept + 3, 1.0);
-  Sparse j(row, n);
-  j.setFromTriplets(t.begin(), t.end());
-  Sparse identity(n, n);
-  identity.setIdentity();
-  Sparse a = Sparse(j.transpose()) * j + 1e-2 * identity;
-  a.makeCompressed();
+  const Sparse a = normal_matrix(row, n, t, 1e-2);
   const LowerMatrix m = lower_of(a);
   const auto b = random_vector(n, 5);
   const Eigen::VectorXd reference = dense_reference(a, b);
@@ -618,12 +619,7 @@ TEST_CASE("pcg: 3 x 3 block Jacobi beats the diagonal on coupled blocks, warm st
         rows.emplace_back(row, 3 * v + c, 0.1);
         if (c > 0) rows.emplace_back(row + 1, 3 * v + c, c == 1 ? 0.1 : -0.1);
       }
-    Sparse j(row, unknowns);
-    j.setFromTriplets(rows.begin(), rows.end());
-    Sparse id(unknowns, unknowns);
-    id.setIdentity();
-    Sparse twist = Sparse(j.transpose()) * j + 1e-4 * id;
-    twist.makeCompressed();
+    const Sparse twist = normal_matrix(row, unknowns, rows, 1e-4);
     const LowerMatrix tm = lower_of(twist);
     const auto tb = random_vector(unknowns, 13);
     const Eigen::VectorXd tref = dense_reference(twist, tb);
