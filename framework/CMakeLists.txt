@@ -1,6 +1,7 @@
 # The core library (libkappa): mesh, IO, variables, terms, problem, optimizer, recipe,
-# plugin loader. Plugins and apps link against it.
-file(GLOB KAPPA_FRAMEWORK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# plugin loader. Plugins and apps link against it. Sources are grouped by topic in
+# src/<topic>/ (see docs/architecture.md); every .cpp below src/ is part of the library.
+file(GLOB_RECURSE KAPPA_FRAMEWORK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_framework SHARED ${KAPPA_FRAMEWORK_SOURCES})
 add_library(kappa::framework ALIAS kappa_framework)
 set_target_properties(kappa_framework PROPERTIES OUTPUT_NAME kappa)
