@@ -55,6 +55,7 @@ include(KappaPlugin)
 
 add_subdirectory(solvers)
 add_subdirectory(framework)
+add_subdirectory(report)
 add_subdirectory(plugins)
 add_subdirectory(apps)
 if(KAPPA_BUILD_TESTS)

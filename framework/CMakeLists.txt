@@ -10,7 +10,6 @@ target_include_directories(kappa_framework PUBLIC
 target_link_libraries(kappa_framework
   PUBLIC kappa_solvers Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
   PRIVATE CGAL::CGAL TBB::tbb tinyobjloader::tinyobjloader_double ${CMAKE_DL_LIBS})
-target_include_directories(kappa_framework PRIVATE ${STB_INCLUDE_DIR})
 target_compile_definitions(kappa_framework PRIVATE
   KAPPA_VERSION="${PROJECT_VERSION}"
   KAPPA_PLUGIN_RELATIVE_TO_BIN="${KAPPA_PLUGIN_RELATIVE_TO_BIN}")
