@@ -6,10 +6,13 @@
 // subcommand per class chooses meshes, recipe and thresholds (`kappa bench minimal`
 // can be added next to `planar`).
 #include "commands.h"
+#include "session.h"
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/recipe.h>
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <algorithm>

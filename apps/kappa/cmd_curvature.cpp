@@ -7,6 +7,7 @@
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <cstdio>

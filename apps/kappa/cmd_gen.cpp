@@ -1,10 +1,12 @@
 // kappa gen SHAPE: the thesis's example shapes (kappa/generate.h).
 #include "commands.h"
+#include "session.h"  // parse_param
 
 #include <kappa/error.h>
 #include <kappa/generate.h>
 #include <kappa/mesh_io.h>
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <cmath>

@@ -1,10 +1,13 @@
 // kappa optimize / run / demo.
 #include "commands.h"
+#include "run_job.h"
+#include "session.h"
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/recipe.h>
 
-#include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include <filesystem>
 #include <fstream>

@@ -1,5 +1,8 @@
 // kappa plugins: every loaded plugin, term and class with its parameters and defaults.
 #include "commands.h"
+#include "session.h"
+
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 

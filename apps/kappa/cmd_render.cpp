@@ -5,6 +5,7 @@
 #include <kappa/mesh_io.h>
 #include <kappa/render.h>
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include <cerrno>

@@ -4,7 +4,7 @@
 #include <kappa/error.h>
 #include <kappa/version.h>
 
-#include <fmt/core.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 

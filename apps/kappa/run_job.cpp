@@ -1,9 +1,10 @@
 // Running a job: progress line, outputs written atomically, the final statement.
-#include "commands.h"
+#include "run_job.h"
 
 #include <kappa/curvature.h>
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/recipe.h>
 #include <kappa/report.h>
 
 #include <fmt/format.h>

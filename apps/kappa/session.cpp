@@ -1,6 +1,9 @@
-#include "commands.h"
+#include "session.h"
 
 #include <kappa/error.h>
+
+#include <filesystem>
+#include <system_error>
 
 namespace kappa::cli {
 
