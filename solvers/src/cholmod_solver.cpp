@@ -156,7 +156,7 @@ void set_supernode_relaxation(cholmod_common& c, int n) {
 class CholmodSolver final : public LinearSolver {
  public:
   explicit CholmodSolver(const SolverOptions& options)
-      : ordering_(parse_ordering(options.ordering)) {}
+      : ordering_(parse_ordering(options.ordering)), shift_on_failure_(options.shift_on_failure) {}
 
   std::string name() const override { return "cholmod"; }
 
@@ -208,7 +208,8 @@ class CholmodSolver final : public LinearSolver {
 
     return factorize_with_shifts(
         pattern_, values, [&](std::span<const double> v) { std::copy(v.begin(), v.end(), static_cast<double*>(context_.matrix->x)); },
-        [&](double shift, FactorResult& result, int& column) { return try_factorize(shift, result, column); });
+        [&](double shift, FactorResult& result, int& column) { return try_factorize(shift, result, column); },
+        shift_on_failure_);
   }
 
   void solve(std::span<const double> rhs, std::span<double> solution) override {
@@ -234,6 +235,7 @@ class CholmodSolver final : public LinearSolver {
   SolverStats stats() const override { return stats_; }
 
  private:
+  bool shift_on_failure_ = true;
   // One numeric factorisation of A + shift I on the analysed symbolic factor. Returns
   // true on success; on a non-positive pivot sets `column` to the original (unpermuted)
   // column where it occurred. Fatal CHOLMOD errors throw.

@@ -21,7 +21,8 @@ using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 template <class Ordering>
 class LdltSolver final : public LinearSolver {
  public:
-  explicit LdltSolver(std::string ordering_name) : ordering_name_(std::move(ordering_name)) {}
+  LdltSolver(std::string ordering_name, bool shift_on_failure)
+      : ordering_name_(std::move(ordering_name)), shift_on_failure_(shift_on_failure) {}
 
   std::string name() const override { return "ldlt"; }
 
@@ -52,7 +53,8 @@ class LdltSolver final : public LinearSolver {
 
     return factorize_with_shifts(
         pattern_, values, [&](std::span<const double> v) { std::copy(v.begin(), v.end(), matrix_.valuePtr()); },
-        [&](double shift, FactorResult& result, int& column) { return try_factorize(shift, values, result, column); });
+        [&](double shift, FactorResult& result, int& column) { return try_factorize(shift, values, result, column); },
+        shift_on_failure_);
   }
 
   void solve(std::span<const double> rhs, std::span<double> solution) override {
@@ -69,6 +71,7 @@ class LdltSolver final : public LinearSolver {
   SolverStats stats() const override { return stats_; }
 
  private:
+  bool shift_on_failure_ = true;
   // Factorises A + shift I (the shift is added to the diagonal values copied in). Eigen's
   // LDL^T does not fail on indefinite matrices, so positive definiteness is judged from
   // D: success iff info() == Success and every D_kk > 0 (and finite). On failure sets
@@ -117,9 +120,9 @@ class LdltSolver final : public LinearSolver {
 
 std::unique_ptr<LinearSolver> make_ldlt_solver(const SolverOptions& options) {
   if (options.ordering == "amd")
-    return std::make_unique<LdltSolver<Eigen::AMDOrdering<int>>>("amd");
+    return std::make_unique<LdltSolver<Eigen::AMDOrdering<int>>>("amd", options.shift_on_failure);
   if (options.ordering == "natural")
-    return std::make_unique<LdltSolver<Eigen::NaturalOrdering<int>>>("natural");
+    return std::make_unique<LdltSolver<Eigen::NaturalOrdering<int>>>("natural", options.shift_on_failure);
   throw SolverError(fmt::format("ldlt: unknown ordering '{}'; valid orderings: amd, natural",
                                 options.ordering));
 }

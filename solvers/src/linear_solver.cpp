@@ -179,7 +179,7 @@ FactorResult check_diagonal(const char* who, const SparsePattern& pattern, std::
 FactorResult factorize_with_shifts(
     const SparsePattern& pattern, std::span<const double> values,
     const std::function<void(std::span<const double>)>& load,
-    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt) {
+    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt, bool shift_allowed) {
   FactorResult result;
   result.attempts = 0;
   if (const auto bad = first_non_finite(values); bad >= 0) {
@@ -191,6 +191,12 @@ FactorResult factorize_with_shifts(
   load(values);
   int column = -1;
   if (attempt(0.0, result, column)) return result;
+  if (!shift_allowed) {
+    result.ok = false;
+    result.not_positive_definite = true;
+    result.message = column >= 0 ? fmt::format("not positive definite at column {}", column) : "not positive definite";
+    return result;
+  }
   for (const double shift : shift_schedule(diagonal_scale(pattern, values))) {
     result.shift = shift;
     if (attempt(shift, result, column)) {
@@ -199,6 +205,7 @@ FactorResult factorize_with_shifts(
     }
   }
   result.ok = false;
+  result.not_positive_definite = true;
   result.message = shift_message(column, result.shift, false);
   return result;
 }

@@ -78,9 +78,10 @@ std::string join_names(const std::vector<std::string>& names);
 // (naming the entry and column), `load` the values, try without a shift, then along
 // shift_schedule(). `attempt(shift, result, column)` factorises with that diagonal shift,
 // counts result.attempts, and on failure sets `column` (the failing column, or -1).
+// Without `shift` (SolverOptions::shift_on_failure false) a failure returns at once.
 FactorResult factorize_with_shifts(
     const SparsePattern& pattern, std::span<const double> values,
     const std::function<void(std::span<const double>)>& load,
-    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt);
+    const std::function<bool(double shift, FactorResult& result, int& column)>& attempt, bool shift = true);
 
 }  // namespace kappa::detail

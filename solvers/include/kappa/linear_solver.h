@@ -28,10 +28,15 @@ struct SolverOptions {
   // make_schur_solver: "auto" eliminates when the symbolic analysis predicts a smaller
   // factor than without, "always", or "never".
   std::string eliminate = "auto";
+  // A matrix that is not positive definite is factorised again with a growing diagonal
+  // shift (factorize()); false returns at once with FactorResult::not_positive_definite,
+  // for callers that damp the step themselves (Newton steps on indefinite energies).
+  bool shift_on_failure = true;
 };
 
 struct FactorResult {
   bool ok = true;       // false: could not be factorised even with the largest shift
+  bool not_positive_definite = false;  // ok == false because the matrix is not positive definite
   double shift = 0.0;   // diagonal shift that had to be added (0: none)
   int attempts = 1;     // numeric factorisations done for this call
   std::string message;  // why a shift was needed (e.g. "not positive definite at column 17")
