@@ -10,6 +10,7 @@
 #include <kappa/error.h>
 #include <kappa/problem.h>
 
+#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -31,9 +32,18 @@ struct Problem::Impl {
   std::vector<std::int64_t> col_entry;     // index into sorted_* of the (row, column) entry
   std::vector<int> col_row;
   struct Chunk {
-    int term, begin, end;  // global rows
+    int term, begin, end;  // global rows (or elements, in element_chunks)
   };
-  std::vector<Chunk> chunks;
+  std::vector<Chunk> chunks, element_chunks;
+  // Energy elements, arranged like the rows: free entries of each element sorted by free
+  // index (with their local position in the support), and per free column the entries
+  // (element, rank) that touch it.
+  std::vector<std::int64_t> element_rel_start, element_rel_hessian_start;
+  std::vector<int> term_of_element;
+  std::vector<std::int64_t> esorted_start;
+  std::vector<int> esorted_free, esorted_local;
+  std::vector<std::int64_t> ecol_start, ecol_entry;
+  std::vector<int> ecol_element;
   tbb::enumerable_thread_specific<std::vector<int>> scratch;
   std::vector<double> w2;  // squared term weights of the current assembly
 };
@@ -71,11 +81,17 @@ class VariableSetupImpl final : public VariableSetup {
 
 class RowSetupImpl final : public RowSetup {
  public:
+  struct ElementStore {
+    std::vector<std::int64_t>& start;
+    std::vector<std::int64_t>& hessian_start;
+    std::vector<int>& support;
+    std::vector<int>& vertex;
+  };
   RowSetupImpl(const Mesh& mesh, const Variables& vars, std::string owner,
                std::vector<std::int64_t>& row_start, std::vector<int>& support,
-               std::vector<int>& row_vertex)
+               std::vector<int>& row_vertex, ElementStore elements)
       : mesh_(mesh), vars_(vars), owner_(std::move(owner)), row_start_(row_start),
-        support_(support), row_vertex_(row_vertex) {}
+        support_(support), row_vertex_(row_vertex), elements_(elements) {}
   const Mesh& mesh() const override { return mesh_; }
   const Variables& variables() const override { return vars_; }
   int require_block(const std::string& name) override {
@@ -91,21 +107,23 @@ class RowSetupImpl final : public RowSetup {
     return id;
   }
   void add_row(std::span<const int> support, int vertex) override {
-    tmp_.assign(support.begin(), support.end());
-    std::sort(tmp_.begin(), tmp_.end());
-    for (size_t k = 0; k < tmp_.size(); ++k) {
-      if (tmp_[k] < 0 || tmp_[k] >= vars_.size())
-        throw RecipeError(fmt::format("term '{}' declares a row touching x[{}], outside x (size {})",
-                                      owner_, tmp_[k], vars_.size()));
-      if (k > 0 && tmp_[k] == tmp_[k - 1])
-        throw RecipeError(fmt::format("term '{}' declares a row touching x[{}] twice", owner_, tmp_[k]));
-    }
+    check_support(support, "row");
     support_.insert(support_.end(), support.begin(), support.end());
     row_start_.push_back(static_cast<std::int64_t>(support_.size()));
     row_vertex_.push_back(vertex);
     ++rows_;
   }
+  void add_element(std::span<const int> support, int vertex) override {
+    check_support(support, "energy element");
+    elements_.support.insert(elements_.support.end(), support.begin(), support.end());
+    elements_.start.push_back(static_cast<std::int64_t>(elements_.support.size()));
+    const auto k = static_cast<std::int64_t>(support.size());
+    elements_.hessian_start.push_back(elements_.hessian_start.back() + k * k);
+    elements_.vertex.push_back(vertex);
+    ++elements_count_;
+  }
   int rows() const { return rows_; }
+  int elements() const { return elements_count_; }
 
  private:
   const Mesh& mesh_;
@@ -114,8 +132,21 @@ class RowSetupImpl final : public RowSetup {
   std::vector<std::int64_t>& row_start_;
   std::vector<int>& support_;
   std::vector<int>& row_vertex_;
+  ElementStore elements_;
   std::vector<int> tmp_;
-  int rows_ = 0;
+  int rows_ = 0, elements_count_ = 0;
+
+  void check_support(std::span<const int> support, const char* what) {
+    tmp_.assign(support.begin(), support.end());
+    std::sort(tmp_.begin(), tmp_.end());
+    for (size_t k = 0; k < tmp_.size(); ++k) {
+      if (tmp_[k] < 0 || tmp_[k] >= vars_.size())
+        throw RecipeError(fmt::format("term '{}' declares a {} touching x[{}], outside x (size {})", owner_, what,
+                                      tmp_[k], vars_.size()));
+      if (k > 0 && tmp_[k] == tmp_[k - 1])
+        throw RecipeError(fmt::format("term '{}' declares a {} touching x[{}] twice", owner_, what, tmp_[k]));
+    }
+  }
 };
 
 }  // namespace
@@ -138,6 +169,8 @@ Problem::Problem(Mesh mesh, bool normalize)
   for (size_t v = 0; v < p.size(); ++v)
     for (int c = 0; c < 3; ++c) x_[3 * v + c] = (p[v][c] - center_[c]) / scale_;
   row_start_.push_back(0);
+  element_start_.push_back(0);
+  element_hessian_start_.push_back(0);
 }
 
 Problem::~Problem() = default;
@@ -153,6 +186,17 @@ void Problem::add_term(std::string name, RowClass row_class, std::unique_ptr<Ter
   ti.weight = std::move(weight);
   ti.term = std::move(term);
   terms_.push_back(std::move(ti));
+}
+
+void Problem::set_vertex_motion(VertexMotion motion) {
+  if (set_up_) throw RecipeError("the vertex motion must be chosen before Problem::setup()");
+  motion_ = motion;
+  normal_active_ = motion == VertexMotion::normal;
+}
+
+void Problem::use_normal_motion() {
+  if (motion_ == VertexMotion::full) throw RecipeError("use_normal_motion() needs VertexMotion::full_then_normal");
+  normal_active_ = true;
 }
 
 Context Problem::context(int iteration) const {
@@ -177,11 +221,15 @@ void Problem::setup() {
   }
   x_.resize(variables_.size(), 0.0);
   for (auto& t : terms_) {
-    RowSetupImpl rs(mesh_, variables_, t.name, row_start_, support_, row_vertex_);
+    RowSetupImpl rs(mesh_, variables_, t.name, row_start_, support_, row_vertex_,
+                    {element_start_, element_hessian_start_, element_support_, element_vertex_});
     t.first_row = num_rows_;
+    t.first_element = num_elements_;
     t.term->declare_rows(rs);
     t.row_count = rs.rows();
+    t.element_count = rs.elements();
     num_rows_ += t.row_count;
+    num_elements_ += t.element_count;
   }
   set_up_ = true;
   geometry_.update(mesh_, reinterpret_cast<const Vec3*>(x_.data()));
@@ -255,6 +303,58 @@ void Problem::setup() {
       }
   }
 
+  // Energy elements: sorted free entries and columns, as for the rows.
+  m.element_rel_start.resize(num_elements_);
+  m.element_rel_hessian_start.resize(num_elements_);
+  m.term_of_element.resize(num_elements_);
+  for (size_t ti = 0; ti < terms_.size(); ++ti) {
+    const auto& t = terms_[ti];
+    for (int e = t.first_element; e < t.first_element + t.element_count; ++e) {
+      m.element_rel_start[e] = element_start_[e] - element_start_[t.first_element];
+      m.element_rel_hessian_start[e] = element_hessian_start_[e] - element_hessian_start_[t.first_element];
+      m.term_of_element[e] = static_cast<int>(ti);
+    }
+    constexpr int kChunk = 256;
+    for (int b = t.first_element; b < t.first_element + t.element_count; b += kChunk)
+      m.element_chunks.push_back({static_cast<int>(ti), b, std::min(b + kChunk, t.first_element + t.element_count)});
+  }
+  m.esorted_start.assign(num_elements_ + 1, 0);
+  for (int e = 0; e < num_elements_; ++e) {
+    std::int64_t c = 0;
+    for (auto q = element_start_[e]; q < element_start_[e + 1]; ++q) c += free_of_[element_support_[q]] >= 0;
+    m.esorted_start[e + 1] = m.esorted_start[e] + c;
+  }
+  m.esorted_free.resize(m.esorted_start.back());
+  m.esorted_local.resize(m.esorted_start.back());
+  tbb::parallel_for(0, num_elements_, [&](int e) {
+    auto o = m.esorted_start[e];
+    for (auto q = element_start_[e]; q < element_start_[e + 1]; ++q)
+      if (free_of_[element_support_[q]] >= 0) {
+        m.esorted_free[o] = free_of_[element_support_[q]];
+        m.esorted_local[o] = static_cast<int>(q - element_start_[e]);
+        ++o;
+      }
+    for (auto a = m.esorted_start[e] + 1; a < m.esorted_start[e + 1]; ++a)
+      for (auto b = a; b > m.esorted_start[e] && m.esorted_free[b - 1] > m.esorted_free[b]; --b) {
+        std::swap(m.esorted_free[b - 1], m.esorted_free[b]);
+        std::swap(m.esorted_local[b - 1], m.esorted_local[b]);
+      }
+  });
+  m.ecol_start.assign(n + 1, 0);
+  for (auto f : m.esorted_free) ++m.ecol_start[f + 1];
+  for (int j = 0; j < n; ++j) m.ecol_start[j + 1] += m.ecol_start[j];
+  m.ecol_entry.resize(m.esorted_free.size());
+  m.ecol_element.resize(m.esorted_free.size());
+  {
+    std::vector<std::int64_t> fill(m.ecol_start.begin(), m.ecol_start.end() - 1);
+    for (int e = 0; e < num_elements_; ++e)
+      for (auto q = m.esorted_start[e]; q < m.esorted_start[e + 1]; ++q) {
+        const auto o = fill[m.esorted_free[q]]++;
+        m.ecol_entry[o] = q;
+        m.ecol_element[o] = e;
+      }
+  }
+
   // Pattern of the lower triangle of H (symbolic product), diagonal always present.
   pattern_ = SparsePattern{};
   pattern_.n = n;
@@ -269,6 +369,16 @@ void Problem::setup() {
         const int r = m.col_row[o];
         for (auto e = m.col_entry[o]; e < m.sorted_start[r + 1]; ++e) {
           const int k = m.sorted_free[e];
+          if (mark[k] != j) {
+            mark[k] = j;
+            ++c;
+          }
+        }
+      }
+      for (auto o = m.ecol_start[j]; o < m.ecol_start[j + 1]; ++o) {
+        const int el = m.ecol_element[o];
+        for (auto e = m.ecol_entry[o]; e < m.esorted_start[el + 1]; ++e) {
+          const int k = m.esorted_free[e];
           if (mark[k] != j) {
             mark[k] = j;
             ++c;
@@ -304,12 +414,27 @@ void Problem::setup() {
           }
         }
       }
+      for (auto o = m.ecol_start[j]; o < m.ecol_start[j + 1]; ++o) {
+        const int el = m.ecol_element[o];
+        for (auto e = m.ecol_entry[o]; e < m.esorted_start[el + 1]; ++e) {
+          const int k = m.esorted_free[e];
+          if (mark[k] != j) {
+            mark[k] = j;
+            out[c++] = k;
+          }
+        }
+      }
       std::sort(out + 1, out + c);
     }
   });
 
+  build_reduction();
+
   residual_.assign(num_rows_, 0.0);
   gradient_.assign(support_.size(), 0.0);
+  energy_.assign(num_elements_, 0.0);
+  element_gradient_.assign(element_support_.size(), 0.0);
+  element_hessian_.assign(element_hessian_start_.back(), 0.0);
 
   // Terms that may project their blocks: they own at least one block and no row of
   // another term reads it.
@@ -326,6 +451,107 @@ void Problem::setup() {
       const int o = owner_of[support_[q]];
       if (o >= 0 && o != m.term_of_row[r]) projecting_[o] = 0;
     }
+  for (int e = 0; e < num_elements_; ++e)
+    for (auto q = element_start_[e]; q < element_start_[e + 1]; ++q) {
+      const int o = owner_of[element_support_[q]];
+      if (o >= 0 && o != m.term_of_element[e]) projecting_[o] = 0;
+    }
+}
+
+void Problem::build_reduction() {
+  const int n = pattern_.n;
+  solver_of_free_.assign(n, -1);
+  component_of_free_.assign(n, -1);
+  vertex_of_solver_.clear();
+  reduced_pattern_ = SparsePattern{};
+  reduced_slot_.clear();
+  if (motion_ == VertexMotion::full) return;
+  // Free indices of the vertex block come first, three per vertex with all coordinates free.
+  int next = 0;
+  for (int f = 0; f < n;) {
+    const int xi = x_of_free_[f];
+    const bool vertex_triple = xi < 3 * mesh_.num_vertices() && xi % 3 == 0 && f + 2 < n &&
+                               x_of_free_[f + 1] == xi + 1 && x_of_free_[f + 2] == xi + 2;
+    if (vertex_triple) {
+      for (int c = 0; c < 3; ++c) {
+        solver_of_free_[f + c] = next;
+        component_of_free_[f + c] = c;
+      }
+      vertex_of_solver_.push_back(xi / 3);
+      f += 3;
+    } else {
+      solver_of_free_[f] = next;
+      vertex_of_solver_.push_back(-1);
+      f += 1;
+    }
+    ++next;
+  }
+  // Reduced pattern: the images of the lower-triangle entries (monotone map, so the lower
+  // triangle maps to the lower triangle), diagonal first, rows sorted.
+  std::vector<std::vector<int>> rows(next);
+  for (int j = 0; j < n; ++j)
+    for (int p = pattern_.col_start[j]; p < pattern_.col_start[j + 1]; ++p)
+      rows[solver_of_free_[j]].push_back(solver_of_free_[pattern_.row_index[p]]);
+  reduced_pattern_.n = next;
+  reduced_pattern_.col_start.assign(next + 1, 0);
+  for (int J = 0; J < next; ++J) {
+    auto& r = rows[J];
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    reduced_pattern_.col_start[J + 1] = reduced_pattern_.col_start[J] + static_cast<int>(r.size());
+  }
+  reduced_pattern_.row_index.reserve(reduced_pattern_.col_start[next]);
+  for (const auto& r : rows) reduced_pattern_.row_index.insert(reduced_pattern_.row_index.end(), r.begin(), r.end());
+  reduced_slot_.resize(pattern_.row_index.size());
+  for (int j = 0; j < n; ++j) {
+    const int J = solver_of_free_[j];
+    const int* first = reduced_pattern_.row_index.data() + reduced_pattern_.col_start[J];
+    const int* last = reduced_pattern_.row_index.data() + reduced_pattern_.col_start[J + 1];
+    for (int p = pattern_.col_start[j]; p < pattern_.col_start[j + 1]; ++p) {
+      const int K = solver_of_free_[pattern_.row_index[p]];
+      reduced_slot_[p] = static_cast<int>(std::lower_bound(first, last, K) - reduced_pattern_.row_index.data());
+    }
+  }
+}
+
+void Problem::restrict_system(const std::vector<double>& hx, const std::vector<double>& rhs,
+                              std::vector<double>& hs, std::vector<double>& rs) const {
+  if (!normal_active_) {
+    hs = hx;
+    rs = rhs;
+    return;
+  }
+  const auto& normal = geometry_.vertex_normal;
+  auto coefficient = [&](int f) {
+    const int c = component_of_free_[f];
+    return c < 0 ? 1.0 : normal[vertex_of_solver_[solver_of_free_[f]]][c];
+  };
+  hs.assign(reduced_pattern_.row_index.size(), 0.0);
+  rs.assign(reduced_pattern_.n, 0.0);
+  const int n = pattern_.n;
+  for (int j = 0; j < n; ++j) {
+    const double bj = coefficient(j);
+    rs[solver_of_free_[j]] += bj * rhs[j];
+    for (int p = pattern_.col_start[j]; p < pattern_.col_start[j + 1]; ++p) {
+      const int k = pattern_.row_index[p];
+      // An off-diagonal entry inside one reduced unknown stands for both triangles.
+      const double twice = (k != j && solver_of_free_[k] == solver_of_free_[j]) ? 2.0 : 1.0;
+      hs[reduced_slot_[p]] += twice * bj * coefficient(k) * hx[p];
+    }
+  }
+}
+
+void Problem::expand_step(const std::vector<double>& ds, std::vector<double>& dx) const {
+  if (!normal_active_) {
+    dx = ds;
+    return;
+  }
+  dx.resize(pattern_.n);
+  const auto& normal = geometry_.vertex_normal;
+  for (int f = 0; f < pattern_.n; ++f) {
+    const int s = solver_of_free_[f], c = component_of_free_[f];
+    dx[f] = c < 0 ? ds[s] : normal[vertex_of_solver_[s]][c] * ds[s];
+  }
 }
 
 LineFamilies Problem::solver_lines() const {
@@ -400,6 +626,20 @@ void Problem::evaluate(int iteration) {
       t.term->evaluate(c, ch.begin - t.first_row, ch.end - t.first_row, out);
     }
   });
+  if (m.element_chunks.empty()) return;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, m.element_chunks.size(), 1),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      for (size_t k = range.begin(); k < range.end(); ++k) {
+                        const auto& ch = m.element_chunks[k];
+                        const auto& t = terms_[ch.term];
+                        const ElementOutput out(energy_.data() + t.first_element,
+                                                element_gradient_.data() + element_start_[t.first_element],
+                                                element_hessian_.data() + element_hessian_start_[t.first_element],
+                                                m.element_rel_start.data() + t.first_element,
+                                                m.element_rel_hessian_start.data() + t.first_element);
+                        t.term->evaluate_elements(c, ch.begin - t.first_element, ch.end - t.first_element, out);
+                      }
+                    });
 }
 
 namespace {
@@ -421,10 +661,27 @@ void sum_squares_per_term(const std::vector<TermInstance>& terms, std::vector<do
         [](double a, double b) { return a + b; });
   }
 }
+// sums[t] += sum of value(e) over the energy elements e of term t.
+template <class ElementValue>
+void add_element_sums(const std::vector<TermInstance>& terms, std::vector<double>& sums, const ElementValue& value) {
+  for (size_t ti = 0; ti < terms.size(); ++ti) {
+    const auto& t = terms[ti];
+    if (t.element_count == 0) continue;
+    sums[ti] += tbb::parallel_reduce(
+        tbb::blocked_range<int>(t.first_element, t.first_element + t.element_count, 1024), 0.0,
+        [&](const tbb::blocked_range<int>& r, double acc) {
+          for (int e = r.begin(); e < r.end(); ++e) acc += value(e);
+          return acc;
+        },
+        [](double a, double b) { return a + b; });
+  }
+}
+
 }  // namespace
 
 void Problem::term_sums(std::vector<double>& sums) const {
   sum_squares_per_term(terms_, sums, [&](int i) { return residual_[i]; });
+  add_element_sums(terms_, sums, [&](int e) { return energy_[e]; });
 }
 
 std::vector<int> Problem::elimination_groups() const {
@@ -432,6 +689,25 @@ std::vector<int> Problem::elimination_groups() const {
   // eigenvectors and eigenvalues of one vertex together), so that blocks coupled only
   // within their element can be eliminated as one.
   std::vector<int> group(pattern_.n, -1);
+  if (normal_active_) {
+    std::vector<int> full = [&] {
+      std::vector<int> g(pattern_.n, -1);
+      const int stride = mesh_.num_vertices() + mesh_.num_faces() + mesh_.num_halfedges() + 1;
+      for (const auto& b : variables_.blocks()) {
+        if (&b == &variables_.block(Variables::kVertexBlock)) continue;
+        for (int e = 0; e < b.count; ++e)
+          for (int c = 0; c < b.dimension; ++c) {
+            const int f = free_of_[b.index(e, c)];
+            if (f >= 0) g[f] = static_cast<int>(b.kind) * stride + e;
+          }
+      }
+      return g;
+    }();
+    std::vector<int> reduced(reduced_pattern_.n, -1);
+    for (int f = 0; f < pattern_.n; ++f)
+      if (component_of_free_[f] < 0) reduced[solver_of_free_[f]] = full[f];
+    return reduced;
+  }
   const int stride = mesh_.num_vertices() + mesh_.num_faces() + mesh_.num_halfedges() + 1;
   for (const auto& b : variables_.blocks()) {
     if (&b == &variables_.block(Variables::kVertexBlock)) continue;
@@ -453,6 +729,23 @@ void Problem::predicted_term_sums(const std::vector<double>& dx, std::vector<dou
     }
     return v;
   });
+  add_element_sums(terms_, sums, [&](int e) {
+    const std::int64_t s0 = element_start_[e], k = element_start_[e + 1] - s0;
+    const double* g = element_gradient_.data() + s0;
+    const double* h = element_hessian_.data() + element_hessian_start_[e];
+    double v = energy_[e];
+    for (std::int64_t a = 0; a < k; ++a) {
+      const int fa = free_of_[element_support_[s0 + a]];
+      if (fa < 0) continue;
+      double ha = 0.0;
+      for (std::int64_t b = 0; b < k; ++b) {
+        const int fb = free_of_[element_support_[s0 + b]];
+        if (fb >= 0) ha += h[a * k + b] * dx[fb];
+      }
+      v += dx[fa] * (g[a] + 0.5 * ha);
+    }
+    return v;
+  });
 }
 
 void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vector<double>& out) const {
@@ -463,12 +756,67 @@ void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vec
     const double w2 = w[ti] * w[ti];
     for (int i = t.first_row; i < t.first_row + t.row_count; ++i)
       if (row_vertex_[i] >= 0) out[row_vertex_[i]] += w2 * residual_[i] * residual_[i];
+    for (int e = t.first_element; e < t.first_element + t.element_count; ++e)
+      if (element_vertex_[e] >= 0) out[element_vertex_[e]] += w2 * energy_[e];
   }
 }
 
 void Problem::assemble(const std::vector<double>& term_weights, double eps,
-                       std::vector<double>& hx, std::vector<double>& rhs) const {
+                       std::vector<double>& hx, std::vector<double>& rhs, bool convex_elements) const {
   Impl& m = *impl_;
+  const double* element_h = element_hessian_.data();
+  if (convex_elements && num_elements_ > 0) {
+    element_hessian_convex_.resize(element_hessian_.size());
+    const bool normal = normal_active_;
+    tbb::parallel_for(tbb::blocked_range<int>(0, num_elements_, 256), [&](const tbb::blocked_range<int>& r) {
+      Eigen::MatrixXd h, basis, reduced;
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+      std::vector<std::pair<int, Eigen::Index>> column_of_solver;  // (solver unknown, column)
+      for (int e = r.begin(); e < r.end(); ++e) {
+        const auto k = static_cast<Eigen::Index>(element_start_[e + 1] - element_start_[e]);
+        const double* src = element_hessian_.data() + element_hessian_start_[e];
+        double* dst = element_hessian_convex_.data() + element_hessian_start_[e];
+        h = Eigen::Map<const Eigen::MatrixXd>(src, k, k);
+        // The element's step subspace: orthonormal columns, one per solver unknown it touches.
+        basis.setZero(k, k);
+        column_of_solver.clear();
+        Eigen::Index columns = 0;
+        for (Eigen::Index a = 0; a < k; ++a) {
+          const int f = free_of_[element_support_[element_start_[e] + a]];
+          if (f < 0) continue;
+          if (!normal || component_of_free_[f] < 0) {
+            basis(a, columns++) = 1.0;
+            continue;
+          }
+          const int s = solver_of_free_[f];
+          auto it = std::find_if(column_of_solver.begin(), column_of_solver.end(),
+                                 [s](const auto& c) { return c.first == s; });
+          Eigen::Index col;
+          if (it == column_of_solver.end()) {
+            col = columns++;
+            column_of_solver.emplace_back(s, col);
+          } else {
+            col = it->second;
+          }
+          basis(a, col) = geometry_.vertex_normal[vertex_of_solver_[s]][component_of_free_[f]];
+        }
+        if (columns == 0) {  // every unknown of the element is fixed
+          std::copy(src, src + k * k, dst);
+          continue;
+        }
+        reduced = basis.leftCols(columns).transpose() * h * basis.leftCols(columns);
+        es.compute(reduced);
+        if (es.info() != Eigen::Success || es.eigenvalues().minCoeff() >= 0.0) {
+          std::copy(src, src + k * k, dst);
+          continue;
+        }
+        const Eigen::VectorXd lambda = es.eigenvalues().cwiseMax(0.0);
+        const Eigen::MatrixXd u = basis.leftCols(columns) * es.eigenvectors();
+        Eigen::Map<Eigen::MatrixXd>(dst, k, k) = u * lambda.asDiagonal() * u.transpose();
+      }
+    });
+    element_h = element_hessian_convex_.data();
+  }
   const int n = pattern_.n;
   hx.resize(pattern_.row_index.size());
   rhs.resize(n);
@@ -494,6 +842,16 @@ void Problem::assemble(const std::vector<double>& term_weights, double eps,
         b -= a * residual_[r];
         for (auto e = e0; e < m.sorted_start[r + 1]; ++e)
           hx[pos[m.sorted_free[e]]] += a * gradient_[m.sorted_slot[e]];
+      }
+      for (auto o = m.ecol_start[j]; o < m.ecol_start[j + 1]; ++o) {
+        const int el = m.ecol_element[o];
+        const auto e0 = m.ecol_entry[o];
+        const double w2e = w2p[m.term_of_element[el]];
+        const std::int64_t k = element_start_[el + 1] - element_start_[el];
+        const int la = m.esorted_local[e0];
+        b -= w2e * element_gradient_[element_start_[el] + la];
+        const double* h = element_h + element_hessian_start_[el] + la * k;
+        for (auto e = e0; e < m.esorted_start[el + 1]; ++e) hx[pos[m.esorted_free[e]]] += w2e * h[m.esorted_local[e]];
       }
       rhs[j] = b;
     }

@@ -26,7 +26,22 @@ std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOption
   const std::vector<double> x0 = x;
 
   std::vector<TermCheckResult> results;
-  for (const auto& t : problem.terms()) results.push_back({t.name, t.row_count});
+  for (const auto& t : problem.terms()) {
+    results.push_back({t.name, t.row_count});
+    results.back().elements = t.element_count;
+  }
+  const std::vector<double> e0 = problem.element_energies();
+  const std::vector<double> eg0 = problem.element_gradients();
+  const std::vector<double> eh0 = problem.element_hessians();
+  const auto& estart = problem.element_start();
+  const auto& hstart = problem.element_hessian_start();
+  const auto& esupport = problem.element_support();
+  const int ne = problem.num_elements();
+  std::vector<int> element_term(ne, -1);
+  for (size_t k = 0; k < problem.terms().size(); ++k) {
+    const auto& t = problem.terms()[k];
+    for (int e = t.first_element; e < t.first_element + t.element_count; ++e) element_term[e] = static_cast<int>(k);
+  }
   auto term_of = [&](int row) {
     for (size_t k = 0; k < problem.terms().size(); ++k) {
       const auto& t = problem.terms()[k];
@@ -37,7 +52,7 @@ std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOption
   std::vector<int> row_term(m);
   for (int i = 0; i < m; ++i) row_term[i] = term_of(i);
 
-  std::vector<double> d(x.size()), rp, rm, r1, r2, r3;
+  std::vector<double> d(x.size()), rp, rm, r1, r2, r3, ep, em, egp, egm;
   auto eval_at = [&](double t, std::vector<double>& out) {
     for (size_t k = 0; k < x.size(); ++k) x[k] = x0[k] + t * d[k];
     problem.evaluate(0);
@@ -53,7 +68,33 @@ std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOption
     const double s = 1.0 / std::sqrt(std::max(norm / std::max<size_t>(d.size(), 1), 1e-300));
     for (double& v : d) v *= s;
     eval_at(o.fd_step, rp);
+    ep = problem.element_energies();
+    egp = problem.element_gradients();
     eval_at(-o.fd_step, rm);
+    em = problem.element_energies();
+    egm = problem.element_gradients();
+    for (int e = 0; e < ne; ++e) {
+      auto& res = results[element_term[e]];
+      const auto s0 = estart[e], k = estart[e + 1] - s0;
+      double gd = 0;
+      for (std::int64_t a = 0; a < k; ++a) gd += eg0[s0 + a] * d[esupport[s0 + a]];
+      const double fd = (ep[e] - em[e]) / (2 * o.fd_step);
+      const double ge = std::abs(fd - gd) / (1.0 + std::abs(gd));
+      if (!(ge <= res.element_gradient_error)) {
+        res.element_gradient_error = std::isfinite(ge) ? ge : 1e300;
+        res.element_worst = e - problem.terms()[element_term[e]].first_element;
+      }
+      for (std::int64_t a = 0; a < k; ++a) {
+        double hd = 0;
+        for (std::int64_t b = 0; b < k; ++b) hd += eh0[hstart[e] + a * k + b] * d[esupport[s0 + b]];
+        const double fdg = (egp[s0 + a] - egm[s0 + a]) / (2 * o.fd_step);
+        const double he = std::abs(fdg - hd) / (1.0 + std::abs(hd));
+        if (!(he <= res.element_hessian_error)) {
+          res.element_hessian_error = std::isfinite(he) ? he : 1e300;
+          res.element_worst = e - problem.terms()[element_term[e]].first_element;
+        }
+      }
+    }
     eval_at(o.quadratic_step, r1);
     eval_at(2 * o.quadratic_step, r2);
     eval_at(3 * o.quadratic_step, r3);

@@ -20,6 +20,7 @@ const char* to_string(RowClass c) {
     case RowClass::hard: return "hard";
     case RowClass::fairness: return "fairness";
     case RowClass::target: return "target";
+    case RowClass::damping: return "damping";
   }
   return "?";
 }

@@ -81,6 +81,8 @@ TEST_CASE("every registered term has exact gradients and at most quadratic rows"
         CAPTURE(r.term);
         CHECK(r.gradient_error < 1e-6);
         CHECK(r.quadratic_error < 1e-9);
+        CHECK(r.element_gradient_error < 1e-6);
+        CHECK(r.element_hessian_error < 1e-6);
       }
     }
   }

@@ -39,3 +39,24 @@ struct GeometryCache {
 };
 
 }  // namespace kappa
+
+namespace kappa {
+
+// Area of a polygon as half the norm of Newell's vector N = sum_k p_k x p_{k+1} (the
+// exact area of a planar polygon; for a triangle half |e1 x e2|), with its exact gradient
+// and Hessian with respect to the corner positions p[0..d) in face order:
+//   gradient: 3d entries, gradient[3k + c] = d area / d p_k[c];
+//   hessian:  3d x 3d, row-major, symmetric.
+// Either output may be null. A face with N = 0 has area 0 and zero derivatives.
+//   d area / d p_k = 1/2 (p_{k+1} - p_{k-1}) x n,  n = N / |N|;
+//   Hessian = 1/2 (dN^T (I - n n^T) dN / |N| + d^2 (n . N)), the second part the
+//   constant blocks -[n]x at (k, k+1) and [n]x at (k+1, k).
+double polygon_area_derivatives(std::span<const Vec3> p, double* gradient, double* hessian);
+
+// Signed volume of the cone from the point o over a polygon, V = N . (c - o) / 6 with N
+// Newell's vector and c the mean of the corners (the exact cone volume for a planar
+// polygon); summed over a closed, outward-oriented mesh it is the enclosed volume,
+// whatever o. Gradient and Hessian as above (either may be null).
+double polygon_cone_volume_derivatives(std::span<const Vec3> p, const Vec3& o, double* gradient, double* hessian);
+
+}  // namespace kappa

@@ -23,7 +23,19 @@ struct TermInstance {
   Schedule weight;
   std::unique_ptr<Term> term;
   int first_row = 0, row_count = 0;
+  int first_element = 0, element_count = 0;
 };
+
+// How vertices may move in a step. `full`: every free coordinate is an unknown of the
+// linear solve. `normal`: each vertex whose three coordinates are free moves along its
+// per-iteration vertex normal only, one unknown per vertex (Surface Evolver's
+// hessian_normal): the step solves the system restricted to that subspace, so tangential
+// drift cannot happen within a step and the factor is about 9x smaller. Other blocks and
+// partly fixed vertices keep their coordinates as unknowns.
+// `full_then_normal`: both, full until Problem::use_normal_motion() switches (the
+// optimizer switches when full steps stop paying: large deformations first, then the
+// normal endgame).
+enum class VertexMotion { full, normal, full_then_normal };
 
 class Problem {
  public:
@@ -35,6 +47,13 @@ class Problem {
   // Terms are set up and initialised in the order they are added.
   void add_term(std::string name, RowClass row_class, std::unique_ptr<Term> term,
                 Schedule weight = Schedule(1.0));
+  // Before setup(): the subspace of vertex steps (default full).
+  void set_vertex_motion(VertexMotion motion);
+  VertexMotion vertex_motion() const { return motion_; }
+  // The motion of the steps now: normal or full (full_then_normal: full until switched).
+  bool normal_motion_active() const { return normal_active_; }
+  // full_then_normal: from now on steps move vertices along their normals.
+  void use_normal_motion();
   // Declares variables and rows, initialises x, builds the fixed pattern.
   void setup();
   // Re-initialises every block but "vertex" from the current positions.
@@ -46,10 +65,22 @@ class Problem {
   const std::vector<double>& x() const { return x_; }
   const std::vector<TermInstance>& terms() const { return terms_; }
   int num_rows() const { return num_rows_; }
+  int num_elements() const { return num_elements_; }
   int num_free() const { return pattern_.n; }
   const SparsePattern& hessian_pattern() const { return pattern_; }
-  // Per free unknown: a group id for the unknowns of one element of a block other than
-  // "vertex" (the candidates for local elimination), -1 for vertex coordinates.
+  // The pattern of the system the linear solver factorises: hessian_pattern() in full
+  // motion, its restriction to the step subspace in normal motion.
+  const SparsePattern& solver_pattern() const { return normal_active_ ? reduced_pattern_ : pattern_; }
+  int num_solver_unknowns() const { return solver_pattern().n; }
+  // Restricts an assembled system (on hessian_pattern()) to the step subspace of the
+  // current iterate (vertex normals of geometry()): hs = B^T H B, rs = B^T rhs. In full
+  // motion a copy.
+  void restrict_system(const std::vector<double>& hessian_values, const std::vector<double>& rhs,
+                       std::vector<double>& solver_values, std::vector<double>& solver_rhs) const;
+  // The step dx = B ds over free indices from the solver's solution ds.
+  void expand_step(const std::vector<double>& ds, std::vector<double>& dx) const;
+  // Per solver unknown: a group id for the unknowns of one element of a block other than
+  // "vertex" (the candidates for local elimination), -1 for vertex unknowns.
   std::vector<int> elimination_groups() const;
   // The mesh's quad polylines (quad_polylines) as lines of free unknowns for iterative
   // solvers: each vertex by the free index of its x coordinate, lines cut at vertices
@@ -67,17 +98,22 @@ class Problem {
   // Per-iteration pipeline.
   void refresh(int iteration);  // geometry, then every term's refresh()
   void evaluate(int iteration); // all rows, parallel
-  // Sum of squared residuals of each term's rows (unweighted), size terms().size().
+  // Per term (unweighted): the sum of squared residuals of its rows plus the sum of its
+  // element energies; size terms().size().
   void term_sums(std::vector<double>& sums) const;
-  // term_sums() of the linearised rows r + J dx at the current state (the energies the
-  // linear model predicts for the step dx, over free indices), size terms().size().
+  // term_sums() as the step's model predicts it for dx (over free indices): rows
+  // linearised, r + J dx; elements to second order, E + g dx + dx^T H dx / 2.
   void predicted_term_sums(const std::vector<double>& dx, std::vector<double>& sums) const;
   // Weighted per-vertex energy of the rows of one class (rows with a vertex).
   void vertex_energy(RowClass c, const std::vector<double>& term_weights,
                      std::vector<double>& out) const;
-  // H = J^T W^2 J + eps^2 I on hessian_pattern() and g = -J^T W^2 r, W from term weights.
+  // H = J^T W^2 J + sum of weighted element Hessians + eps^2 I on hessian_pattern() and
+  // g = -J^T W^2 r - sum of weighted element gradients, W from term weights. With
+  // `convex_elements` every element Hessian is first projected onto the positive
+  // semidefinite matrices (its negative eigenvalues set to 0), so that H is positive
+  // definite: the modified Newton step where the exact model is not convex.
   void assemble(const std::vector<double>& term_weights, double eps,
-                std::vector<double>& hessian_values, std::vector<double>& rhs) const;
+                std::vector<double>& hessian_values, std::vector<double>& rhs, bool convex_elements = false) const;
   // x[free[k]] += dx[k].
   void apply_step(const std::vector<double>& dx, double scale = 1.0);
   // Term::project() of every term whose owned blocks no other term's rows read (after a
@@ -96,9 +132,16 @@ class Problem {
   const std::vector<std::int64_t>& row_start() const { return row_start_; }
   const std::vector<int>& row_support() const { return support_; }
   const std::vector<int>& free_index() const { return free_of_; }
+  const std::vector<double>& element_energies() const { return energy_; }
+  const std::vector<double>& element_gradients() const { return element_gradient_; }
+  const std::vector<double>& element_hessians() const { return element_hessian_; }
+  const std::vector<std::int64_t>& element_start() const { return element_start_; }
+  const std::vector<std::int64_t>& element_hessian_start() const { return element_hessian_start_; }
+  const std::vector<int>& element_support() const { return element_support_; }
 
  private:
   struct Impl;
+  void build_reduction();
   Mesh mesh_;
   Variables variables_;
   std::vector<double> x_, x_initial_;
@@ -113,10 +156,24 @@ class Problem {
   std::vector<int> support_;              // x indices
   std::vector<int> row_vertex_;
   std::vector<double> residual_, gradient_;
+  int num_elements_ = 0;
+  std::vector<std::int64_t> element_start_;          // size num_elements + 1, into element_support_
+  std::vector<std::int64_t> element_hessian_start_;  // size num_elements + 1, into element_hessian_
+  std::vector<int> element_support_, element_vertex_;
+  std::vector<double> energy_, element_gradient_, element_hessian_;
+  mutable std::vector<double> element_hessian_convex_;  // assemble(convex_elements = true)
   std::vector<int> free_of_;              // x index -> free index or -1
   std::vector<int> x_of_free_;            // free index -> x index
   std::vector<char> projecting_;          // per term: owns blocks no other term reads
   SparsePattern pattern_;
+  VertexMotion motion_ = VertexMotion::full;
+  bool normal_active_ = false;
+  // Normal motion: per free index its solver unknown and, for a reduced vertex, the
+  // coordinate (0..2; -1: the unknown is the free index itself); per solver unknown the
+  // reduced vertex (-1: none).
+  std::vector<int> solver_of_free_, component_of_free_, vertex_of_solver_;
+  SparsePattern reduced_pattern_;
+  std::vector<int> reduced_slot_;  // per entry of pattern_: its entry in reduced_pattern_
   std::unique_ptr<Impl> impl_;            // column views and assembly maps
 };
 

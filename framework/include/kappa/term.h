@@ -13,6 +13,14 @@
 //   called concurrently on disjoint ranges: no locks, no allocation.
 // Weights are not the term's business: the optimizer multiplies every row of a term
 // by the term's weight (its schedule times the schedule of its row class).
+//
+// Energy elements (Newton's method where a quantity is not a sum of squares, e.g. the
+// area of a face): instead of, or besides, rows a term may declare elements with
+// RowSetup::add_element(). Element e contributes weight^2 * E_e(x) to the objective;
+// evaluate_elements() writes E_e, its gradient and its Hessian at the element's
+// support (exact, not frozen: the optimizer uses them as the second-order model of the
+// step, and the generic suite checks both against finite differences of E_e). The
+// Hessian may be indefinite; the optimizer damps the step until the model is convex.
 #include <kappa/fields.h>
 #include <kappa/geometry.h>
 #include <kappa/mesh.h>
@@ -26,9 +34,12 @@
 
 namespace kappa {
 
-// The three classes of equations (DESIGN.md section 1).
-enum class RowClass { hard = 0, fairness = 1, target = 2 };
-constexpr int kRowClassCount = 3;
+// The three classes of equations (DESIGN.md section 1), and `damping`: rows that shape
+// the step without being part of the objective (a step metric such as the Dirichlet
+// energy of the step). Their weight is the optimizer's damping parameter times their
+// schedule; their energy is reported apart and never enters the total.
+enum class RowClass { hard = 0, fairness = 1, target = 2, damping = 3 };
+constexpr int kRowClassCount = 4;
 const char* to_string(RowClass c);
 
 // What every term may read during set-up, refresh and evaluation.
@@ -69,6 +80,11 @@ class RowSetup {
   void add_row(std::initializer_list<int> support, int vertex = -1) {
     add_row(std::span<const int>(support.begin(), support.size()), vertex);
   }
+  // Declares the next energy element of this term (see the contract above).
+  virtual void add_element(std::span<const int> support, int vertex = -1) = 0;
+  void add_element(std::initializer_list<int> support, int vertex = -1) {
+    add_element(std::span<const int>(support.begin(), support.size()), vertex);
+  }
 };
 
 // Output slots of the rows of one term.
@@ -83,6 +99,23 @@ class RowOutput {
   double* residual_;
   double* gradient_;
   const std::int64_t* row_start_;  // relative to this term's first row
+};
+
+// Output slots of the energy elements of one term: per element its energy, its gradient
+// (support order) and its Hessian (support x support, row-major, both triangles).
+class ElementOutput {
+ public:
+  ElementOutput(double* energy, double* gradient, double* hessian, const std::int64_t* gradient_start,
+                const std::int64_t* hessian_start)
+      : energy_(energy), gradient_(gradient), hessian_(hessian), gradient_start_(gradient_start),
+        hessian_start_(hessian_start) {}
+  double& energy(int element) const { return energy_[element]; }
+  double* gradient(int element) const { return gradient_ + gradient_start_[element]; }
+  double* hessian(int element) const { return hessian_ + hessian_start_[element]; }
+
+ private:
+  double *energy_, *gradient_, *hessian_;
+  const std::int64_t *gradient_start_, *hessian_start_;  // relative to the term's first element
 };
 
 // A named quantity a term reports after every iteration (e.g. "planarity_max"); it goes
@@ -101,7 +134,10 @@ class Term {
   // of terms listed earlier are already set. Also called on re-initialisation.
   virtual void initialize(const Context&, std::span<double> x) {}
   virtual void refresh(const Context&) {}
-  virtual void evaluate(const Context&, int begin, int end, const RowOutput&) const = 0;
+  virtual void evaluate(const Context&, int begin, int end, const RowOutput&) const {}
+  // Energy elements [begin, end) of this term (those declared with add_element), in
+  // parallel like evaluate(): const, lock-free, allocation-free.
+  virtual void evaluate_elements(const Context&, int begin, int end, const ElementOutput&) const {}
   // Optional (variable projection): after each step, set the free unknowns of the blocks
   // this term owns to the minimiser of this term's own rows, the other unknowns held.
   // The problem calls it only where no other term's rows read those blocks, so the step's

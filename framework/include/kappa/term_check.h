@@ -5,7 +5,10 @@
 // - gradient check: each row's gradient against central finite differences along
 //   random directions (exact for quadratic rows up to rounding);
 // - quadratic check: the third finite difference of r(x + t d) in t vanishes, i.e. the
-//   row is at most quadratic in x (DESIGN.md section 2, "Terms and rows").
+//   row is at most quadratic in x (DESIGN.md section 2, "Terms and rows");
+// - for energy elements (Term::evaluate_elements): the gradient against central
+//   differences of the energy and the Hessian against central differences of the
+//   gradient (Newton's model is exact to second order).
 #include <kappa/problem.h>
 
 #include <cstdint>
@@ -29,6 +32,10 @@ struct TermCheckResult {
   int gradient_worst_row = -1; // row within the term
   double quadratic_error = 0;  // max of |third difference| / (1 + max |r|)
   int quadratic_worst_row = -1;
+  int elements = 0;
+  double element_gradient_error = 0;  // max of |fd of E - g d| / (1 + |g d|)
+  double element_hessian_error = 0;   // max over support entries of |fd of g - H d| / (1 + |H d|)
+  int element_worst = -1;
 };
 
 // Leaves x as it was. Calls refresh() once at the perturbed state.
