@@ -11,6 +11,19 @@
 
 namespace kappa {
 
+const char* to_string(Termination t) {
+  switch (t) {
+    case Termination::converged: return "converged";
+    case Termination::iteration_limit: return "iteration_limit";
+    case Termination::stalled: return "stalled";
+    case Termination::diverged: return "diverged";
+    case Termination::degenerate: return "degenerate";
+    case Termination::solver_failure: return "solver_failure";
+    case Termination::interrupted: return "interrupted";
+  }
+  return "unknown";
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -47,6 +60,7 @@ Energies energies(const Problem& p, const std::vector<double>& sums, const std::
       case RowClass::hard: e.hard += v; break;
       case RowClass::fairness: e.fairness += v; break;
       case RowClass::target: e.target += v; break;
+      case RowClass::damping: e.damping += v; break;
     }
   }
   e.total = e.hard + e.fairness + e.target;
@@ -97,6 +111,33 @@ bool all_finite(const std::vector<double>& v) {
   return true;
 }
 
+// Faces whose unit normal turned by more than the angle with cosine `cos_limit` between
+// `before` and the problem's current geometry (faces of zero area in either are skipped:
+// their normal is undefined).
+void folded_faces(const Problem& p, const std::vector<Vec3>& before, double cos_limit, std::vector<int>& out) {
+  out.clear();
+  const auto& now = p.geometry().face_normal;
+  const auto& area = p.geometry().face_area;
+  for (size_t f = 0; f < now.size() && f < before.size(); ++f)
+    if (area[f] > 0 && before[f].squaredNorm() > 0 && now[f].dot(before[f]) < cos_limit) out.push_back(static_cast<int>(f));
+}
+
+// "faces 12 at (x, y, z), ..." for the first few faces of `faces` (model units).
+std::string describe_faces(const Problem& p, const std::vector<int>& faces) {
+  std::string s;
+  const auto pos = p.model_positions();
+  const size_t shown = std::min<size_t>(faces.size(), 5);
+  for (size_t k = 0; k < shown; ++k) {
+    Vec3 c = Vec3::Zero();
+    const auto fv = p.mesh().face_vertices(faces[k]);
+    for (int v : fv) c += pos[v];
+    c /= static_cast<double>(fv.size());
+    s += fmt::format("{}{} at ({:.4g}, {:.4g}, {:.4g})", k ? ", " : "", faces[k], c.x(), c.y(), c.z());
+  }
+  if (faces.size() > shown) s += fmt::format(" and {} more", faces.size() - shown);
+  return s;
+}
+
 }  // namespace
 
 RunReport optimize(Problem& problem, const OptimizerOptions& options, const IterationCallback& on_iteration) {
@@ -112,12 +153,27 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.jacobian_nnz = problem.jacobian_nnz();
   report.hessian_nnz = problem.hessian_pattern().nnz();
 
-  auto solver = make_schur_solver(options.solver, problem.elimination_groups());
-  if (options.solver.name == "pcg") solver->set_lines(problem.solver_lines());
-  solver->analyze(problem.hessian_pattern());
+  // Under adaptive damping the loop raises eps itself when a Newton model is not convex.
+  SolverOptions solver_options = options.solver;
+  if (options.adaptive_damping) solver_options.shift_on_failure = false;
+  // One solver per step subspace (full, normal), each analysed once, on first use.
+  std::unique_ptr<LinearSolver> solvers[2];
+  auto active_solver = [&]() -> LinearSolver& {
+    const int k = problem.normal_motion_active() ? 1 : 0;
+    if (!solvers[k]) {
+      solvers[k] = make_schur_solver(solver_options, problem.elimination_groups());
+      if (options.solver.name == "pcg" && k == 0) solvers[k]->set_lines(problem.solver_lines());
+      solvers[k]->analyze(problem.solver_pattern());
+    }
+    return *solvers[k];
+  };
+  active_solver();
 
   const Weights weights{problem, options};
   std::vector<double> sums, new_sums, best_sums, vertex_scratch, hx, rhs, dx(problem.num_free());
+  std::vector<double> hs, rs, ds(problem.num_solver_unknowns());
+  // The first damping tried on an indefinite Newton model: 1e-4 of the mean diagonal.
+  double indefinite_floor = 0.0;
   std::vector<double> x_prev(problem.x().size()), x_best = problem.x();
 
   problem.refresh(0);
@@ -135,19 +191,37 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   }
   best_sums = sums;
   report.best_iteration = 0;
-  const double area_limit = std::min(options.min_area_ratio, 0.1 * min_area_ratio(problem));
+  const double area_limit =
+      options.min_area_ratio > 0 ? std::min(options.min_area_ratio, 0.1 * min_area_ratio(problem)) : -1.0;
   report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
   if (const std::string met = metrics_met(options.metric_tolerance, report.initial_metrics); !met.empty()) {
     report.converged = true;
+    report.termination = Termination::converged;
     report.reason = "converged: the input already meets the tolerances (" + met + ")";
     stopped = true;
   }
+  const double cos_fold = options.fold_angle > 0 ? std::cos(options.fold_angle * M_PI / 180.0) : -2.0;
+  std::vector<Vec3> normals_before;
+  std::vector<int> folds;
   int above_divergence = 0;
   double eps_state = 0;  // adaptive damping: eps carried to the next iteration
+  bool has_damping = false;
+  for (const auto& t : problem.terms()) has_damping = has_damping || t.row_class == RowClass::damping;
+  double mu = has_damping ? options.damping_start : 0.0;  // damping parameter (damping-class terms)
+  std::vector<double> w_step;
   std::vector<double> predicted_sums;
   double last_rel = std::numeric_limits<double>::quiet_NaN(), last_step = last_rel;
+  auto interrupted = [&] { return options.interrupt && options.interrupt->load(std::memory_order_relaxed); };
+  auto can_switch = [&] {
+    return problem.vertex_motion() == VertexMotion::full_then_normal && !problem.normal_motion_active();
+  };
+  auto switch_motion = [&](int iteration, const char* why) {
+    problem.use_normal_motion();
+    report.motion_switch_iteration = iteration;
+    report.motion_switch_reason = why;
+  };
   for (int it = 0; it < options.max_iterations && !stopped; ++it) {
     const auto t_it = Clock::now();
     IterationRecord rec;
@@ -155,82 +229,201 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     const auto w = weights.at(it);
     const Energies e_cur = energies(problem, sums, w);
     double eps = std::max(options.eps.at(it), eps_state);
+    // Raises the damping after a rejected trial: mu first while there are damping terms.
+    auto raise_damping = [&] {
+      if (has_damping && mu < options.damping_max)
+        mu = std::max(4.0 * mu, 1e-3 * options.damping_start);
+      else if (options.adaptive_damping)
+        eps = std::max(4.0 * eps, indefinite_floor);
+      else
+        eps *= 10.0;
+    };
     bool accepted = false;
+    bool convex = false;  // this iteration's model uses the convexified element Hessians
     double predicted = 0;
+    normals_before = problem.geometry().face_normal;
     for (;;) {
+      if (interrupted()) {
+        report.termination = Termination::interrupted;
+        report.reason = fmt::format("interrupted at iteration {}; the best iterate (iteration {}) is kept", it + 1,
+                                    report.best_iteration);
+        stopped = true;
+        break;
+      }
       auto t0 = Clock::now();
-      problem.assemble(w, eps, hx, rhs);
+      w_step = w;
+      for (size_t t = 0; t < w_step.size(); ++t)
+        if (problem.terms()[t].row_class == RowClass::damping) w_step[t] *= mu;
+      problem.assemble(w_step, eps, hx, rhs, convex);
       rec.time.assemble += seconds_since(t0);
+      if (indefinite_floor == 0.0) {
+        double sum = 0.0;
+        const auto& pat = problem.hessian_pattern();
+        for (int j = 0; j < pat.n; ++j) sum += std::abs(hx[pat.col_start[j]]);
+        indefinite_floor = pat.n > 0 ? std::sqrt(1e-4 * sum / pat.n) : 1.0;
+      }
+      problem.restrict_system(hx, rhs, hs, rs);
       t0 = Clock::now();
-      const FactorResult fr = solver->factorize(hx);
+      LinearSolver& solver = active_solver();
+      ds.resize(problem.num_solver_unknowns());
+      const FactorResult fr = solver.factorize(hs);
       rec.time.factorize += seconds_since(t0);
       rec.shift = fr.shift;
+      if (!fr.ok && fr.not_positive_definite && options.adaptive_damping && !convex && problem.num_elements() > 0) {
+        // The exact Newton model is not convex: take the modified Newton step, with every
+        // energy element's Hessian projected onto the positive semidefinite matrices.
+        ++rec.rejected_indefinite;
+        convex = true;
+        continue;
+      }
+      if (!fr.ok && fr.not_positive_definite && options.adaptive_damping && rec.retries < 4 * options.max_retries) {
+        ++rec.retries;
+        ++rec.rejected_indefinite;
+        raise_damping();
+        continue;
+      }
       if (!fr.ok) {
+        report.termination = Termination::solver_failure;
         report.reason = "linear solver failed: " + fr.message;
         stopped = true;
         break;
       }
       t0 = Clock::now();
-      solver->solve(rhs, dx);
+      solver.solve(rs, ds);
+      problem.expand_step(ds, dx);
       rec.time.solve += seconds_since(t0);
       std::copy(problem.x().begin(), problem.x().end(), x_prev.begin());
       const bool step_ok = all_finite(dx);
-      if (step_ok && options.adaptive_damping) {
-        problem.predicted_term_sums(dx, predicted_sums);
-        predicted = energies(problem, predicted_sums, w).total;
+      // A step that folds faces over is first shortened along its own direction (no new
+      // solve; every multiple of a descent step of a convex majoriser descends too), then
+      // re-solved with more damping.
+      double alpha = 1.0;
+      Energies e_new;
+      bool finite = false, folded = false, degenerate = false;
+      double area_ratio = 0.0;
+      for (int backtrack = 0;; ++backtrack) {
+        if (alpha != 1.0)
+          for (double& d : dx) d *= 0.25;
+        if (step_ok && options.adaptive_damping) {
+          problem.predicted_term_sums(dx, predicted_sums);
+          predicted = energies(problem, predicted_sums, w).total;
+        }
+        t0 = Clock::now();
+        if (step_ok) {
+          problem.apply_step(dx);
+          problem.project(it + 1);
+          problem.refresh(it + 1);
+          problem.evaluate(it + 1);
+          problem.term_sums(new_sums);
+        }
+        rec.time.evaluate += seconds_since(t0);
+        e_new = step_ok ? energies(problem, new_sums, w) : Energies{};
+        finite = step_ok && std::isfinite(e_new.total);
+        folds.clear();
+        if (finite && cos_fold > -1.5) folded_faces(problem, normals_before, cos_fold, folds);
+        folded = finite && !folds.empty();
+        // Under adaptive damping a step that collapses a face below the opt-in area limit
+        // is rejected like one that raises the energy.
+        area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
+        degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
+        if (!(folded && options.adaptive_damping && backtrack < 3)) break;
+        ++rec.retries;
+        ++rec.rejected_fold;
+        std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
+        alpha *= 0.25;
       }
-      t0 = Clock::now();
-      if (step_ok) {
-        problem.apply_step(dx);
-        problem.project(it + 1);
-        problem.refresh(it + 1);
-        problem.evaluate(it + 1);
-        problem.term_sums(new_sums);
-      }
-      rec.time.evaluate += seconds_since(t0);
-      const Energies e_new = step_ok ? energies(problem, new_sums, w) : Energies{};
-      const double allowed = options.adaptive_damping ? e_cur.total : options.reject_factor * std::max(e_cur.total, 1e-300);
-      // Under adaptive damping a step that collapses a face is rejected like one that
-      // raises the energy: with more damping (carried to the next iterations) the retry
-      // usually keeps the faces; shrinking a face lowers the residuals of rows that are
-      // not scale-invariant, so the energy alone allows it. The plain schedule resets eps
-      // every iteration, so there a degenerating mesh stops the run instead (below).
-      const double area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
-      const bool degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
-      if (step_ok && std::isfinite(e_new.total) && e_new.total <= allowed && !degenerate) {
+      const double allowed = options.adaptive_damping
+                                 ? e_cur.total + 1e-14 * std::abs(e_cur.total)
+                                 : e_cur.total + (options.reject_factor - 1.0) * std::max(std::abs(e_cur.total), 1e-300);
+      if (finite && e_new.total <= allowed && !degenerate && !folded) {
         accepted = true;
         rec.energy = e_new;
         rec.min_area_ratio = area_ratio;
         if (options.adaptive_damping) {
           const double expected = e_cur.total - predicted;
           rec.gain = expected > 0 ? (e_cur.total - e_new.total) / expected : 1.0;
-          eps_state = rec.gain > 0.75 ? eps / 2.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
+          rec.mu = mu;
+          if (has_damping && mu > 0) {
+            mu = rec.gain > 0.75 ? mu / 4.0 : (rec.gain < 0.25 ? mu * 2.0 : mu);
+            if (mu < 1e-6 * options.damping_start) mu = options.damping_min;
+            eps_state = eps > options.eps.at(it) ? eps / 2.0 : 0.0;
+          } else {
+            eps_state = rec.gain > 0.75 ? eps / 2.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
+          }
         }
         break;
       }
       // Rejected: restore the iterate and its rows, retry with more damping.
-      std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
-      problem.refresh(it);
-      problem.evaluate(it);
-      if (++rec.retries > options.max_retries) {
-        report.reason =
-            degenerate
-                ? fmt::format("stopped: the mesh is degenerating (after {} damped retries at iteration {} the "
-                              "smallest face area is {:.2g} of the mean, limit {:.2g}); the best iterate (iteration "
-                              "{}) is kept",
-                              options.max_retries, it + 1, area_ratio, area_limit, report.best_iteration)
-                : fmt::format("diverged: {} damped retries at iteration {} gave no acceptable step (energy {} -> {})",
-                              options.max_retries, it + 1, e_cur.total, e_new.total);
+      if (finite && !folded && !degenerate && options.adaptive_damping &&
+          std::abs(e_cur.total - predicted) <= options.energy_rtol * std::abs(e_cur.total) && weights.settled(it)) {
+        // The model itself predicts no decrease above the tolerance: rounding decides
+        // the sign of the change, so the iterate is converged (Newton's last step).
+        std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
+        problem.refresh(it);
+        problem.evaluate(it);
+        report.converged = true;
+        report.termination = Termination::converged;
+        report.reason = fmt::format("converged: the step's model predicts a relative decrease of {:.3g}, below {:.3g}",
+                                    (e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
+                                    options.energy_rtol);
         stopped = true;
         break;
       }
-      eps *= options.adaptive_damping ? 4.0 : 10.0;
+      if (!finite)
+        ++rec.rejected_nonfinite;
+      else if (folded)
+        ++rec.rejected_fold;
+      else
+        ++rec.rejected_energy;
+      std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
+      problem.refresh(it);
+      problem.evaluate(it);
+      if (++rec.retries > options.max_retries && can_switch()) {
+        // Full steps found nothing acceptable: the normal endgame may (it cannot fold
+        // faces tangentially).
+        switch_motion(it + 1, "no acceptable full step");
+        rec.retries = 0;
+        continue;
+      }
+      if (rec.retries > options.max_retries) {
+        if (degenerate) {
+          report.termination = Termination::degenerate;
+          report.reason = fmt::format(
+              "stopped: the mesh is degenerating (after {} damped retries at iteration {} the smallest face area is "
+              "{:.2g} of the mean, limit {:.2g}); the best iterate (iteration {}) is kept",
+              options.max_retries, it + 1, area_ratio, area_limit, report.best_iteration);
+        } else if (folded) {
+          report.termination = Termination::stalled;
+          report.blocking_faces = folds;
+          report.reason = fmt::format(
+              "stalled: {} damped retries at iteration {} each folded faces over (turned a normal by more than {:g} "
+              "degrees); blocking faces: {}; the best iterate (iteration {}) is kept",
+              options.max_retries, it + 1, options.fold_angle, describe_faces(problem, folds), report.best_iteration);
+        } else {
+          report.termination = Termination::stalled;
+          report.reason = fmt::format(
+              "stalled: {} damped retries at iteration {} gave no acceptable step (energy {:.6g} -> {}); the best "
+              "iterate (iteration {}) is kept",
+              options.max_retries, it + 1, e_cur.total, finite ? fmt::format("{:.6g}", e_new.total) : "non-finite",
+              report.best_iteration);
+        }
+        stopped = true;
+        break;
+      }
+      raise_damping();
     }
     rec.eps = eps;
+    report.rejected_energy += rec.rejected_energy;
+    report.rejected_fold += rec.rejected_fold;
+    report.rejected_nonfinite += rec.rejected_nonfinite;
+    report.rejected_indefinite += rec.rejected_indefinite;
     if (!accepted) {
       rec.time.total = seconds_since(t_it);
       break;
     }
+    if (can_switch() && std::abs(e_cur.total - rec.energy.total) < options.motion_switch_rtol * std::abs(e_cur.total))
+      switch_motion(it + 1, "relative decrease below solver.motion_switch");
+    rec.normal_motion = problem.normal_motion_active();
     rec.step = problem.max_abs_step(dx);
     rec.max_target = max_target(problem, w, vertex_scratch);
     problem.metrics(it + 1, rec.metrics);
@@ -247,16 +440,20 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     sums.swap(new_sums);
 
     last_step = rec.step;
-    last_rel = std::abs(rec.energy.total - e_cur.total) / std::max(e_cur.total, 1e-300);
+    last_rel = std::abs(rec.energy.total - e_cur.total) / std::max(std::abs(e_cur.total), 1e-300);
     const bool settled = weights.settled(it) && weights.settled(it + 1);
+    const double excess = rec.energy.total - best_now;
     if (rec.min_area_ratio < area_limit) {
+      report.termination = Termination::degenerate;
       report.reason = fmt::format(
           "stopped: the mesh is degenerating (smallest face area is {:.2g} of the mean, limit {:.2g}); "
           "the best iterate (iteration {}) is kept",
           rec.min_area_ratio, area_limit, report.best_iteration);
       stopped = true;
-    } else if ((above_divergence = rec.energy.total > options.divergence_factor * best_now ? above_divergence + 1 : 0) >=
-               options.divergence_patience) {
+    } else if ((above_divergence = excess > (options.divergence_factor - 1.0) * std::abs(best_now) && excess > 0
+                                       ? above_divergence + 1
+                                       : 0) >= options.divergence_patience) {
+      report.termination = Termination::diverged;
       report.reason = fmt::format(
           "diverged: for {} iterations the energy (now {:.3g}) exceeded {:g} times that of the best iterate "
           "({:.3g}, iteration {}), which is kept",
@@ -264,14 +461,17 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       stopped = true;
     } else if (const std::string met = metrics_met(options.metric_tolerance, rec.metrics); !met.empty()) {
       report.converged = true;
+      report.termination = Termination::converged;
       report.reason = "converged: " + met;
       stopped = true;
     } else if (rec.step < options.step_tol) {
       report.converged = true;
+      report.termination = Termination::converged;
       report.reason = fmt::format("converged: step {:.3g} below {:.3g}", rec.step, options.step_tol);
       stopped = true;
     } else if (settled && last_rel < options.energy_rtol) {
       report.converged = true;
+      report.termination = Termination::converged;
       report.reason = fmt::format("converged: relative energy change {:.3g} below {:.3g}", last_rel,
                                   options.energy_rtol);
       stopped = true;
@@ -288,9 +488,11 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     report.iterations.push_back(rec);
     if (on_iteration) on_iteration(report.iterations.back(), problem);
   }
-  if (report.reason.empty())
+  if (report.reason.empty()) {
+    report.termination = Termination::iteration_limit;
     report.reason = fmt::format("iteration limit {} reached (last relative energy change {:.3g}, step {:.3g})",
                                 options.max_iterations, last_rel, last_step);
+  }
 
   // Return the best iterate with its rows evaluated.
   std::copy(x_best.begin(), x_best.end(), problem.x().begin());
@@ -302,7 +504,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.best = energies(problem, sums, w_last);
   report.best_max_target = max_target(problem, w_last, vertex_scratch);
   problem.metrics(last, report.best_metrics);
-  report.solver = solver->stats();
+  report.solver = (solvers[1] ? solvers[1] : solvers[0])->stats();
+  report.solver.analyze_count = 0;
+  report.solver.factorize_count = 0;
+  for (const auto& sv : solvers)
+    if (sv) {
+      report.solver.analyze_count += sv->stats().analyze_count;
+      report.solver.factorize_count += sv->stats().factorize_count;
+    }
   report.analyze_count = report.solver.analyze_count;
   report.seconds = seconds_since(t_start);
   return report;

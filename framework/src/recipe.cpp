@@ -48,13 +48,13 @@ const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "
 constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 // "class" is informational (resolved recipes carry it); it must match the term's class.
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
-const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",      "damping",
-                                              "cg_tolerance", "cg_max_iterations", "eliminate"};
+const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",       "damping",
+                                              "cg_tolerance", "cg_max_iterations", "eliminate", "motion"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
-                                            "divergence_factor", "divergence_patience", "metrics"};
+                                            "divergence_factor", "divergence_patience", "metrics", "fold_angle"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
-const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target"};
+const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target", "damping"};
 
 }  // namespace
 
@@ -213,6 +213,11 @@ json resolve_recipe(const json& in, const Registry& registry) {
       (solver["eliminate"] != "auto" && solver["eliminate"] != "always" && solver["eliminate"] != "never"))
     throw RecipeError(fmt::format("solver.eliminate must be 'auto', 'always' or 'never', not {}",
                                   solver["eliminate"].dump()));
+  fill("motion", "full");
+  if (!solver["motion"].is_string() ||
+      (solver["motion"] != "full" && solver["motion"] != "normal" && solver["motion"] != "full-then-normal"))
+    throw RecipeError(fmt::format("solver.motion must be 'full', 'normal' or 'full-then-normal', not {}",
+                                  solver["motion"].dump()));
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
   check_type(solver, "cg_tolerance", "solver", [](const json& j) { return j.is_number(); }, "a number");
   check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return j.is_number_integer(); }, "an integer");
@@ -226,7 +231,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   check_type(stop, "max_iterations", "stop", integer, "an integer");
   check_type(stop, "max_retries", "stop", integer, "an integer");
   check_type(stop, "divergence_patience", "stop", integer, "an integer");
-  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor"})
+  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor", "fold_angle"})
     check_type(stop, k, "stop", number, "a number");
   check_type(stop, "reinitialize_at", "stop",
              [](const json& j) {
@@ -243,6 +248,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["max_retries"] = stop.value("max_retries", oo.max_retries);
   stop["divergence_factor"] = stop.value("divergence_factor", oo.divergence_factor);
   stop["divergence_patience"] = stop.value("divergence_patience", oo.divergence_patience);
+  stop["fold_angle"] = stop.value("fold_angle", oo.fold_angle);
   stop["metrics"] = stop.value("metrics", json::object());
   check_type(stop, "metrics", "stop",
              [](const json& j) {
@@ -265,6 +271,9 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   const json& r = job.recipe;
   Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings);
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
+  job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
+                                 : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
+                                                                               : VertexMotion::full);
   for (const auto& t : r["terms"]) {
     const auto name = t["term"].get<std::string>();
     const TermInfo* info = registry.find_term(name);
@@ -300,11 +309,13 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.max_retries = st["max_retries"].get<int>();
   o.divergence_factor = st["divergence_factor"].get<double>();
   o.divergence_patience = st["divergence_patience"].get<int>();
+  o.fold_angle = st["fold_angle"].get<double>();
   for (const auto& [name, tol] : st["metrics"].items()) o.metric_tolerance.push_back({name, tol.get<double>()});
   const json& w = r["weights"];
   o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
   o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");
   o.class_weight[2] = Schedule::from_json(w["target"], "weights.target");
+  o.class_weight[3] = Schedule::from_json(w["damping"], "weights.damping");
   const json& out = r["output"];
   job.outputs.mesh = out.value("mesh", "");
   job.outputs.fields = out.value("fields", "");
@@ -339,14 +350,24 @@ Fields result_fields(const Problem& problem, const OptimizerOptions& options, co
 
 namespace {
 json energies_json(const Energies& e) {
-  return {{"total", e.total}, {"hard", e.hard}, {"fairness", e.fairness}, {"target", e.target}};
+  json j = {{"total", e.total}, {"hard", e.hard}, {"fairness", e.fairness}, {"target", e.target}};
+  if (e.damping != 0) j["damping"] = e.damping;
+  return j;
 }
 }  // namespace
 
 json history_json(const RunReport& r, const Mesh& mesh) {
   json h;
   h["converged"] = r.converged;
+  h["termination"] = to_string(r.termination);
   h["reason"] = r.reason;
+  h["rejected"] = {{"energy", r.rejected_energy},
+                   {"fold", r.rejected_fold},
+                   {"nonfinite", r.rejected_nonfinite},
+                   {"indefinite", r.rejected_indefinite}};
+  if (!r.blocking_faces.empty()) h["blocking_faces"] = r.blocking_faces;
+  if (r.motion_switch_iteration > 0)
+    h["motion_switch"] = {{"iteration", r.motion_switch_iteration}, {"reason", r.motion_switch_reason}};
   h["analyze_count"] = r.analyze_count;
   h["mesh"] = {{"vertices", mesh.num_vertices()}, {"edges", mesh.num_edges()}, {"faces", mesh.num_faces()},
                {"interior_vertices", mesh.num_interior_vertices()}};
@@ -377,9 +398,16 @@ json history_json(const RunReport& r, const Mesh& mesh) {
     j["max_target"] = it.max_target;
     j["step"] = it.step;
     j["eps"] = it.eps;
+    if (it.mu > 0) j["mu"] = it.mu;
+    j["motion"] = it.normal_motion ? "normal" : "full";
     if (std::isfinite(it.gain)) j["gain"] = it.gain;
     j["shift"] = it.shift;
     j["retries"] = it.retries;
+    if (it.retries > 0)
+      j["rejected"] = {{"energy", it.rejected_energy},
+                       {"fold", it.rejected_fold},
+                       {"nonfinite", it.rejected_nonfinite},
+                       {"indefinite", it.rejected_indefinite}};
     j["min_area_ratio"] = it.min_area_ratio;
     j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
                  {"solve", it.time.solve}, {"total", it.time.total}};

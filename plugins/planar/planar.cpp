@@ -152,7 +152,7 @@ void register_planar(Registry* r) {
                     {"term": "fairness_laplacian", "weight": {"from": 1e-4, "to": 1e-6, "iterations": 15}}
                   ],
                   "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10,
-                           "metrics": {"planarity_max": 1e-4}},
+                           "metrics": {"planarity_max": 1e-4}, "min_area_ratio": 1e-2},
                   "solver": {"eps": {"from": 0.3, "to": 1e-3, "iterations": 3}, "damping": "adaptive",
                              "ordering": "metis"}
                 })"),

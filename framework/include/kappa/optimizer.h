@@ -6,12 +6,25 @@
 #include <kappa/problem.h>
 #include <kappa/schedule.h>
 
+#include <atomic>
 #include <functional>
 #include <limits>
 #include <string>
 #include <vector>
 
 namespace kappa {
+
+// How a run ended (RunReport::termination): the machine-readable half of the reason.
+enum class Termination {
+  converged,        // a convergence criterion held (energy, step or metric tolerances)
+  iteration_limit,  // max_iterations accepted steps without convergence
+  stalled,          // no acceptable step: every damped retry was rejected
+  diverged,         // the energy stayed far above the best iterate's
+  degenerate,       // a face collapsed below stop.min_area_ratio (opt-in rule)
+  solver_failure,   // the linear solver could not factorise or solve
+  interrupted,      // OptimizerOptions::interrupt was raised
+};
+const char* to_string(Termination t);
 
 struct OptimizerOptions {
   int max_iterations = 100;
@@ -22,19 +35,28 @@ struct OptimizerOptions {
   double step_tol = 1e-9;
   Schedule eps = Schedule(1e-3);     // regularisation (normalised units, NUMERICS 3)
   // Adaptive damping (Levenberg-Marquardt): eps follows the gain ratio rho = actual /
-  // predicted energy decrease of each step (eps / 3 when rho > 0.75, eps * 2 when
+  // predicted energy decrease of each step (eps / 2 when rho > 0.75, eps * 2 when
   // rho < 0.25) and never falls below the schedule; a step that raises the energy is
-  // rejected and retried with eps * 4. For problems whose linearisation is good only
-  // near the current iterate (gliding and closeness to a reference surface).
+  // rejected and retried with eps * 4. The predicted decrease is the step's model: the
+  // linearised rows and the energy elements' second-order expansion.
   bool adaptive_damping = false;
+  // A trial step that turns some face's normal by more than this angle (degrees) is
+  // rejected as a fold and retried with more damping (0, the default: no check). Faces that shrink
+  // are not a reason to reject or stop; faces that flip over are.
+  double fold_angle = 0.0;
+  // Checked before every trial step: when it reads true the run ends with the best
+  // iterate and Termination::interrupted (e.g. set by a SIGINT handler).
+  const std::atomic<bool>* interrupt = nullptr;
   std::vector<int> reinitialize_at;  // iterations after which auxiliary blocks are re-set
   // A step is rejected if the energy is not finite or grows by more than this factor;
   // it is retried with eps * 10, at most max_retries times.
   double reject_factor = 1e3;
   int max_retries = 6;
-  // Stop when the smallest face area falls below this fraction of the mean face area
-  // (NUMERICS 8), or below a tenth of the input's own ratio if that is lower.
-  double min_area_ratio = 1e-2;
+  // Opt-in (0 disables it, the default): stop when the smallest face area falls below this
+  // fraction of the mean face area, or below a tenth of the input's own ratio if that is
+  // lower. Small faces in the input, or faces that shrink legitimately (a helicoid's
+  // axis, a collapsing cap) are no reason to stop; folds are rejected instead (fold_angle).
+  double min_area_ratio = 0.0;
   // Stop as diverged when the energy exceeds this multiple of the best iterate's energy
   // (both measured with the current weights) for divergence_patience iterations in a row;
   // guided projection has transient spikes of the hard energy that it recovers from.
@@ -45,11 +67,19 @@ struct OptimizerOptions {
   std::vector<Metric> metric_tolerance;
   SolverOptions solver;
   // Schedules per row class, multiplied with each term's own weight.
-  Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0)};
+  Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0), Schedule(1.0)};
+  // Damping-class terms: their weight is multiplied by mu, which starts at damping_start,
+  // falls by 4 after a step whose gain is above 0.75 (never below damping_min), doubles
+  // below a gain of 0.25, and is raised 4x before eps when a trial step is rejected.
+  double damping_start = 1.0, damping_min = 0.0, damping_max = 1e8;
+  // VertexMotion::full_then_normal: switch to normal steps after an accepted full step
+  // that lowered the energy by less than this fraction (or when no full step is acceptable).
+  double motion_switch_rtol = 1e-2;
 };
 
 struct Energies {
-  double total = 0, hard = 0, fairness = 0, target = 0;
+  double total = 0, hard = 0, fairness = 0, target = 0;  // total = hard + fairness + target
+  double damping = 0;  // the damping rows' energy (not part of the objective)
 };
 
 struct PhaseTimes {
@@ -62,9 +92,13 @@ struct IterationRecord {
   double max_target = 0;    // largest per-vertex weighted target energy after the step
   double step = 0;          // max |dx| (normalised units)
   double eps = 0;           // regularisation used
+  double mu = 0;            // damping parameter used (0 without damping-class terms)
   double gain = std::numeric_limits<double>::quiet_NaN();  // actual / predicted decrease (adaptive damping)
   double shift = 0;         // diagonal shift the factorisation needed (0: none)
   int retries = 0;          // rejected trial steps before this one
+  int rejected_energy = 0, rejected_fold = 0, rejected_nonfinite = 0;  // retries by reason
+  int rejected_indefinite = 0;  // factorisations of a non-convex Newton model (damping raised)
+  bool normal_motion = false;   // the step moved vertices along their normals only
   double min_area_ratio = 0;
   PhaseTimes time;
   std::vector<double> term_energy;  // weighted, per term
@@ -73,7 +107,13 @@ struct IterationRecord {
 
 struct RunReport {
   bool converged = false;
+  Termination termination = Termination::iteration_limit;
   std::string reason;
+  int rejected_energy = 0, rejected_fold = 0, rejected_nonfinite = 0;  // over the run
+  int rejected_indefinite = 0;
+  std::vector<int> blocking_faces;  // stalled on folds: the faces that folded in the last trial
+  int motion_switch_iteration = 0;  // full_then_normal: the first iteration in normal motion (0: none)
+  std::string motion_switch_reason;
   int analyze_count = 0;
   int best_iteration = 0;  // 0: the initial state
   Energies initial;
