@@ -20,9 +20,30 @@ struct OptimizeArgs {
   std::string input, class_name, output, solver, history, fields, report, recipe_out;
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   int iterations = -1;
-  std::vector<std::string> params;
+  std::vector<std::string> params, sets;
   bool verbose = false, strict = false;
 };
+
+// "solver.motion=full": sets r["solver"]["motion"] to the value (JSON if it parses, else
+// a string). Only object members; the resolved recipe validates keys and types.
+void apply_set(nlohmann::json& r, const std::string& assignment) {
+  auto [path, value] = parse_param(assignment);
+  nlohmann::json* node = &r;
+  size_t start = 0;
+  for (;;) {
+    const size_t dot = path.find('.', start);
+    const std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (key.empty()) throw InputError("--set '" + assignment + "': empty key in '" + path + "'");
+    if (!node->is_object() && !node->is_null())
+      throw InputError("--set '" + assignment + "': '" + key + "' is inside a value that is not an object");
+    if (dot == std::string::npos) {
+      (*node)[key] = value;
+      return;
+    }
+    node = &(*node)[key];
+    start = dot + 1;
+  }
+}
 
 std::string default_output(const std::string& input, const std::string& cls) {
   fs::path p(input);
@@ -40,6 +61,9 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--iterations", a->iterations, "maximum number of iterations");
   c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg, pcg");
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");
+  c->add_option("--set", a->sets,
+                "PATH=VALUE recipe setting over the class's, e.g. solver.motion=full or stop.max_iterations=50 "
+                "(repeatable; docs/recipes.md)");
   c->add_option("--boundary", a->boundary, "boundary vertices (class planar): glide (default), fixed or free")
       ->check(CLI::IsMember({"glide", "fixed", "free"}));
   c->add_option("--reference", a->reference, "reference surface to stay close to (class planar); default: the input")
@@ -64,6 +88,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     // Shorthands for parameters; a class none of whose terms declares them rejects them.
     if (!a->boundary.empty()) r["params"]["boundary"] = a->boundary;
     if (!a->reference.empty()) r["params"]["reference"] = a->reference;
+    for (const auto& set : a->sets) apply_set(r, set);
     if (!a->solver.empty()) r["solver"]["name"] = a->solver;
     if (a->iterations >= 0) r["stop"]["max_iterations"] = a->iterations;
     r["output"]["mesh"] = a->output.empty() ? default_output(a->input, a->class_name) : a->output;

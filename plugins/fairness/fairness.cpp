@@ -14,6 +14,7 @@
 // Rows exist for interior vertices (boundary ones too with include_boundary).
 #include <kappa/kappa.h>
 
+#include <array>
 #include <cmath>
 #include <span>
 #include <vector>
@@ -264,7 +265,159 @@ class GaussImage final : public Term {
   std::vector<int> faces_, start_, neighbors_;
 };
 
+// ---------------------------------------------------------------------------------------
+// dirichlet_step (damping): the Dirichlet energy of the linear map from each triangle of
+// the current iterate x0 (the reference, refreshed every iteration) to its image under x,
+//   E = sum_t A0_t / 2 |D_t|^2,   D_t = [x_b - x_a, x_c - x_a] M0_t^-1   (3 x 2),
+// M0_t the triangle's edge matrix in an orthonormal frame of its own plane at x0; six rows
+// sqrt(A0_t / 2) D_t per triangle (polygons: a fan from their first corner), linear in x.
+// E(x0) is the area of x0, its gradient there the area gradient, and E(x) >= area(x) for
+// every x (|D|^2 / 2 >= det): minimising it alone is the Pinkall-Polthier step, which
+// never raises the area. With `majorize` false the rows measure the displacement,
+// sqrt(A0_t / 2) (D_t(x) - D_t(x0)): a step metric that is zero at x0 (Dirichlet
+// energy of the step; rigid translations are free).
+class DirichletStep final : public Term {
+ public:
+  explicit DirichletStep(bool majorize) : majorize_(majorize) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const int a = fv[0], b = fv[k], c = fv[k + 1];
+        triangles_.push_back({a, b, c});
+        for (int col = 0; col < 2; ++col)
+          for (int i = 0; i < 3; ++i) s.add_row({3 * a + i, 3 * b + i, 3 * c + i}, a);
+      }
+    }
+    frames_.assign(triangles_.size(), Frame{});
+  }
+  void initialize(const Context& c, std::span<double>) override { refresh(c); }
+  void refresh(const Context& c) override {
+    const Vec3* p = c.positions();
+    for (size_t t = 0; t < triangles_.size(); ++t) {
+      const auto& tr = triangles_[t];
+      Frame& fr = frames_[t];
+      const Vec3 e1 = p[tr[1]] - p[tr[0]], e2 = p[tr[2]] - p[tr[0]];
+      const double l1 = e1.norm();
+      const Vec3 u = l1 > 0 ? Vec3(e1 / l1) : Vec3::UnitX();
+      const Vec3 w = e2 - e2.dot(u) * u;
+      const double l2 = w.norm();
+      const double area = 0.5 * l1 * l2;
+      if (!(area > 1e-300)) {
+        fr.scale = 0.0;
+        fr.inv.setZero();
+        fr.d0.setZero();
+        continue;
+      }
+      Eigen::Matrix2d m0;
+      m0 << l1, e2.dot(u), 0.0, l2;
+      fr.inv = m0.inverse();
+      fr.scale = std::sqrt(0.5 * area);
+      Eigen::Matrix<double, 3, 2> e;
+      e << e1, e2;
+      fr.d0 = e * fr.inv;
+    }
+  }
+  void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = c.positions();
+    for (int r = begin; r < end; ++r) {
+      const int t = r / 6, col = (r % 6) / 3, i = r % 3;
+      const auto& tr = triangles_[t];
+      const Frame& fr = frames_[t];
+      const double cb = fr.scale * fr.inv(0, col), cc = fr.scale * fr.inv(1, col);
+      double* g = out.gradient(r);
+      g[0] = -(cb + cc);
+      g[1] = cb;
+      g[2] = cc;
+      double v = cb * (p[tr[1]][i] - p[tr[0]][i]) + cc * (p[tr[2]][i] - p[tr[0]][i]);
+      if (!majorize_) v -= fr.scale * fr.d0(i, col);
+      out.residual(r) = v;
+    }
+  }
+
+ private:
+  struct Frame {
+    Eigen::Matrix2d inv = Eigen::Matrix2d::Zero();
+    Eigen::Matrix<double, 3, 2> d0 = Eigen::Matrix<double, 3, 2>::Zero();
+    double scale = 0.0;
+  };
+  bool majorize_;
+  std::vector<std::array<int, 3>> triangles_;
+  std::vector<Frame> frames_;
+};
+
+// ---------------------------------------------------------------------------------------
+// laplace_step (damping): sum over interior edges of w_e |x_i - x_j|^2 with the cotangent
+// weight of the current iterate clamped from below, w_e = max((cot a + cot b) / 4,
+// 1e-2 of the mean), a per-iteration constant; three rows sqrt(w_e) (x_i - x_j) per edge.
+// Its minimiser with the boundary fixed is a harmonic map with positive weights: by the
+// maximum principle it stays inside the boundary's convex hull and, for a planar convex
+// boundary, folds no face (Tutte). With positive cotangent weights it is dirichlet_step.
+class LaplaceStep final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int e = 0; e < m.num_edges(); ++e) {
+      const int h = m.edge_halfedge(e);
+      const int a = m.from(h), b = m.to(h);
+      edges_.push_back({a, b, h});
+      for (int i = 0; i < 3; ++i) s.add_row({3 * a + i, 3 * b + i}, a);
+    }
+    weight_.assign(edges_.size(), 0.0);
+  }
+  void initialize(const Context& c, std::span<double>) override { refresh(c); }
+  void refresh(const Context& c) override {
+    const Mesh& m = *c.mesh;
+    const Vec3* p = c.positions();
+    auto cot_opposite = [&](int h) {  // cotangent at the corner opposite halfedge h (triangles)
+      const int f = m.face(h);
+      if (f < 0 || m.face_degree(f) != 3) return 0.0;
+      const Vec3 o = p[m.to(m.next(h))];
+      const Vec3 u = p[m.from(h)] - o, w = p[m.to(h)] - o;
+      const double cr = u.cross(w).norm();
+      return cr > 0 ? u.dot(w) / cr : 0.0;
+    };
+    double sum = 0.0;
+    for (size_t k = 0; k < edges_.size(); ++k) {
+      const int h = edges_[k].halfedge;
+      weight_[k] = 0.25 * (cot_opposite(h) + cot_opposite(Mesh::twin(h)));
+      sum += std::abs(weight_[k]);
+    }
+    const double floor = edges_.empty() ? 0.0 : 1e-2 * sum / static_cast<double>(edges_.size());
+    for (double& w : weight_) w = std::sqrt(std::max(w, floor));
+  }
+  void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = c.positions();
+    for (int r = begin; r < end; ++r) {
+      const auto& e = edges_[r / 3];
+      const int i = r % 3;
+      const double w = weight_[r / 3];
+      out.residual(r) = w * (p[e.a][i] - p[e.b][i]);
+      double* g = out.gradient(r);
+      g[0] = w;
+      g[1] = -w;
+    }
+  }
+
+ private:
+  struct Edge {
+    int a, b, halfedge;
+  };
+  std::vector<Edge> edges_;
+  std::vector<double> weight_;  // sqrt of the clamped weight
+};
+
 void register_fairness(Registry* r) {
+  r->add_term({"laplace_step", RowClass::damping,
+               "sum of max(cotangent weight, 1e-2 mean) |x_i - x_j|^2 over the edges, weights of the current "
+               "iterate: a positive harmonic-map step (no folds for planar convex boundaries)",
+               {}, [](const nlohmann::json&) { return std::make_unique<LaplaceStep>(); }});
+  r->add_term({"dirichlet_step", RowClass::damping,
+               "Dirichlet energy of the map from the current iterate's triangles to the step's (Pinkall-Polthier); "
+               "majorize: of the positions (>= area, equal at the iterate), else of the displacement",
+               {{"majorize", true, "rows of the positions (a majoriser of the area) rather than of the step"}},
+               [](const nlohmann::json& p) { return std::make_unique<DirichletStep>(p.at("majorize").get<bool>()); }});
   const std::vector<ParamSpec> params = {
       {"include_boundary", false, "also fair boundary vertices (their neighbours are along the boundary and inside)"}};
   r->add_term({"fairness_laplacian", RowClass::fairness,

@@ -13,9 +13,104 @@
 //     per interior vertex k.
 #include <kappa/kappa.h>
 
+#include <array>
+
 namespace {
 
 using namespace kappa;
+
+// ---------------------------------------------------------------------------------------
+// area (energy, target): the area of every face (half the norm of its Newell vector), one
+// energy element per face with its exact gradient and Hessian, so that the optimizer takes
+// Newton steps on the total area. With "H" != 0 it is the CMC energy
+//   A - 2 H V,
+// V the signed volume enclosed by the surface and the cone from `origin` over its boundary
+// (the boundary's centroid at initialisation; the centroid of the mesh if it is closed):
+// its critical points with the boundary fixed have mean curvature H everywhere (DESIGN
+// sign: H > 0 bends away from the normal, a sphere with outward normals has H = 1/R).
+// H in model units; normalised internally.
+class AreaEnergy final : public Term {
+ public:
+  explicit AreaEnergy(double mean_curvature) : mean_curvature_(mean_curvature) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<int> support;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      support.clear();
+      for (int v : m.face_vertices(f))
+        for (int c = 0; c < 3; ++c) support.push_back(3 * v + c);
+      s.add_element(support, m.face_vertices(f)[0]);
+    }
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    const Mesh& m = *c.mesh;
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    origin_.setZero();
+    int count = 0;
+    for (const auto& loop : m.boundary_loops())
+      for (int v : loop) {
+        origin_ += p[v];
+        ++count;
+      }
+    if (count == 0)
+      for (int v = 0; v < m.num_vertices(); ++v)
+        if (!m.is_isolated_vertex(v)) {
+          origin_ += p[v];
+          ++count;
+        }
+    if (count > 0) origin_ /= count;
+    two_h_ = 2.0 * mean_curvature_ * c.length_scale;
+  }
+  void evaluate_elements(const Context& c, int begin, int end, const ElementOutput& out) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    std::array<Vec3, 16> small;
+    std::vector<Vec3> large;
+    std::array<double, 48> g_small;
+    std::vector<double> g_large, h_large;
+    std::array<double, 48 * 48> h_small;
+    for (int f = begin; f < end; ++f) {
+      const auto fv = m.face_vertices(f);
+      const size_t d = fv.size();
+      std::span<Vec3> p;
+      if (d <= small.size()) {
+        p = std::span<Vec3>(small.data(), d);
+      } else {
+        large.resize(d);
+        p = std::span<Vec3>(large);
+      }
+      for (size_t k = 0; k < d; ++k) p[k] = x[fv[k]];
+      double e = polygon_area_derivatives(p, out.gradient(f), out.hessian(f));
+      if (two_h_ != 0.0) {
+        const int n = static_cast<int>(3 * d);
+        double* gv = g_small.data();
+        double* hv = h_small.data();
+        if (n > 48) {
+          g_large.resize(n);
+          h_large.resize(n * n);
+          gv = g_large.data();
+          hv = h_large.data();
+        }
+        e -= two_h_ * polygon_cone_volume_derivatives(p, origin_, gv, hv);
+        double* g = out.gradient(f);
+        double* h = out.hessian(f);
+        for (int i = 0; i < n; ++i) g[i] -= two_h_ * gv[i];
+        for (int i = 0; i < n * n; ++i) h[i] -= two_h_ * hv[i];
+      }
+      out.energy(f) = e;
+    }
+  }
+  void metrics(const Context& c, std::vector<Metric>& out) const override {
+    double area = 0;
+    for (double a : c.geometry->face_area) area += a;
+    const double s2 = c.length_scale * c.length_scale;
+    out.push_back({"area", area * s2});
+  }
+
+ private:
+  double mean_curvature_, two_h_ = 0.0;
+  Vec3 origin_ = Vec3::Zero();
+};
 
 struct Corner {
   int halfedge, face, prev, next;
@@ -134,6 +229,22 @@ class MeanCurvatureVector final : public Term {
 };
 
 void register_minimal(Registry* r) {
+  r->add_term({"area", RowClass::target,
+               "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
+               "the CMC energy",
+               {{"H", 0.0, "mean curvature of the critical points (model units; 0: minimal surfaces)"}},
+               [](const nlohmann::json& p) { return std::make_unique<AreaEnergy>(p.at("H").get<double>()); }});
+  r->add_class({"minimal-newton", "minimal surface, boundary fixed: Newton on the area",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "area", "weight": 1},
+                    {"term": "dirichlet_step", "weight": 1}
+                  ],
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"}
+                })"),
+                {}});
   r->add_term({"normal_cross_edge", RowClass::hard,
                "c_h = n_f x (v_prev - v_next) per corner of an interior vertex (thesis 4.9, 5.1)",
                {},
