@@ -171,7 +171,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
 
   const Weights weights{problem, options};
   std::vector<double> sums, new_sums, best_sums, vertex_scratch, hx, rhs, dx(problem.num_free());
-  std::vector<double> hs, rs, ds(problem.num_solver_unknowns());
+  std::vector<double> hs, rs, ds(problem.num_solver_unknowns()), relaxed_sums;
   // The first damping tried on an indefinite Newton model: 1e-4 of the mean diagonal.
   double indefinite_floor = 0.0;
   std::vector<double> x_prev(problem.x().size()), x_best = problem.x();
@@ -213,6 +213,9 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   std::vector<double> w_step;
   std::vector<double> predicted_sums;
   double last_rel = std::numeric_limits<double>::quiet_NaN(), last_step = last_rel;
+  // Energy changes below this are rounding: the relative tolerance, or the absolute one
+  // for energies that reached zero (zero-residual problems).
+  auto tolerance = [&](double energy) { return std::max(options.energy_rtol * std::abs(energy), options.energy_atol); };
   auto interrupted = [&] { return options.interrupt && options.interrupt->load(std::memory_order_relaxed); };
   auto can_switch = [&] {
     return problem.vertex_motion() == VertexMotion::full_then_normal && !problem.normal_motion_active();
@@ -277,9 +280,11 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         continue;
       }
       if (!fr.ok && fr.not_positive_definite && options.adaptive_damping && rec.retries < 4 * options.max_retries) {
+        // Rounding in a (near) null space, e.g. the rigid motions of a closed surface
+        // under a shape energy: only eps reaches every direction.
         ++rec.retries;
         ++rec.rejected_indefinite;
-        raise_damping();
+        eps = std::max(4.0 * eps, indefinite_floor);
         continue;
       }
       if (!fr.ok) {
@@ -355,7 +360,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       }
       // Rejected: restore the iterate and its rows, retry with more damping.
       if (finite && !folded && !degenerate && options.adaptive_damping &&
-          std::abs(e_cur.total - predicted) <= options.energy_rtol * std::abs(e_cur.total) && weights.settled(it)) {
+          std::abs(e_cur.total - predicted) <= tolerance(e_cur.total) && weights.settled(it)) {
         // The model itself predicts no decrease above the tolerance: rounding decides
         // the sign of the change, so the iterate is converged (Newton's last step).
         std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
@@ -421,6 +426,27 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       rec.time.total = seconds_since(t_it);
       break;
     }
+    if (options.relax > 0) {
+      // Vertex averaging along the surface; kept if the energy stays below the previous
+      // iterate's (the shape moves only to second order).
+      std::copy(problem.x().begin(), problem.x().end(), x_prev.begin());
+      problem.relax_tangentially(options.relax);
+      problem.refresh(it + 1);
+      problem.evaluate(it + 1);
+      problem.term_sums(relaxed_sums);
+      const Energies e_relaxed = energies(problem, relaxed_sums, w);
+      folds.clear();
+      if (cos_fold > -1.5) folded_faces(problem, normals_before, cos_fold, folds);
+      if (std::isfinite(e_relaxed.total) && e_relaxed.total < e_cur.total && folds.empty()) {
+        rec.energy = e_relaxed;
+        new_sums.swap(relaxed_sums);
+        rec.relaxed = true;
+      } else {
+        std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
+        problem.refresh(it + 1);
+        problem.evaluate(it + 1);
+      }
+    }
     if (can_switch() && std::abs(e_cur.total - rec.energy.total) < options.motion_switch_rtol * std::abs(e_cur.total))
       switch_motion(it + 1, "relative decrease below solver.motion_switch");
     rec.normal_motion = problem.normal_motion_active();
@@ -441,7 +467,11 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
 
     last_step = rec.step;
     last_rel = std::abs(rec.energy.total - e_cur.total) / std::max(std::abs(e_cur.total), 1e-300);
-    const bool settled = weights.settled(it) && weights.settled(it + 1);
+    // Small steps or energy changes mean convergence only when the damping does not make
+    // them small.
+    const bool damping_settled = (!has_damping || rec.mu <= 1e-2 * options.damping_start) &&
+                                 (!options.adaptive_damping || eps <= 2.0 * options.eps.at(it));
+    const bool settled = weights.settled(it) && weights.settled(it + 1) && damping_settled;
     const double excess = rec.energy.total - best_now;
     if (rec.min_area_ratio < area_limit) {
       report.termination = Termination::degenerate;
@@ -464,7 +494,17 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       report.termination = Termination::converged;
       report.reason = "converged: " + met;
       stopped = true;
-    } else if (rec.step < options.step_tol) {
+    } else if (options.adaptive_damping && weights.settled(it) &&
+               std::abs(rec.energy.total - e_cur.total) <= tolerance(e_cur.total) &&
+               std::abs(e_cur.total - predicted) <= tolerance(e_cur.total)) {
+      // Neither the energy nor its model change: nothing is left to gain, whatever the damping.
+      report.converged = true;
+      report.termination = Termination::converged;
+      report.reason = fmt::format("converged: relative energy change {:.3g} and predicted change {:.3g}, both below {:.3g}",
+                                  last_rel, std::abs(e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
+                                  options.energy_rtol);
+      stopped = true;
+    } else if (rec.step < options.step_tol && damping_settled) {
       report.converged = true;
       report.termination = Termination::converged;
       report.reason = fmt::format("converged: step {:.3g} below {:.3g}", rec.step, options.step_tol);

@@ -865,6 +865,35 @@ void Problem::apply_step(const std::vector<double>& dx, double scale) {
                     });
 }
 
+void Problem::relax_tangentially(double lambda) {
+  if (!(lambda > 0)) return;
+  const int nv = mesh_.num_vertices();
+  std::vector<Vec3> move(nv, Vec3::Zero());
+  const Vec3* p = reinterpret_cast<const Vec3*>(x_.data());
+  tbb::parallel_for(tbb::blocked_range<int>(0, nv, 512), [&](const tbb::blocked_range<int>& r) {
+    for (int v = r.begin(); v < r.end(); ++v) {
+      if (!is_interior_vertex(mesh_, v)) continue;
+      if (free_of_[3 * v] < 0 || free_of_[3 * v + 1] < 0 || free_of_[3 * v + 2] < 0) continue;
+      Vec3 c = Vec3::Zero();
+      double w = 0.0;
+      for (int f : mesh_.vertex_faces(v)) {
+        const auto fv = mesh_.face_vertices(f);
+        Vec3 centroid = Vec3::Zero();
+        for (int u : fv) centroid += p[u];
+        centroid /= static_cast<double>(fv.size());
+        c += geometry_.face_area[f] * centroid;
+        w += geometry_.face_area[f];
+      }
+      if (!(w > 0)) continue;
+      const Vec3 d = c / w - p[v];
+      const Vec3& n = geometry_.vertex_normal[v];
+      move[v] = lambda * (d - d.dot(n) * n);
+    }
+  });
+  for (int v = 0; v < nv; ++v)
+    for (int c = 0; c < 3; ++c) x_[3 * v + c] += move[v][c];
+}
+
 double Problem::max_abs_step(const std::vector<double>& dx) const {
   double s = 0.0;
   for (double d : dx) s = std::max(s, std::abs(d));

@@ -49,7 +49,8 @@ constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 // "class" is informational (resolved recipes carry it); it must match the term's class.
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",       "damping",
-                                              "cg_tolerance", "cg_max_iterations", "eliminate", "motion"};
+                                              "cg_tolerance", "cg_max_iterations", "eliminate", "motion",
+                                              "relax",        "motion_switch"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle"};
@@ -218,6 +219,11 @@ json resolve_recipe(const json& in, const Registry& registry) {
       (solver["motion"] != "full" && solver["motion"] != "normal" && solver["motion"] != "full-then-normal"))
     throw RecipeError(fmt::format("solver.motion must be 'full', 'normal' or 'full-then-normal', not {}",
                                   solver["motion"].dump()));
+  fill("relax", 0.0);
+  fill("motion_switch", 1e-2);
+  for (const char* k : {"relax", "motion_switch"})
+    if (!solver[k].is_number() || solver[k].get<double>() < 0 || solver[k].get<double>() > 1)
+      throw RecipeError(fmt::format("solver.{} must be a number in [0, 1], not {}", k, solver[k].dump()));
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
   check_type(solver, "cg_tolerance", "solver", [](const json& j) { return j.is_number(); }, "a number");
   check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return j.is_number_integer(); }, "an integer");
@@ -299,6 +305,8 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.solver.eliminate = s["eliminate"].get<std::string>();
   o.eps = Schedule::from_json(s["eps"], "solver.eps");
   o.adaptive_damping = s["damping"] == "adaptive";
+  o.relax = s["relax"].get<double>();
+  o.motion_switch_rtol = s["motion_switch"].get<double>();
   const json& st = r["stop"];
   o.max_iterations = st["max_iterations"].get<int>();
   o.energy_rtol = st["energy_rtol"].get<double>();
@@ -400,6 +408,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
     j["eps"] = it.eps;
     if (it.mu > 0) j["mu"] = it.mu;
     j["motion"] = it.normal_motion ? "normal" : "full";
+    if (it.relaxed) j["relaxed"] = true;
     if (std::isfinite(it.gain)) j["gain"] = it.gain;
     j["shift"] = it.shift;
     j["retries"] = it.retries;

@@ -118,6 +118,32 @@ std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOption
       }
     }
   }
+  // Linearized terms: the function itself, re-linearised at x0 +- h d.
+  bool any_linearized = false;
+  for (const auto& t : problem.terms()) any_linearized = any_linearized || t.term->linearized();
+  if (any_linearized) {
+    std::mt19937_64 rng2(o.seed + 1);
+    for (int dir = 0; dir < o.directions; ++dir) {
+      for (double& v : d) v = uniform(rng2);
+      auto relinearised = [&](double t, std::vector<double>& out) {
+        for (size_t k = 0; k < x.size(); ++k) x[k] = x0[k] + t * d[k];
+        problem.refresh(0);
+        problem.evaluate(0);
+        out = problem.residuals();
+      };
+      relinearised(o.fd_step, rp);
+      relinearised(-o.fd_step, rm);
+      for (int i = 0; i < m; ++i) {
+        if (!problem.terms()[row_term[i]].term->linearized()) continue;
+        double jd = 0;
+        for (auto q = start[i]; q < start[i + 1]; ++q) jd += g0[q] * d[support[q]];
+        const double fd = (rp[i] - rm[i]) / (2 * o.fd_step);
+        const double le = std::abs(fd - jd) / (1.0 + std::abs(jd));
+        auto& res = results[row_term[i]];
+        if (!(le <= res.linearization_error)) res.linearization_error = std::isfinite(le) ? le : 1e300;
+      }
+    }
+  }
   x = saved;
   problem.refresh(0);
   problem.evaluate(0);

@@ -12,7 +12,9 @@
 //                        3 rows per face with an interior edge (Gauss-image fairness of
 //                        the face normals; needs "face_normal"; unitless, no area factor).
 // Rows exist for interior vertices (boundary ones too with include_boundary).
+#include <kappa/autodiff.h>
 #include <kappa/kappa.h>
+#include <kappa/linearized_term.h>
 
 #include <array>
 #include <cmath>
@@ -408,7 +410,113 @@ class LaplaceStep final : public Term {
   std::vector<double> weight_;  // sqrt of the clamped weight
 };
 
+// ---------------------------------------------------------------------------------------
+// conformal_distortion (fairness): per triangle (polygons: a fan from the first corner)
+// the two rows sqrt(A_t) (G00 - G11, 2 G01) / (G00 + G11), G = D^T D the metric of the
+// map D from the input triangle (its own orthonormal frame, area A_t) to the current one.
+// Zero exactly when the triangle is similar to its input (a conformal map keeps angles),
+// invariant under rigid motions and scaling, and large for needles and caps: it keeps
+// the input's triangle shapes through large deformations without resisting a change of
+// size (the squared rows are ((s1 - s2) / (s1 + s2))^2 A_t... in the squared singular values
+// s of D). Rows linearised exactly, derivatives by kappa/autodiff.h.
+class ConformalDistortion final : public LinearizedTerm {
+ public:
+  // `of_step`: the reference is the current iterate, refreshed every iteration (a step
+  // metric: zero at the iterate, it penalises the shear of a step, not its size or bend).
+  explicit ConformalDistortion(bool of_step) : of_step_(of_step) {}
+  // The step variant's reference moves with every refresh: not one fixed function.
+  bool linearized() const override { return !of_step_; }
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
+        std::array<int, 9> support;
+        for (int j = 0; j < 3; ++j)
+          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
+        add_linearized_group(s, support, 2, t[0]);
+        triangles_.push_back(t);
+      }
+    }
+    reference_.assign(triangles_.size(), Reference{});
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    set_reference(reinterpret_cast<const Vec3*>(x.data()));
+    LinearizedTerm::initialize(c, x);
+  }
+  void prepare(const Context& c) override {
+    if (of_step_) set_reference(c.positions());
+  }
+  void set_reference(const Vec3* p) {
+    for (size_t k = 0; k < triangles_.size(); ++k) {
+      const auto& t = triangles_[k];
+      const Vec3 e1 = p[t[1]] - p[t[0]], e2 = p[t[2]] - p[t[0]];
+      const double l1 = e1.norm();
+      Reference& r = reference_[k];
+      if (!(l1 > 0)) continue;
+      const Vec3 u = e1 / l1;
+      const double a = e2.dot(u), h = (e2 - a * u).norm();
+      if (!(h > 0)) continue;
+      // M = [[l1, a], [0, h]], inverse [[1/l1, -a/(l1 h)], [0, 1/h]].
+      r.inv << 1.0 / l1, -a / (l1 * h), 0.0, 1.0 / h;
+      r.weight = std::sqrt(0.5 * l1 * h);
+    }
+  }
+  void linearize(const Context& c, int g, std::span<double> values, double* jac) const override {
+    const auto& t = triangles_[g];
+    const Reference& r = reference_[g];
+    const Vec3* p = c.positions();
+    using D = Dual<9>;
+    std::array<D, 9> q;
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) q[3 * j + k] = D::variable(3 * j + k, p[t[j]][k]);
+    std::array<D, 3> e1, e2, c0, c1;
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = q[3 + k] - q[k];
+      e2[k] = q[6 + k] - q[k];
+    }
+    for (int k = 0; k < 3; ++k) {
+      c0[k] = e1[k] * r.inv(0, 0) + e2[k] * r.inv(1, 0);
+      c1[k] = e1[k] * r.inv(0, 1) + e2[k] * r.inv(1, 1);
+    }
+    D g00 = c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2];
+    D g11 = c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2];
+    D g01 = c0[0] * c1[0] + c0[1] * c1[1] + c0[2] * c1[2];
+    const D trace = g00 + g11;
+    if (!(trace.v > 0) || r.weight == 0.0) {
+      values[0] = values[1] = 0.0;
+      std::fill(jac, jac + 18, 0.0);
+      return;
+    }
+    const D r0 = r.weight * (g00 - g11) / trace, r1 = r.weight * 2.0 * g01 / trace;
+    values[0] = r0.v;
+    values[1] = r1.v;
+    for (int k = 0; k < 9; ++k) {
+      jac[k] = r0.d[k];
+      jac[9 + k] = r1.d[k];
+    }
+  }
+
+ private:
+  struct Reference {
+    Eigen::Matrix2d inv = Eigen::Matrix2d::Zero();
+    double weight = 0.0;  // sqrt of the input triangle's area
+  };
+  bool of_step_;
+  std::vector<std::array<int, 3>> triangles_;
+  std::vector<Reference> reference_;
+};
+
 void register_fairness(Registry* r) {
+  r->add_term({"conformal_distortion", RowClass::fairness,
+               "sqrt(A) (G00 - G11, 2 G01) / trace G per triangle, G the metric of the map from the input triangle: "
+               "keeps triangle shapes, not sizes",
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(false); }});
+  r->add_term({"conformal_step", RowClass::damping,
+               "conformal_distortion of the step: the map from the current iterate's triangles (a step metric "
+               "that lets triangles grow, shrink and bend, not shear)",
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(true); }});
   r->add_term({"laplace_step", RowClass::damping,
                "sum of max(cotangent weight, 1e-2 mean) |x_i - x_j|^2 over the edges, weights of the current "
                "iterate: a positive harmonic-map step (no folds for planar convex boundaries)",

@@ -12,7 +12,9 @@
 //   mean_curvature_vector (target): 1/2 sum over the corners at k of c_h = 0, 3 rows
 //     per interior vertex k.
 #include <kappa/kappa.h>
+#include <kappa/linearized_term.h>
 
+#include <algorithm>
 #include <array>
 
 namespace {
@@ -228,7 +230,131 @@ class MeanCurvatureVector final : public Term {
   std::vector<int> corner_halfedges_, vertex_start_;
 };
 
+// ---------------------------------------------------------------------------------------
+// mean_curvature_energy (target): per interior vertex i the three rows
+//   g_i / (2 sqrt(A_i)),   g_i = d area / d x_i,
+// g_i the area gradient (the integrated mean curvature normal, 2 H n A_i on a smooth
+// surface; the cotangent formula for triangles) and A_i the barycentric vertex area. The
+// sum of squares is sum |H|^2 A_i: the Willmore energy as Surface Evolver's
+// sq_mean_curvature defines it (H = (k1 + k2) / 2 from the area gradient; its tangential
+// part, which vanishes on a well-spaced mesh, counts too and keeps vertices spaced). Rows
+// linearised exactly at every refresh (kappa/linearized_term.h). Scale invariant.
+class MeanCurvatureEnergy final : public LinearizedTerm {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<int> support;
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      if (!is_interior_vertex(m, v)) continue;
+      Star star;
+      star.vertex = v;
+      star.local.push_back(v);
+      for (int f : m.vertex_faces(v)) {
+        star.faces.push_back(f);
+        for (int u : m.face_vertices(f))
+          if (std::find(star.local.begin(), star.local.end(), u) == star.local.end()) star.local.push_back(u);
+      }
+      support.clear();
+      for (int u : star.local)
+        for (int c = 0; c < 3; ++c) support.push_back(3 * u + c);
+      add_linearized_group(s, support, 3, v);
+      stars_.push_back(std::move(star));
+    }
+  }
+  void linearize(const Context& c, int group, std::span<double> values, double* jac) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    const Star& st = stars_[group];
+    const int n = static_cast<int>(3 * st.local.size());
+    std::vector<double> jg(3 * n, 0.0), darea(n, 0.0), fg, fh;  // d g_i / d x, d A_i / d x
+    Vec3 g = Vec3::Zero();
+    double area = 0.0;
+    std::vector<Vec3> p;
+    std::vector<int> at;  // local index of each face corner
+    for (int f : st.faces) {
+      const auto fv = m.face_vertices(f);
+      const int d = static_cast<int>(fv.size());
+      p.resize(d);
+      at.resize(d);
+      int me = 0;
+      for (int k = 0; k < d; ++k) {
+        p[k] = x[fv[k]];
+        at[k] = static_cast<int>(std::find(st.local.begin(), st.local.end(), fv[k]) - st.local.begin());
+        if (fv[k] == st.vertex) me = k;
+      }
+      fg.resize(3 * d);
+      fh.resize(9 * d * d);
+      const double a = polygon_area_derivatives(p, fg.data(), fh.data());
+      area += a / d;
+      for (int i = 0; i < 3; ++i) g[i] += fg[3 * me + i];
+      for (int k = 0; k < d; ++k)
+        for (int cc = 0; cc < 3; ++cc) {
+          darea[3 * at[k] + cc] += fg[3 * k + cc] / d;
+          for (int i = 0; i < 3; ++i) jg[i * n + 3 * at[k] + cc] += fh[(3 * me + i) * (3 * d) + 3 * k + cc];
+        }
+    }
+    if (!(area > 0)) {
+      std::fill(values.begin(), values.end(), 0.0);
+      std::fill(jac, jac + 3 * n, 0.0);
+      return;
+    }
+    const double s = std::sqrt(area), inv = 0.5 / s, corr = 0.25 / (area * s);
+    for (int i = 0; i < 3; ++i) {
+      values[i] = g[i] * inv;
+      for (int k = 0; k < n; ++k) jac[i * n + k] = jg[i * n + k] * inv - g[i] * darea[k] * corr;
+    }
+  }
+  void metrics(const Context& c, std::vector<Metric>& out) const override {
+    // sum |H|^2 A over the rows' vertices (scale invariant), as the rows measure it.
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    double sum = 0.0;
+    std::vector<Vec3> p;
+    std::vector<double> fg;
+    for (const Star& st : stars_) {
+      Vec3 g = Vec3::Zero();
+      double area = 0.0;
+      for (int f : st.faces) {
+        const auto fv = m.face_vertices(f);
+        p.assign(fv.size(), Vec3::Zero());
+        int me = 0;
+        for (size_t k = 0; k < fv.size(); ++k) {
+          p[k] = x[fv[k]];
+          if (fv[k] == st.vertex) me = static_cast<int>(k);
+        }
+        fg.resize(3 * fv.size());
+        area += polygon_area_derivatives(p, fg.data(), nullptr) / fv.size();
+        g += Vec3(fg[3 * me], fg[3 * me + 1], fg[3 * me + 2]);
+      }
+      if (area > 0) sum += g.squaredNorm() / (4 * area);
+    }
+    out.push_back({"willmore_energy_h2", sum});
+  }
+
+ private:
+  struct Star {
+    int vertex = -1;
+    std::vector<int> faces, local;  // the faces around the vertex; the support's vertices (vertex first)
+  };
+  std::vector<Star> stars_;
+};
+
 void register_minimal(Registry* r) {
+  r->add_term({"mean_curvature_energy", RowClass::target,
+               "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
+               "Evolver's sq_mean_curvature (rows linearised exactly)",
+               {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
+  r->add_class({"willmore-newton", "Willmore energy sum H^2 A (H from the area gradient), boundary fixed",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "mean_curvature_energy", "weight": 1},
+                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
+                  ],
+                  "stop": {"max_iterations": 200, "energy_rtol": 1e-10, "step_tol": 1e-10, "fold_angle": 120},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"}
+                })"),
+                {}});
   r->add_term({"area", RowClass::target,
                "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
                "the CMC energy",

@@ -83,6 +83,7 @@ TEST_CASE("every registered term has exact gradients and at most quadratic rows"
         CHECK(r.quadratic_error < 1e-9);
         CHECK(r.element_gradient_error < 1e-6);
         CHECK(r.element_hessian_error < 1e-6);
+        CHECK(r.linearization_error < 1e-5);
       }
     }
   }

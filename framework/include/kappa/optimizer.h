@@ -31,6 +31,9 @@ struct OptimizerOptions {
   // Converged when the relative change of the total energy (both iterates measured with
   // the same weights) falls below this, once every schedule has settled.
   double energy_rtol = 1e-9;
+  // Energy changes at or below this (normalised units) count as none: a zero-residual
+  // problem whose energy reached rounding level has converged.
+  double energy_atol = 1e-24;
   // Converged when max |dx| (normalised units) falls below this.
   double step_tol = 1e-9;
   Schedule eps = Schedule(1e-3);     // regularisation (normalised units, NUMERICS 3)
@@ -75,6 +78,9 @@ struct OptimizerOptions {
   // VertexMotion::full_then_normal: switch to normal steps after an accepted full step
   // that lowered the energy by less than this fraction (or when no full step is acceptable).
   double motion_switch_rtol = 1e-2;
+  // Tangential relaxation after each accepted step (Problem::relax_tangentially), kept
+  // only where the relaxed iterate's energy is still below the previous iterate's (0: off).
+  double relax = 0.0;
 };
 
 struct Energies {
@@ -99,6 +105,7 @@ struct IterationRecord {
   int rejected_energy = 0, rejected_fold = 0, rejected_nonfinite = 0;  // retries by reason
   int rejected_indefinite = 0;  // factorisations of a non-convex Newton model (damping raised)
   bool normal_motion = false;   // the step moved vertices along their normals only
+  bool relaxed = false;         // tangential relaxation was applied after the step
   double min_area_ratio = 0;
   PhaseTimes time;
   std::vector<double> term_energy;  // weighted, per term

@@ -122,6 +122,12 @@ class Problem {
   // Per term: whether project() calls it (set up by setup()).
   const std::vector<char>& projecting_terms() const { return projecting_; }
   double max_abs_step(const std::vector<double>& dx) const;
+  // Tangential relaxation (Surface Evolver's vertex averaging): every vertex with three
+  // free coordinates moves by `lambda` of the way to the area-weighted centroid of its
+  // faces' centroids, projected onto its tangent plane (vertex normal of geometry(),
+  // which must be current). Moves the mesh along itself; the shape changes only to
+  // second order. Call refresh() afterwards.
+  void relax_tangentially(double lambda);
   // Every term's metrics() and fields() at the current state.
   void metrics(int iteration, std::vector<Metric>& out) const;
   void term_fields(Fields& out) const;

@@ -144,6 +144,10 @@ class Term {
   // energy can only fall; the vertex block is never owned by a term. `x` is the whole
   // unknown vector, c.x points into it.
   virtual void project(const Context&, std::span<double> x) const {}
+  // True for rows that are the first-order expansion, about the last refresh, of a smooth
+  // function (kappa/linearized_term.h): the generic suite then also checks the gradient
+  // against finite differences of the function re-linearised at displaced points.
+  virtual bool linearized() const { return false; }
   // Optional: quantities to report after each accepted step (constants are refreshed).
   virtual void metrics(const Context&, std::vector<Metric>& out) const {}
   // Optional: per-vertex / per-face fields of the result (written to the fields PLY).

@@ -32,6 +32,7 @@ struct TermCheckResult {
   int gradient_worst_row = -1; // row within the term
   double quadratic_error = 0;  // max of |third difference| / (1 + max |r|)
   int quadratic_worst_row = -1;
+  double linearization_error = 0;  // linearized terms: |fd of the re-linearised r - J d| / (1 + |J d|)
   int elements = 0;
   double element_gradient_error = 0;  // max of |fd of E - g d| / (1 + |g d|)
   double element_hessian_error = 0;   // max over support entries of |fd of g - H d| / (1 + |H d|)

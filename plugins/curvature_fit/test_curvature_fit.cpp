@@ -1,0 +1,86 @@
+// The fitted shape operator against kappa curvature's paraboloid and analytic surfaces,
+// the exact derivatives of every kind of curvature_fit_energy, and the classes on known
+// answers.
+#include <doctest/doctest.h>
+
+#include <kappa/curvature.h>
+#include <kappa/generate.h>
+#include <kappa/paraboloid_fit.h>
+#include <kappa/term_check.h>
+
+#include "analytic.h"
+#include "test_meshes.h"
+#include "test_plugins.h"
+
+#include <cmath>
+
+using namespace kappa;
+
+namespace {
+
+Mesh icosphere(double radius, int subdivisions) {
+  ShapeSpec spec;
+  spec.shape = "sphere";
+  spec.params["radius"] = radius;
+  spec.params["subdivisions"] = subdivisions;
+  return Mesh::build(generate(spec).soup);
+}
+
+FittedShapeOperator<double> fit_at(const Mesh& m, int v) {
+  std::vector<int> vertices, fit;
+  std::vector<std::array<int, 3>> fan;
+  REQUIRE(paraboloid_neighbourhood(m, v, 1, vertices, fan, fit));
+  std::vector<detail::V3<double>> q;
+  for (int u : vertices) q.push_back({m.position(u).x(), m.position(u).y(), m.position(u).z()});
+  return fit_shape_operator<double>(q, fan, fit);
+}
+
+}  // namespace
+
+TEST_CASE("the fitted shape operator is kappa curvature's osculating paraboloid") {
+  const Mesh m = Mesh::build(test::grid(8, false, [](double x, double y) { return 0.3 * x * x - 0.2 * x * y + 0.1 * y * y * y; }));
+  const auto reference = curvature_paraboloid(m, m.positions(), 1);
+  int compared = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    if (!reference[v].valid) continue;
+    const auto s = fit_at(m, v);
+    REQUIRE(s.valid);
+    const double half = 0.5 * (s.s00 - s.s11), root = std::sqrt(half * half + s.s01 * s.s01);
+    CHECK(0.5 * s.trace() + root == doctest::Approx(reference[v].k1).epsilon(1e-9));
+    CHECK(0.5 * s.trace() - root == doctest::Approx(reference[v].k2).epsilon(1e-9));
+    ++compared;
+  }
+  CHECK(compared == 49);
+}
+
+TEST_CASE("the fitted shape operator of a sphere of radius 2 is I / 2") {
+  const Mesh m = icosphere(2.0, 3);
+  double worst = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const auto s = fit_at(m, v);
+    REQUIRE(s.valid);
+    worst = std::max({worst, std::abs(s.s00 - 0.5), std::abs(s.s11 - 0.5), std::abs(s.s01)});
+  }
+  MESSAGE("icosphere R = 2, 642 vertices: max |S - I/2| = " << worst);
+  CHECK(worst < 5e-3);
+}
+
+TEST_CASE("every kind of curvature_fit_energy has exact derivatives") {
+  const auto& reg = test::plugins().registry;
+  const TermInfo* info = reg.find_term("curvature_fit_energy");
+  REQUIRE(info);
+  for (const char* kind : {"total", "umbilic", "gaussian", "mean"}) {
+    for (const auto& soup : {test::bump_triangles(), test::bump_quads()}) {
+      Problem p(Mesh::build(soup));
+      p.add_term("e", RowClass::target,
+                 info->create(Registry::resolve_params(info->params, {{"kind", kind}, {"K", 0.3}, {"H", 0.2}}, "e")));
+      p.setup();
+      for (const auto& r : check_terms(p)) {
+        CAPTURE(kind);
+        CHECK(r.rows > 0);
+        CHECK(r.gradient_error < 1e-6);
+        CHECK(r.linearization_error < 1e-5);
+      }
+    }
+  }
+}
