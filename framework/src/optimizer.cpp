@@ -447,8 +447,28 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         problem.evaluate(it + 1);
       }
     }
-    if (can_switch() && std::abs(e_cur.total - rec.energy.total) < options.motion_switch_rtol * std::abs(e_cur.total))
-      switch_motion(it + 1, "relative decrease below solver.motion_switch");
+    if (can_switch()) {
+      // Switch when the full steps mostly slide vertices along the surface: the shape has
+      // settled and only tangential drift, which the normal steps leave out, remains (or
+      // when a step no longer pays).
+      double normal_part = 0.0, tangential_part = 0.0;
+      const auto& fi = problem.free_index();
+      const auto& nrm = problem.geometry().vertex_normal;
+      for (int v = 0; v < problem.mesh().num_vertices(); ++v) {
+        const int a = fi[3 * v], b = fi[3 * v + 1], c = fi[3 * v + 2];
+        if (a < 0 || b < 0 || c < 0) continue;
+        const Vec3 d(dx[a], dx[b], dx[c]);
+        const double dn = d.dot(nrm[v]);
+        normal_part = std::max(normal_part, std::abs(dn));
+        tangential_part = std::max(tangential_part, (d - dn * nrm[v]).norm());
+      }
+      const double decrease = std::abs(e_cur.total - rec.energy.total) / std::max(std::abs(e_cur.total), 1e-300);
+      if (normal_part < options.motion_switch_rtol * tangential_part)
+        switch_motion(it + 1, "full steps slide vertices along the surface (normal part below solver.motion_switch "
+                              "of the tangential part)");
+      else if (decrease < 1e-9)
+        switch_motion(it + 1, "full steps no longer lower the energy");
+    }
     rec.normal_motion = problem.normal_motion_active();
     rec.step = problem.max_abs_step(dx);
     rec.max_target = max_target(problem, w, vertex_scratch);

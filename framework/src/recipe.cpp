@@ -220,7 +220,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
     throw RecipeError(fmt::format("solver.motion must be 'full', 'normal' or 'full-then-normal', not {}",
                                   solver["motion"].dump()));
   fill("relax", 0.0);
-  fill("motion_switch", 1e-2);
+  fill("motion_switch", 0.1);
   for (const char* k : {"relax", "motion_switch"})
     if (!solver[k].is_number() || solver[k].get<double>() < 0 || solver[k].get<double>() > 1)
       throw RecipeError(fmt::format("solver.{} must be a number in [0, 1], not {}", k, solver[k].dump()));

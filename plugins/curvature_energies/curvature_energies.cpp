@@ -360,9 +360,9 @@ void register_curvature_energies(Registry* r) {
                  return std::make_unique<NormalVariationEnergy>(delta);
                }});
 
-  r->add_class({"willmore", "Willmore energy sum (k1 - k2)^2 A, boundary fixed (thesis 5.5)",
+  r->add_class({"willmore-thesis", "the thesis's Willmore energy sum (k1 - k2)^2 A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
                 class_recipe("willmore_energy", 1e-2, 1e-5, 80), {}});
-  r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A, boundary fixed (thesis 5.5)",
+  r->add_class({"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
                 class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
   // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
   // total_absolute_curvature_energy is the class total-absolute-curvature-shape-operator

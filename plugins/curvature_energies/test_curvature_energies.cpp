@@ -107,9 +107,9 @@ TEST_CASE("curvature energies of a sphere of radius 2: Willmore 0, total 8 pi, t
   const nlohmann::json shape_operator_tac = {{{"term", "total_absolute_curvature_energy"}, {"weight", 1e-5}}};
   std::map<std::string, double> value;
   for (const auto& [cls, name] : std::vector<std::pair<std::string, std::string>>{
-           {"willmore", "willmore_energy"},
-           {"total-curvature", "total_curvature"},
-           {"total-curvature", "total_absolute_curvature"},
+           {"willmore-thesis", "willmore_energy"},
+           {"total-curvature-thesis", "total_curvature"},
+           {"total-curvature-thesis", "total_absolute_curvature"},
            {"total-absolute-curvature", "edge_total_absolute_curvature"}}) {
     nlohmann::json recipe = {{"mesh", sphere}, {"class", cls}, {"stop", {{"max_iterations", 1}}}};
     if (name == "total_absolute_curvature") recipe["terms"] = shape_operator_tac;
@@ -158,9 +158,9 @@ TEST_CASE("total-absolute-curvature-shape-operator (the thesis's route) on kink-
 }
 
 TEST_CASE("willmore and total-curvature on kink-and-buckle round the crease") {
-  for (const std::string cls : {"willmore", "total-curvature"}) {
+  for (const std::string cls : {"willmore-thesis", "total-curvature-thesis"}) {
     CAPTURE(cls);
-    const KinkResult k = kink_run(cls, cls == "willmore" ? 80 : 60);
+    const KinkResult k = kink_run(cls, cls == "willmore-thesis" ? 80 : 60);
     CHECK(k.angle <= 0.5 * k.angle0);
   }
 }
@@ -169,7 +169,7 @@ TEST_CASE("willmore on a bulgy cylinder with both circles fixed gives a sphere z
   // Tangential fairness 1e-3 instead of the class's 1e-2: with 1e-2 this anisotropic
   // 20 x 11 mesh (edges 0.31 around, 0.1 along) diverges at iteration 3.
   const Run r = run({{"mesh", {{"generate", "bulgy_cylinder"}}},
-                     {"class", "willmore"},
+                     {"class", "willmore-thesis"},
                      {"terms", {{{"term", "fairness_tangential"}, {"weight", 1e-3}}}}});
   const auto [centre, radius] = fit_sphere(r.positions);
   double rms = 0;

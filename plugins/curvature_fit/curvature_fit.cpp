@@ -258,12 +258,12 @@ void register_curvature_fit(Registry* r) {
                  if (!(delta > 0)) throw RecipeError("curvature_fit_energy: param delta must be > 0");
                  return std::make_unique<CurvatureFitEnergy>(kind, target, delta);
                }});
-  r->add_class({"developable-fit", "developable surface K = 0 on the fitted shape operator, boundary fixed",
+  r->add_class({"developable", "developable surface K = 0 on the fitted shape operator, boundary fixed",
                 class_recipe({{"kind", "gaussian"}, {"K", 0.0}}, 100, {{"quantity", "K"}}), {}});
-  r->add_class({"cgc-fit", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
+  r->add_class({"cgc", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
                 class_recipe({{"kind", "gaussian"}}, 100, {{"quantity", "K-c"}, {"parameter_from", "K"}}),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
-  r->add_class({"total-curvature-fit", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
+  r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
                 class_recipe({{"kind", "total"}}, 200, {{"quantity", "willmore"}}), {}});
   r->add_class({"willmore-umbilic", "sum (k1 - k2)^2 A (the thesis's Willmore energy) on the fitted shape operator",
                 class_recipe({{"kind", "umbilic"}}, 200, {{"quantity", "willmore"}}), {}});

@@ -344,7 +344,7 @@ void register_minimal(Registry* r) {
                "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
                "Evolver's sq_mean_curvature (rows linearised exactly)",
                {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
-  r->add_class({"willmore-newton", "Willmore energy sum H^2 A (H from the area gradient), boundary fixed",
+  r->add_class({"willmore", "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's sq_mean_curvature), boundary fixed",
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "fixed_boundary"},
@@ -360,7 +360,20 @@ void register_minimal(Registry* r) {
                "the CMC energy",
                {{"H", 0.0, "mean curvature of the critical points (model units; 0: minimal surfaces)"}},
                [](const nlohmann::json& p) { return std::make_unique<AreaEnergy>(p.at("H").get<double>()); }});
-  r->add_class({"minimal-newton", "minimal surface, boundary fixed: Newton on the area",
+  r->add_class({"cmc",
+                "constant mean curvature H = c, boundary fixed: Newton steps on A - 2 c V (V the enclosed volume)",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "area", "weight": 1},
+                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
+                  ],
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10, "fold_angle": 120},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"},
+                  "estimate": {"quantity": "H-c", "parameter_from": "H"}
+                })"),
+                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
+  r->add_class({"minimal", "minimal surface, boundary fixed: Newton steps on the area (Pinkall-Polthier steps first where they pay)",
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "fixed_boundary"},
@@ -368,7 +381,8 @@ void register_minimal(Registry* r) {
                     {"term": "dirichlet_step", "weight": 1}
                   ],
                   "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10},
-                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"}
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"},
+                  "estimate": {"quantity": "H"}
                 })"),
                 {}});
   r->add_term({"normal_cross_edge", RowClass::hard,
@@ -379,8 +393,8 @@ void register_minimal(Registry* r) {
                "integrated mean curvature normal 1/2 sum c_h = 0 per interior vertex (thesis 5.1, version H(v))",
                {},
                [](const nlohmann::json&) { return std::make_unique<MeanCurvatureVector>(); }});
-  r->add_class({"minimal",
-                "minimal surface with the boundary fixed: the mean curvature vector vanishes (thesis 5.1)",
+  r->add_class({"minimal-thesis",
+                "minimal surface with the boundary fixed: the mean curvature vector n x e vanishes (thesis 5.1, version H(v))",
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "fixed_boundary"},

@@ -4,9 +4,13 @@
 #include <kappa/optimizer.h>
 
 #include "analytic.h"
+#include <kappa/generate.h>
+#include <kappa/recipe.h>
 #include "test_plugins.h"
 
 #include <cmath>
+#include <numbers>
+#include <tuple>
 
 using namespace kappa;
 using test::catenoid_neck;
@@ -18,10 +22,10 @@ struct Result {
   RunReport report;
 };
 
-Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}) {
+Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}, const char* cls = "minimal-thesis") {
   nlohmann::json r = {{"mesh", {{"generate", "cylinder"}, {"radius", 1.0}, {"height", 1.0},
                                  {"segments", segments}, {"rings", rings}}},
-                      {"class", "minimal"}};
+                      {"class", cls}};
   if (extra.is_object()) r.update(extra);
   Job job = test::job(r);
   Result out;
@@ -38,7 +42,7 @@ Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}) {
 
 TEST_CASE("catenoid neck parameter") { CHECK(catenoid_neck(1.0, 1.0) == doctest::Approx(0.84834).epsilon(1e-5)); }
 
-TEST_CASE("minimal: a cylinder with fixed boundary circles becomes the catenoid") {
+TEST_CASE("minimal-thesis: a cylinder with fixed boundary circles becomes the catenoid") {
   const Result r20 = catenoid_run(20, 11);
   const Result r40 = catenoid_run(40, 21);
   const Result r80 = catenoid_run(80, 41);
@@ -56,14 +60,14 @@ TEST_CASE("minimal: a cylinder with fixed boundary circles becomes the catenoid"
   }
 }
 
-TEST_CASE("minimal: the symbolic analysis runs once in a 20-iteration run") {
+TEST_CASE("minimal-thesis: the symbolic analysis runs once in a 20-iteration run") {
   const Result r = catenoid_run(20, 11, {{"stop", {{"max_iterations", 20}, {"energy_rtol", 0.0}, {"step_tol", 0.0}}}});
   CHECK(r.report.iterations.size() == 20);
   CHECK(r.report.analyze_count == 1);
   CHECK(r.report.solver.factorize_count >= 20);
 }
 
-TEST_CASE("minimal: the same result with every linear solver") {
+TEST_CASE("minimal-thesis: the same result with every linear solver") {
   const Result ref = catenoid_run(20, 11);
   for (const char* s : {"ldlt", "cg"}) {
     CAPTURE(s);
@@ -72,11 +76,11 @@ TEST_CASE("minimal: the same result with every linear solver") {
   }
 }
 
-TEST_CASE("minimal: results do not depend on the model's units (internal normalisation)") {
+TEST_CASE("minimal-thesis: results do not depend on the model's units (internal normalisation)") {
   auto run = [](double scale) {
     Job job = test::job({{"mesh", {{"generate", "cylinder"}, {"radius", scale}, {"height", scale},
                                    {"segments", 20}, {"rings", 11}, {"perturb", 0.03 * scale}, {"seed", 5}}},
-                         {"class", "minimal"}});
+                         {"class", "minimal-thesis"}});
     const RunReport r = optimize(*job.problem, job.options);
     auto p = job.problem->model_positions();
     for (auto& q : p) q /= scale;
@@ -88,4 +92,100 @@ TEST_CASE("minimal: results do not depend on the model's units (internal normali
   double diff = 0;
   for (size_t v = 0; v < p1.size(); ++v) diff = std::max(diff, (p1[v] - p2[v]).norm());
   CHECK(diff < 1e-8);
+}
+
+// ---------------------------------------------------------------------------------------
+// The class minimal: Newton on the area.
+
+TEST_CASE("minimal: Newton's method reaches the discrete catenoid in a few iterations, the area falling at every step") {
+  const Result r20 = catenoid_run(20, 11, {}, "minimal");
+  const Result r40 = catenoid_run(40, 21, {}, "minimal");
+  const Result r80 = catenoid_run(80, 41, {}, "minimal");
+  MESSAGE("minimal: max radial error 20x11: " << 100 * r20.max_error << "%, 40x21: " << 100 * r40.max_error
+                                               << "%, 80x41: " << 100 * r80.max_error << "%; iterations "
+                                               << r20.report.iterations.size() << ", " << r40.report.iterations.size()
+                                               << ", " << r80.report.iterations.size());
+  // The discrete area minimisers (with normal steps; Surface Evolver's hessian reaches the
+  // same surfaces): 1.30%, 0.320%, 0.080%. The error falls as h^2.
+  CHECK(r20.max_error <= 0.0131);
+  CHECK(r40.max_error <= 0.0033);
+  CHECK(r40.max_error / r80.max_error >= 3.5);
+  for (const Result* r : {&r20, &r40, &r80}) {
+    CHECK(r->report.converged);
+    CHECK(r->report.termination == Termination::converged);
+    CHECK(r->report.iterations.size() <= 10);
+    double area = r->report.initial.total;
+    for (const auto& it : r->report.iterations) {
+      CHECK(it.energy.total <= area);
+      area = it.energy.total;
+    }
+  }
+}
+
+TEST_CASE("minimal: a jittered helicoid comes back to the helicoid; small faces at the axis are no reason to stop") {
+  // With tangential relaxation: normal steps alone leave a jittered mesh's tangential
+  // disorder, and a disordered mesh's normal-critical surface is bumpy (docs/surface-classes.md).
+  // Distance of a point to the helicoid (u cos v, u sin v, c v): |F| / |grad F| with
+  // F = y cos(z / c) - x sin(z / c), zero on it.
+  auto distance = [](const Vec3& q, double c) {
+    const double v = q.z() / c, f = q.y() * std::cos(v) - q.x() * std::sin(v);
+    const double u = q.x() * std::cos(v) + q.y() * std::sin(v);
+    return std::abs(f) / std::sqrt(1.0 + u * u / (c * c));
+  };
+  auto run = [&](double perturb) {
+    Job job = test::job({{"mesh", {{"generate", "helicoid"}, {"nu", 21}, {"nv", 61}, {"perturb", perturb},
+                                   {"perturb_mode", "normal"}, {"seed", 4}}},
+                         {"class", "minimal"}});
+    const double c = 1.0 / (2 * std::numbers::pi);  // pitch 1
+    // RMS distance: the vertices on the axis, between needle triangles, are barely held by
+    // the area (moving one along its normal changes the area at fourth order).
+    auto rms = [&](const std::vector<Vec3>& p) {
+      double sum = 0;
+      for (const auto& q : p) sum += distance(q, c) * distance(q, c);
+      return std::sqrt(sum / static_cast<double>(p.size()));
+    };
+    const double before = rms(job.problem->model_positions());
+    const RunReport rep = optimize(*job.problem, job.options);
+    return std::make_tuple(rep, before, rms(job.problem->model_positions()));
+  };
+  const auto [exact, b0, d0] = run(0.0);
+  const auto [jitter, b1, d1] = run(0.05);
+  MESSAGE("helicoid (width 2): exact input " << exact.iterations.size() << " iterations, distance to the helicoid "
+                                             << d0 << " (RMS); jittered by " << b1 << " (RMS): " << jitter.iterations.size()
+                                             << " iterations (" << jitter.reason << "), RMS distance " << d1);
+  CHECK(exact.converged);
+  CHECK(jitter.converged);
+  CHECK(d0 < 1e-2);  // the discrete minimiser of this 21 x 61 grid, not the smooth helicoid
+  CHECK(d1 < 0.2 * b1);
+}
+
+TEST_CASE("minimal: the shared hemisphere becomes flat within its boundary's z-range (convex hull property)") {
+  const std::string path = test::shared_data("open/hemisphere.off");
+  if (!test::have_shared_data("open/hemisphere.off")) {
+    MESSAGE("skipped: " << path << " is absent (the third-party meshes are not in this checkout)");
+    doctest::skip();
+    return;
+  }
+  Job job = test::job({{"mesh", path}, {"class", "minimal"}});
+  const RunReport rep = optimize(*job.problem, job.options);
+  const auto p = job.problem->model_positions();
+  double zlo = 1e300, zhi = -1e300, lo = 1e300, hi = -1e300;
+  Vec3 bmin = Vec3::Constant(1e300), bmax = -bmin;
+  for (const auto& loop : job.problem->mesh().boundary_loops())
+    for (int v : loop) {
+      zlo = std::min(zlo, p[v].z());
+      zhi = std::max(zhi, p[v].z());
+    }
+  for (const auto& q : p) {
+    lo = std::min(lo, q.z());
+    hi = std::max(hi, q.z());
+    bmin = bmin.cwiseMin(q);
+    bmax = bmax.cwiseMax(q);
+  }
+  const double diameter = (bmax - bmin).norm();
+  MESSAGE("hemisphere: " << rep.iterations.size() << " iterations, " << rep.reason << "; z in [" << lo << ", " << hi
+                         << "], boundary z in [" << zlo << ", " << zhi << "]");
+  CHECK(rep.converged);
+  CHECK(lo >= zlo - 1e-3 * diameter);
+  CHECK(hi <= zhi + 1e-3 * diameter);
 }

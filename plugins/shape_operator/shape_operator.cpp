@@ -739,14 +739,14 @@ void register_shape_operator(Registry* r) {
   r->add_class({"minimal-trace",
                 "minimal surface, boundary fixed: A_i trace W_i = 0 per interior vertex (thesis 5.1, version trace(W))",
                 class_recipe({{"term", "trace_target"}, {"params", {{"H", 0.0}}}}, false, 1e-5, 60), {}});
-  r->add_class({"cmc", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
+  r->add_class({"cmc-thesis", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
                 class_recipe({{"term", "trace_target"}}, false, 1e-4, 120, {{"quantity", "H-c"}, {"parameter_from", "H"}}),
                 {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
-  r->add_class({"developable", "developable surface, boundary fixed: k1 k2 = 0 (thesis 5.3)",
+  r->add_class({"developable-thesis", "developable surface, boundary fixed: k1 k2 = 0 on the shape-operator eigenvalues (thesis 5.3)",
                 class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, true, 1e-5, 70,
                              {{"quantity", "K"}}),
                 {}});
-  r->add_class({"cgc", "constant Gaussian curvature k1 k2 = K, boundary fixed (thesis 5.4)",
+  r->add_class({"cgc-thesis", "constant Gaussian curvature k1 k2 = K on the shape-operator eigenvalues, boundary fixed (thesis 5.4)",
                 class_recipe({{"term", "gaussian_curvature_target"}}, true, 1e-4, 80, {{"quantity", "K-c"}, {"parameter_from", "K"}}),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
 }

@@ -202,7 +202,7 @@ TEST_CASE("minimal-curvature: a perturbed helicoid with fixed boundary returns t
 }
 
 TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylinder") {
-  const Run r = run({{"mesh", {{"generate", "hyperboloid"}}}, {"class", "developable"}});
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}}}, {"class", "developable-thesis"}});
   double worst = 0;
   for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
   const auto& k = field(r.fields, "K");
@@ -236,7 +236,7 @@ TEST_CASE("developable: on the staggered hyperboloid the limit is the mesh, not 
   // Staggered rings (the cylinder's pattern): polyhedra inscribed in the cylinder are
   // Schwarz-lantern-like, and both estimators read |K| ~ 0.04 on the exact cylinder of this
   // resolution (docs/surface-classes.md); the class still gets within 2% of the radius.
-  const Run r = run({{"mesh", {{"generate", "hyperboloid"}, {"stagger", 1}}}, {"class", "developable"}});
+  const Run r = run({{"mesh", {{"generate", "hyperboloid"}, {"stagger", 1}}}, {"class", "developable-thesis"}});
   double worst = 0;
   for (const auto& p : r.positions) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
   MESSAGE("developable, staggered 20 x 11: max |r - 1| = " << worst << " after " << r.report.iterations.size()
@@ -246,7 +246,7 @@ TEST_CASE("developable: on the staggered hyperboloid the limit is the mesh, not 
 
 TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit sphere") {
   const Run r = run({{"mesh", {{"generate", "sphere_cap"}, {"sphere_radius", 1.5}, {"cap_radius", 0.8}}},
-                     {"class", "cgc"},
+                     {"class", "cgc-thesis"},
                      {"params", {{"K", 1.0}}}});
   const auto [centre, radius] = fit_sphere(r.positions);
   const auto& k = field(r.fields, "K");
@@ -272,7 +272,7 @@ TEST_CASE("cgc: K = 1 on a cap of the radius-1.5 sphere gives a cap of the unit 
 }
 
 TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {
-  const Run r = run({{"mesh", {{"generate", "disc"}}}, {"class", "cmc"}, {"params", {{"H", 1.0}}}});
+  const Run r = run({{"mesh", {{"generate", "disc"}}}, {"class", "cmc-thesis"}, {"params", {{"H", 1.0}}}});
   const auto [centre, radius] = fit_sphere(r.positions);
   double rms = 0;
   for (const auto& p : r.positions) rms += std::pow((p - centre).norm() - radius, 2);

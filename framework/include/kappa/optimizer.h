@@ -76,8 +76,10 @@ struct OptimizerOptions {
   // below a gain of 0.25, and is raised 4x before eps when a trial step is rejected.
   double damping_start = 1.0, damping_min = 0.0, damping_max = 1e8;
   // VertexMotion::full_then_normal: switch to normal steps after an accepted full step
-  // that lowered the energy by less than this fraction (or when no full step is acceptable).
-  double motion_switch_rtol = 1e-2;
+  // whose largest normal displacement is below this fraction of its largest tangential
+  // one (the shape has settled, vertices slide), or that no longer lowers the energy, or
+  // when no full step is acceptable.
+  double motion_switch_rtol = 0.1;
   // Tangential relaxation after each accepted step (Problem::relax_tangentially), kept
   // only where the relaxed iterate's energy is still below the previous iterate's (0: off).
   double relax = 0.0;
