@@ -171,7 +171,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
 
   const Weights weights{problem, options};
   std::vector<double> sums, new_sums, best_sums, vertex_scratch, hx, rhs, dx(problem.num_free());
-  std::vector<double> hs, rs, ds(problem.num_solver_unknowns()), relaxed_sums;
+  std::vector<double> hs, rs, ds(problem.num_solver_unknowns()), relaxed_sums, u_solver, z1;
+  std::vector<Problem::RankOne> rank_ones;
   // The first damping tried on an indefinite Newton model: 1e-4 of the mean diagonal.
   double indefinite_floor = 0.0;
   std::vector<double> x_prev(problem.x().size()), x_best = problem.x();
@@ -193,6 +194,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.best_iteration = 0;
   const double area_limit =
       options.min_area_ratio > 0 ? std::min(options.min_area_ratio, 0.1 * min_area_ratio(problem)) : -1.0;
+  // Always on under adaptive damping: a step that takes a face to numerical zero area (1e-10
+  // of the mean, or a tenth of the input's smallest ratio) is rejected, never accepted; the
+  // run does not end for it (connectivity stays valid: no zero-area face is ever written).
+  const double collapse_limit = std::min(1e-10, 0.1 * min_area_ratio(problem));
   report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
@@ -210,6 +215,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   bool has_damping = false;
   for (const auto& t : problem.terms()) has_damping = has_damping || t.row_class == RowClass::damping;
   double mu = has_damping ? options.damping_start : 0.0;  // damping parameter (damping-class terms)
+  double damping_nu = 2.0;
+  // Terms with a rank-one part have state to update after accepted steps.
+  bool has_accept_hooks = false;
+  {
+    std::vector<Problem::RankOne> parts;
+    problem.rank_one_parts(weights.at(0), parts);
+    has_accept_hooks = !parts.empty();
+  }
   std::vector<double> w_step;
   std::vector<double> predicted_sums;
   double last_rel = std::numeric_limits<double>::quiet_NaN(), last_step = last_rel;
@@ -233,9 +246,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     const Energies e_cur = energies(problem, sums, w);
     double eps = std::max(options.eps.at(it), eps_state);
     // Raises the damping after a rejected trial: mu first while there are damping terms.
+    // mu scales the damping rows' weight, so mu^2 is Levenberg-Marquardt's lambda: on a
+    // rejected step lambda grows by nu, and nu doubles at every further rejection
+    // (Nielsen's rule).
     auto raise_damping = [&] {
-      if (has_damping && mu < options.damping_max)
-        mu = std::max(4.0 * mu, 1e-3 * options.damping_start);
+      if (has_damping && mu < options.damping_max) {
+        mu = std::max(std::sqrt(damping_nu) * mu, 1e-3 * options.damping_start);
+        damping_nu *= 2.0;
+      }
       else if (options.adaptive_damping)
         eps = std::max(4.0 * eps, indefinite_floor);
       else
@@ -295,6 +313,20 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       }
       t0 = Clock::now();
       solver.solve(rs, ds);
+      // Rank-one parts (Sherman-Morrison): (H + w u u^T)^-1 r = H^-1 r - H^-1 u w (u . H^-1 r) / (1 + w u . H^-1 u).
+      problem.rank_one_parts(w, rank_ones);
+      for (const auto& part : rank_ones) {
+        problem.restrict_vector(part.u, u_solver);
+        z1.resize(u_solver.size());
+        solver.solve(u_solver, z1);
+        double ur = 0.0, uz = 0.0;
+        for (size_t k = 0; k < u_solver.size(); ++k) {
+          ur += u_solver[k] * ds[k];
+          uz += u_solver[k] * z1[k];
+        }
+        const double f = part.weight * ur / (1.0 + part.weight * uz);
+        for (size_t k = 0; k < ds.size(); ++k) ds[k] -= f * z1[k];
+      }
       problem.expand_step(ds, dx);
       rec.time.solve += seconds_since(t0);
       std::copy(problem.x().begin(), problem.x().end(), x_prev.begin());
@@ -304,13 +336,18 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       // re-solved with more damping.
       double alpha = 1.0;
       Energies e_new;
-      bool finite = false, folded = false, degenerate = false;
+      bool finite = false, folded = false, degenerate = false, collapsed = false;
       double area_ratio = 0.0;
       for (int backtrack = 0;; ++backtrack) {
         if (alpha != 1.0)
           for (double& d : dx) d *= 0.25;
         if (step_ok && options.adaptive_damping) {
           problem.predicted_term_sums(dx, predicted_sums);
+          for (const auto& part : rank_ones) {
+            double ud = 0.0;
+            for (size_t k = 0; k < dx.size(); ++k) ud += part.u[k] * dx[k];
+            predicted_sums[part.term] += 0.5 * part.weight / (w[part.term] * w[part.term]) * ud * ud;
+          }
           predicted = energies(problem, predicted_sums, w).total;
         }
         t0 = Clock::now();
@@ -331,6 +368,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         // is rejected like one that raises the energy.
         area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
         degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
+        collapsed = options.adaptive_damping && step_ok && area_ratio < collapse_limit;
         if (!(folded && options.adaptive_damping && backtrack < 3)) break;
         ++rec.retries;
         ++rec.rejected_fold;
@@ -340,7 +378,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       const double allowed = options.adaptive_damping
                                  ? e_cur.total + 1e-14 * std::abs(e_cur.total)
                                  : e_cur.total + (options.reject_factor - 1.0) * std::max(std::abs(e_cur.total), 1e-300);
-      if (finite && e_new.total <= allowed && !degenerate && !folded) {
+      if (finite && e_new.total <= allowed && !degenerate && !collapsed && !folded) {
         accepted = true;
         rec.energy = e_new;
         rec.min_area_ratio = area_ratio;
@@ -349,7 +387,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
           rec.gain = expected > 0 ? (e_cur.total - e_new.total) / expected : 1.0;
           rec.mu = mu;
           if (has_damping && mu > 0) {
-            mu = rec.gain > 0.75 ? mu / 4.0 : (rec.gain < 0.25 ? mu * 2.0 : mu);
+            // Nielsen: lambda *= max(1/3, 1 - (2 rho - 1)^3) after an accepted step.
+            const double r = 2.0 * std::min(rec.gain, 1.0) - 1.0;
+            mu *= std::sqrt(std::max(1.0 / 3.0, 1.0 - r * r * r));
+            damping_nu = 2.0;
             if (mu < 1e-6 * options.damping_start) mu = options.damping_min;
             eps_state = eps > options.eps.at(it) ? eps / 2.0 : 0.0;
           } else {
@@ -359,7 +400,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         break;
       }
       // Rejected: restore the iterate and its rows, retry with more damping.
-      if (finite && !folded && !degenerate && options.adaptive_damping &&
+      if (finite && !folded && !degenerate && !collapsed && options.adaptive_damping &&
           std::abs(e_cur.total - predicted) <= tolerance(e_cur.total) && weights.settled(it)) {
         // The model itself predicts no decrease above the tolerance: rounding decides
         // the sign of the change, so the iterate is converged (Newton's last step).
@@ -378,6 +419,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         ++rec.rejected_nonfinite;
       else if (folded)
         ++rec.rejected_fold;
+      else if (collapsed && !degenerate)
+        ++rec.rejected_collapse;
       else
         ++rec.rejected_energy;
       std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
@@ -397,6 +440,16 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
               "stopped: the mesh is degenerating (after {} damped retries at iteration {} the smallest face area is "
               "{:.2g} of the mean, limit {:.2g}); the best iterate (iteration {}) is kept",
               options.max_retries, it + 1, area_ratio, area_limit, report.best_iteration);
+        } else if (collapsed) {
+          report.termination = Termination::stalled;
+          const auto& a = problem.geometry().face_area;
+          const int f = static_cast<int>(std::min_element(a.begin(), a.end()) - a.begin());
+          report.blocking_faces = {f};
+          report.reason = fmt::format(
+              "stalled: {} damped retries at iteration {} each collapsed a face to zero area (smallest area {:.2g} of "
+              "the mean); blocking faces: {}; the best iterate (iteration {}) is kept",
+              options.max_retries, it + 1, area_ratio, describe_faces(problem, report.blocking_faces),
+              report.best_iteration);
         } else if (folded) {
           report.termination = Termination::stalled;
           report.blocking_faces = folds;
@@ -422,6 +475,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     report.rejected_fold += rec.rejected_fold;
     report.rejected_nonfinite += rec.rejected_nonfinite;
     report.rejected_indefinite += rec.rejected_indefinite;
+    report.rejected_collapse += rec.rejected_collapse;
     if (!accepted) {
       rec.time.total = seconds_since(t_it);
       break;
@@ -446,6 +500,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         problem.refresh(it + 1);
         problem.evaluate(it + 1);
       }
+    }
+    if (has_accept_hooks) {
+      // Terms update their state (multipliers); the next iteration starts from the
+      // energies they now give.
+      problem.accept(it + 1);
+      problem.refresh(it + 1);
+      problem.evaluate(it + 1);
+      problem.term_sums(new_sums);
     }
     if (can_switch()) {
       // Switch when the full steps mostly slide vertices along the surface: the shape has

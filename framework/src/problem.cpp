@@ -541,6 +541,42 @@ void Problem::restrict_system(const std::vector<double>& hx, const std::vector<d
   }
 }
 
+void Problem::rank_one_parts(const std::vector<double>& w, std::vector<RankOne>& out) const {
+  out.clear();
+  const Context c = context(0);
+  std::vector<std::pair<int, double>> u;
+  for (size_t t = 0; t < terms_.size(); ++t) {
+    double weight = 0.0;
+    u.clear();
+    if (!terms_[t].term->rank_one(c, weight, u)) continue;
+    RankOne r;
+    r.term = static_cast<int>(t);
+    r.weight = weight * w[t] * w[t];
+    r.u.assign(pattern_.n, 0.0);
+    for (const auto& [index, value] : u)
+      if (index >= 0 && index < static_cast<int>(free_of_.size()) && free_of_[index] >= 0) r.u[free_of_[index]] += value;
+    out.push_back(std::move(r));
+  }
+}
+
+void Problem::restrict_vector(const std::vector<double>& v, std::vector<double>& out) const {
+  if (!normal_active_) {
+    out = v;
+    return;
+  }
+  out.assign(reduced_pattern_.n, 0.0);
+  const auto& normal = geometry_.vertex_normal;
+  for (int f = 0; f < pattern_.n; ++f) {
+    const int s = solver_of_free_[f], c = component_of_free_[f];
+    out[s] += (c < 0 ? 1.0 : normal[vertex_of_solver_[s]][c]) * v[f];
+  }
+}
+
+void Problem::accept(int iteration) {
+  const Context c = context(iteration);
+  for (auto& t : terms_) t.term->accept(c);
+}
+
 void Problem::expand_step(const std::vector<double>& ds, std::vector<double>& dx) const {
   if (!normal_active_) {
     dx = ds;

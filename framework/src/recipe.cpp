@@ -372,7 +372,8 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   h["rejected"] = {{"energy", r.rejected_energy},
                    {"fold", r.rejected_fold},
                    {"nonfinite", r.rejected_nonfinite},
-                   {"indefinite", r.rejected_indefinite}};
+                   {"indefinite", r.rejected_indefinite},
+                   {"collapse", r.rejected_collapse}};
   if (!r.blocking_faces.empty()) h["blocking_faces"] = r.blocking_faces;
   if (r.motion_switch_iteration > 0)
     h["motion_switch"] = {{"iteration", r.motion_switch_iteration}, {"reason", r.motion_switch_reason}};
@@ -416,7 +417,8 @@ json history_json(const RunReport& r, const Mesh& mesh) {
       j["rejected"] = {{"energy", it.rejected_energy},
                        {"fold", it.rejected_fold},
                        {"nonfinite", it.rejected_nonfinite},
-                       {"indefinite", it.rejected_indefinite}};
+                       {"indefinite", it.rejected_indefinite},
+                       {"collapse", it.rejected_collapse}};
     j["min_area_ratio"] = it.min_area_ratio;
     j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
                  {"solve", it.time.solve}, {"total", it.time.total}};

@@ -106,6 +106,7 @@ struct IterationRecord {
   int retries = 0;          // rejected trial steps before this one
   int rejected_energy = 0, rejected_fold = 0, rejected_nonfinite = 0;  // retries by reason
   int rejected_indefinite = 0;  // factorisations of a non-convex Newton model (damping raised)
+  int rejected_collapse = 0;    // steps that collapsed a face to numerical zero area
   bool normal_motion = false;   // the step moved vertices along their normals only
   bool relaxed = false;         // tangential relaxation was applied after the step
   double min_area_ratio = 0;
@@ -120,6 +121,7 @@ struct RunReport {
   std::string reason;
   int rejected_energy = 0, rejected_fold = 0, rejected_nonfinite = 0;  // over the run
   int rejected_indefinite = 0;
+  int rejected_collapse = 0;
   std::vector<int> blocking_faces;  // stalled on folds: the faces that folded in the last trial
   int motion_switch_iteration = 0;  // full_then_normal: the first iteration in normal motion (0: none)
   std::string motion_switch_reason;

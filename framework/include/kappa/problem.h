@@ -114,6 +114,18 @@ class Problem {
   // definite: the modified Newton step where the exact model is not convex.
   void assemble(const std::vector<double>& term_weights, double eps,
                 std::vector<double>& hessian_values, std::vector<double>& rhs, bool convex_elements = false) const;
+  // The terms' rank-one Hessian parts (Term::rank_one) as dense vectors over the free
+  // indices, weight including the term's weight squared.
+  struct RankOne {
+    int term = -1;
+    double weight = 0.0;
+    std::vector<double> u;
+  };
+  void rank_one_parts(const std::vector<double>& term_weights, std::vector<RankOne>& out) const;
+  // Restricts a vector over free indices to the solver's unknowns (B^T v; a copy in full motion).
+  void restrict_vector(const std::vector<double>& v, std::vector<double>& out) const;
+  // Term::accept() of every term (after an accepted step).
+  void accept(int iteration);
   // x[free[k]] += dx[k].
   void apply_step(const std::vector<double>& dx, double scale = 1.0);
   // Term::project() of every term whose owned blocks no other term's rows read (after a

@@ -148,6 +148,17 @@ class Term {
   // function (kappa/linearized_term.h): the generic suite then also checks the gradient
   // against finite differences of the function re-linearised at displaced points.
   virtual bool linearized() const { return false; }
+  // Optional: a dense rank-one part weight * u u^T of this term's energy Hessian, u over x
+  // indices (the gradient of a global quantity such as an enclosed volume): it would fill
+  // the factor, so the optimizer keeps it out of the sparse system and applies it with the
+  // Sherman-Morrison formula (one more solve with the same factor). Current at the last
+  // refresh; the term's weight squared multiplies it like its other energies.
+  virtual bool rank_one(const Context&, double& weight, std::vector<std::pair<int, double>>& u) const {
+    return false;
+  }
+  // Optional: called once after every accepted step, before the next iteration's energies
+  // are measured (e.g. a Lagrange multiplier update).
+  virtual void accept(const Context&) {}
   // Optional: quantities to report after each accepted step (constants are refreshed).
   virtual void metrics(const Context&, std::vector<Metric>& out) const {}
   // Optional: per-vertex / per-face fields of the result (written to the fields PLY).
