@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 
 namespace {
 
@@ -33,7 +34,9 @@ using namespace kappa;
 // H in model units; normalised internally.
 class AreaEnergy final : public Term {
  public:
-  explicit AreaEnergy(double mean_curvature) : mean_curvature_(mean_curvature) {}
+  // `volume` > 0: the enclosed volume is prescribed (model units^3) and H, now the
+  // Lagrange multiplier of that constraint (2H = lambda), starts from `mean_curvature`.
+  AreaEnergy(double mean_curvature, double volume) : mean_curvature_(mean_curvature), volume_(volume) {}
   void declare_rows(RowSetup& s) override {
     const Mesh& m = s.mesh();
     std::vector<int> support;
@@ -61,7 +64,41 @@ class AreaEnergy final : public Term {
           ++count;
         }
     if (count > 0) origin_ /= count;
+    scale_ = c.length_scale;
     two_h_ = 2.0 * mean_curvature_ * c.length_scale;
+    if (volume_ > 0) {
+      target_ = volume_ / (scale_ * scale_ * scale_);
+      double area = 0.0;
+      for (int f = 0; f < m.num_faces(); ++f) area += c.geometry->face_area[f];
+      // The penalty of the augmented Lagrangian: (rho / 2) (V - V0)^2 with rho such that a
+      // volume error of 1% costs 1% of the area.
+      rho_ = 2.0 * area / (1e-2 * target_ * target_);
+      refresh_volume(c, p);
+    }
+  }
+  void refresh(const Context& c) override {
+    if (volume_ > 0) refresh_volume(c, c.positions());
+  }
+  void accept(const Context& c) override {
+    if (volume_ > 0) two_h_ -= rho_ * (volume_now_ - target_);  // lambda <- lambda - rho c
+  }
+  bool rank_one(const Context& c, double& weight, std::vector<std::pair<int, double>>& u) const override {
+    if (!(volume_ > 0)) return false;
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    std::vector<Vec3> p;
+    std::vector<double> g;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      p.assign(fv.size(), Vec3::Zero());
+      for (size_t k = 0; k < fv.size(); ++k) p[k] = x[fv[k]];
+      g.resize(3 * fv.size());
+      polygon_cone_volume_derivatives(p, origin_, g.data(), nullptr);
+      for (size_t k = 0; k < fv.size(); ++k)
+        for (int i = 0; i < 3; ++i) u.emplace_back(3 * fv[k] + i, g[3 * k + i]);
+    }
+    weight = rho_;
+    return true;
   }
   void evaluate_elements(const Context& c, int begin, int end, const ElementOutput& out) const override {
     const Mesh& m = *c.mesh;
@@ -71,6 +108,10 @@ class AreaEnergy final : public Term {
     std::array<double, 48> g_small;
     std::vector<double> g_large, h_large;
     std::array<double, 48 * 48> h_small;
+    // Energy A_f - lambda V_f; its derivatives use lambda - rho (V - V0), the derivative of
+    // the augmented Lagrangian's (rho / 2)(V - V0)^2 + lambda V0, whose value element 0 carries.
+    const double lambda = two_h_;
+    const double slope = volume_ > 0 ? lambda - rho_ * (volume_now_ - target_) : lambda;
     for (int f = begin; f < end; ++f) {
       const auto fv = m.face_vertices(f);
       const size_t d = fv.size();
@@ -83,7 +124,7 @@ class AreaEnergy final : public Term {
       }
       for (size_t k = 0; k < d; ++k) p[k] = x[fv[k]];
       double e = polygon_area_derivatives(p, out.gradient(f), out.hessian(f));
-      if (two_h_ != 0.0) {
+      if (slope != 0.0 || lambda != 0.0) {
         const int n = static_cast<int>(3 * d);
         double* gv = g_small.data();
         double* hv = h_small.data();
@@ -93,11 +134,15 @@ class AreaEnergy final : public Term {
           gv = g_large.data();
           hv = h_large.data();
         }
-        e -= two_h_ * polygon_cone_volume_derivatives(p, origin_, gv, hv);
+        e -= lambda * polygon_cone_volume_derivatives(p, origin_, gv, hv);
         double* g = out.gradient(f);
         double* h = out.hessian(f);
-        for (int i = 0; i < n; ++i) g[i] -= two_h_ * gv[i];
-        for (int i = 0; i < n * n; ++i) h[i] -= two_h_ * hv[i];
+        for (int i = 0; i < n; ++i) g[i] -= slope * gv[i];
+        for (int i = 0; i < n * n; ++i) h[i] -= slope * hv[i];
+      }
+      if (f == 0 && volume_ > 0) {
+        const double cv = volume_now_ - target_;
+        e += lambda * target_ + 0.5 * rho_ * cv * cv;
       }
       out.energy(f) = e;
     }
@@ -107,10 +152,28 @@ class AreaEnergy final : public Term {
     for (double a : c.geometry->face_area) area += a;
     const double s2 = c.length_scale * c.length_scale;
     out.push_back({"area", area * s2});
+    if (volume_ > 0) {
+      out.push_back({"volume", volume_now_ * s2 * c.length_scale});
+      out.push_back({"volume_error", (volume_now_ - target_) / target_});
+      out.push_back({"H_multiplier", 0.5 * two_h_ / c.length_scale});
+    }
   }
 
  private:
-  double mean_curvature_, two_h_ = 0.0;
+  void refresh_volume(const Context& c, const Vec3* x) {
+    const Mesh& m = *c.mesh;
+    std::vector<Vec3> p;
+    double v = 0.0;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      p.assign(fv.size(), Vec3::Zero());
+      for (size_t k = 0; k < fv.size(); ++k) p[k] = x[fv[k]];
+      v += polygon_cone_volume_derivatives(p, origin_, nullptr, nullptr);
+    }
+    volume_now_ = v;
+  }
+  double mean_curvature_, volume_, two_h_ = 0.0;
+  double scale_ = 1.0, target_ = 0.0, rho_ = 0.0, volume_now_ = 0.0;
   Vec3 origin_ = Vec3::Zero();
 };
 
@@ -344,22 +407,39 @@ void register_minimal(Registry* r) {
                "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
                "Evolver's sq_mean_curvature (rows linearised exactly)",
                {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
-  r->add_class({"willmore", "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's sq_mean_curvature), boundary fixed",
+  // Willmore flows of real meshes collapse triangles (the energy can be lowered by
+  // degenerating the discretisation); the conformal distortion of the input's triangles,
+  // a barrier against collapse, holds them, and fades to 1e-2 so that it does not decide
+  // the shape (docs/surface-classes.md).
+  r->add_class({"willmore",
+                "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
+                "sq_mean_curvature), boundary fixed",
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "fixed_boundary"},
                     {"term": "mean_curvature_energy", "weight": 1},
+                    {"term": "conformal_distortion",
+                     "weight": {"from": 1, "to": 1e-2, "iterations": 60, "ramp": "log"}},
                     {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
                   ],
-                  "stop": {"max_iterations": 200, "energy_rtol": 1e-10, "step_tol": 1e-10, "fold_angle": 120},
-                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"}
+                  "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
+                           "max_retries": 12},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
+                  "estimate": {"quantity": "willmore"}
                 })"),
                 {}});
   r->add_term({"area", RowClass::target,
                "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
                "the CMC energy",
-               {{"H", 0.0, "mean curvature of the critical points (model units; 0: minimal surfaces)"}},
-               [](const nlohmann::json& p) { return std::make_unique<AreaEnergy>(p.at("H").get<double>()); }});
+               {{"H", 0.0, "mean curvature of the critical points (model units; 0: minimal surfaces); with volume: "
+                           "the multiplier's start"},
+                {"volume", 0.0, "prescribed enclosed volume (model units^3; 0: none): H becomes its Lagrange "
+                                "multiplier (augmented Lagrangian, rank-one update)"}},
+               [](const nlohmann::json& p) {
+                 const double v = p.at("volume").get<double>();
+                 if (v < 0 || !std::isfinite(v)) throw RecipeError("area: param volume must be >= 0 (0: none)");
+                 return std::make_unique<AreaEnergy>(p.at("H").get<double>(), v);
+               }});
   r->add_class({"cmc",
                 "constant mean curvature H = c, boundary fixed: Newton steps on A - 2 c V (V the enclosed volume)",
                 nlohmann::json::parse(R"({
@@ -372,7 +452,9 @@ void register_minimal(Registry* r) {
                   "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"},
                   "estimate": {"quantity": "H-c", "parameter_from": "H"}
                 })"),
-                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
+                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"},
+                 {"volume", 0.0, "prescribed enclosed volume instead (model units^3; 0: none; H then starts the "
+                                 "multiplier)"}}});
   r->add_class({"minimal", "minimal surface, boundary fixed: Newton steps on the area (Pinkall-Polthier steps first where they pay)",
                 nlohmann::json::parse(R"({
                   "terms": [

@@ -189,3 +189,50 @@ TEST_CASE("minimal: the shared hemisphere becomes flat within its boundary's z-r
   CHECK(lo >= zlo - 1e-3 * diameter);
   CHECK(hi <= zhi + 1e-3 * diameter);
 }
+
+TEST_CASE("cmc: a unit disc with H = 1 or with the hemisphere's volume prescribed") {
+  // H = 1 on a unit boundary circle sits at the fold of the family of spherical caps
+  // (H(h) = 2h / (1 + h^2) is flat at h = 1): prescribing H lands on a cap whose H is 1
+  // to a fraction of a percent but whose height is not the hemisphere's. Prescribing the
+  // volume 2 pi / 3 (a multiplier, applied by a rank-one update) reaches the hemisphere.
+  auto run = [](const nlohmann::json& params) {
+    Job job = test::job({{"mesh", {{"generate", "disc"}, {"radius", 1.0}, {"rings", 10}}},
+                         {"class", "cmc"},
+                         {"params", params}});
+    const RunReport rep = optimize(*job.problem, job.options);
+    const auto p = job.problem->model_positions();
+    // Sphere fit (algebraic least squares): |x|^2 = 2 c.x + d.
+    Eigen::MatrixXd a(p.size(), 4);
+    Eigen::VectorXd b(p.size());
+    for (size_t i = 0; i < p.size(); ++i) {
+      a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
+      b[i] = p[i].squaredNorm();
+    }
+    const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
+    const Vec3 c = s.head<3>();
+    const double radius = std::sqrt(s[3] + c.squaredNorm());
+    double apex = -1e300, rms = 0;
+    for (const auto& q : p) {
+      apex = std::max(apex, q.z());
+      rms += std::pow((q - c).norm() - radius, 2);
+    }
+    rms = std::sqrt(rms / static_cast<double>(p.size())) / radius;
+    return std::make_tuple(rep, radius, apex, rms);
+  };
+  const auto [by_h, r_h, apex_h, rms_h] = run({{"H", 1.0}});
+  const auto [by_v, r_v, apex_v, rms_v] = run({{"H", 1.0}, {"volume", 2.0 * std::numbers::pi / 3.0}});
+  MESSAGE("cmc H=1: " << by_h.iterations.size() << " iterations, sphere fit R " << r_h << " (rms " << rms_h
+                      << "), apex " << apex_h << "; volume 2pi/3: " << by_v.iterations.size()
+                      << " iterations, R " << r_v << " (rms " << rms_v << "), apex " << apex_v);
+  CHECK(by_h.converged);
+  CHECK(rms_h < 2e-3);
+  CHECK(std::abs(1.0 / r_h - 1.0) < 2e-2);  // H within 2% of the target
+  CHECK(by_v.converged);
+  CHECK(rms_v < 2e-3);
+  CHECK(std::abs(r_v - 1.0) < 2e-3);
+  CHECK(std::abs(apex_v - 1.0) < 2e-2);  // the 60-gon encloses less than the circle: a little taller
+  double volume_error = 1.0;
+  for (const auto& m : by_v.iterations.back().metrics)
+    if (m.name == "volume_error") volume_error = m.value;
+  CHECK(std::abs(volume_error) < 1e-6);
+}

@@ -40,7 +40,8 @@ TEST_CASE("gen and optimize: outputs, history contract, vertex order kept") {
 
   const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
   for (const char* k : {"converged", "reason", "analyze_count", "mesh", "iterations"}) CHECK(h.contains(k));
-  CHECK(h["analyze_count"] == 1);
+  // One symbolic analysis per motion the run used (full-then-normal: two patterns).
+  CHECK(h["analyze_count"] == (h.contains("motion_switch") && !h["motion_switch"].is_null() ? 2 : 1));
   CHECK(h["mesh"]["vertices"] == 16 * 9);
   CHECK(h["mesh"]["faces"] == 16 * 8 * 2);
   CHECK(h["mesh"]["edges"] == 16 * 9 + 16 * 8 * 2);

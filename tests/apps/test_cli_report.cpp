@@ -154,8 +154,9 @@ TEST_CASE("the report's table shows the history's numbers") {
     CHECK(value(k, "initial") == h["initial"][k].get<double>());
     CHECK(value(k, "result") == h["best"][k].get<double>());
   }
-  // The result is better than the start: the table is not a copy of one column.
-  CHECK(value("target", "result") < 1e-2 * value("target", "initial"));
+  // The result is better than the start (the minimal class's target is the area, which
+  // falls by a few percent here): the table is not a copy of one column.
+  CHECK(value("target", "result") < 0.99 * value("target", "initial"));
   CHECK(value("seconds", "result") == h["seconds"].get<double>());
   CHECK(value("iterations", "result") == static_cast<double>(h["iterations"].size()));
   CHECK(value("vertices", "result") == h["mesh"]["vertices"].get<double>());

@@ -164,7 +164,7 @@ TEST_CASE("every run reports the target estimated by the osculating paraboloid")
   CHECK(r.code != 0);
   CHECK(r.out.find("curliness") != std::string::npos);
   const std::string bad2 = write("bad2.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",
-                                                "estimate": {"quantity": "H-c", "parameter_from": "H"}})");
+                                                "estimate": {"quantity": "H-c", "parameter_from": "c_target"}})");
   r = run_kappa("run \"" + bad2 + "\"");
   CHECK(r.code != 0);
   CHECK(r.out.find("parameter_from") != std::string::npos);
