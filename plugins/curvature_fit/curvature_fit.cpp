@@ -228,7 +228,13 @@ Kind parse_kind(const std::string& k) {
 // The recipe every class of this plugin shares: the boundary fixed, the energy as the
 // target, the Dirichlet energy and the conformal distortion of the step as its metric
 // (damping; neither biases the result), Levenberg-Marquardt, normal motion.
-nlohmann::json class_recipe(const nlohmann::json& params, int max_iterations, const nlohmann::json& estimate) {
+// The recipe every class of this plugin shares: the boundary fixed, the energy as the
+// target, the Dirichlet energy of the step as its metric (damping; it does not bias the
+// result), Levenberg-Marquardt. Shape energies (total, umbilic) of closed or strongly
+// curved meshes collapse triangles without the conformal distortion barrier, which fades
+// to 1e-2 (as for willmore); zero-residual targets (developable, cgc) take normal steps.
+nlohmann::json class_recipe(const nlohmann::json& params, int max_iterations, const nlohmann::json& estimate,
+                            bool shape_energy) {
   nlohmann::json r = nlohmann::json::parse(R"({
     "terms": [
       {"term": "fixed_boundary"},
@@ -237,7 +243,13 @@ nlohmann::json class_recipe(const nlohmann::json& params, int max_iterations, co
     "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"}
   })");
   r["terms"].push_back({{"term", "curvature_fit_energy"}, {"weight", 1}, {"params", params}});
-  r["stop"] = {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-10}, {"fold_angle", 120}};
+  if (shape_energy) {
+    r["terms"].push_back({{"term", "conformal_distortion"},
+                          {"weight", {{"from", 1}, {"to", 1e-2}, {"iterations", 60}, {"ramp", "log"}}}});
+    r["solver"]["motion"] = "full";
+  }
+  r["stop"] = {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-10}, {"fold_angle", 120},
+               {"max_retries", 12}};
   r["estimate"] = estimate;
   return r;
 }
@@ -259,14 +271,14 @@ void register_curvature_fit(Registry* r) {
                  return std::make_unique<CurvatureFitEnergy>(kind, target, delta);
                }});
   r->add_class({"developable", "developable surface K = 0 on the fitted shape operator, boundary fixed",
-                class_recipe({{"kind", "gaussian"}, {"K", 0.0}}, 100, {{"quantity", "K"}}), {}});
+                class_recipe({{"kind", "gaussian"}, {"K", 0.0}}, 100, {{"quantity", "K"}}, false), {}});
   r->add_class({"cgc", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
-                class_recipe({{"kind", "gaussian"}}, 100, {{"quantity", "K-c"}, {"parameter_from", "K"}}),
+                class_recipe({{"kind", "gaussian"}}, 100, {{"quantity", "K-c"}, {"parameter_from", "K"}}, false),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
   r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
-                class_recipe({{"kind", "total"}}, 200, {{"quantity", "willmore"}}), {}});
+                class_recipe({{"kind", "total"}}, 300, {{"quantity", "willmore"}}, true), {}});
   r->add_class({"willmore-umbilic", "sum (k1 - k2)^2 A (the thesis's Willmore energy) on the fitted shape operator",
-                class_recipe({{"kind", "umbilic"}}, 200, {{"quantity", "willmore"}}), {}});
+                class_recipe({{"kind", "umbilic"}}, 300, {{"quantity", "willmore"}}, true), {}});
 }
 
 }  // namespace

@@ -412,13 +412,13 @@ class LaplaceStep final : public Term {
 
 // ---------------------------------------------------------------------------------------
 // conformal_distortion (fairness): per triangle (polygons: a fan from the first corner)
-// the two rows sqrt(A_t) (G00 - G11, 2 G01) / (G00 + G11), G = D^T D the metric of the
+// the two rows sqrt(A_t) (G00 - G11, 2 G01) / sqrt(det G), G = D^T D the metric of the
 // map D from the input triangle (its own orthonormal frame, area A_t) to the current one.
-// Zero exactly when the triangle is similar to its input (a conformal map keeps angles),
-// invariant under rigid motions and scaling, and large for needles and caps: it keeps
-// the input's triangle shapes through large deformations without resisting a change of
-// size (the squared rows are ((s1 - s2) / (s1 + s2))^2 A_t... in the squared singular values
-// s of D). Rows linearised exactly, derivatives by kappa/autodiff.h.
+// The squared rows are A_t (s1 / s2 + s2 / s1 - 2), s1, s2 the eigenvalues of G (the
+// conformal, "MIPS", distortion): zero exactly when the triangle is similar to its input,
+// invariant under rigid motions and scaling, and unbounded as a triangle collapses to a
+// needle or a cap (a barrier). It keeps triangle shapes through large deformations
+// without resisting a change of size. Rows linearised exactly (kappa/autodiff.h).
 class ConformalDistortion final : public LinearizedTerm {
  public:
   // `of_step`: the reference is the current iterate, refreshed every iteration (a step
@@ -483,13 +483,14 @@ class ConformalDistortion final : public LinearizedTerm {
     D g00 = c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2];
     D g11 = c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2];
     D g01 = c0[0] * c1[0] + c0[1] * c1[1] + c0[2] * c1[2];
-    const D trace = g00 + g11;
-    if (!(trace.v > 0) || r.weight == 0.0) {
+    const D det = g00 * g11 - g01 * g01;
+    if (!(det.v > 0) || r.weight == 0.0) {
       values[0] = values[1] = 0.0;
       std::fill(jac, jac + 18, 0.0);
       return;
     }
-    const D r0 = r.weight * (g00 - g11) / trace, r1 = r.weight * 2.0 * g01 / trace;
+    const D root = sqrt(det);
+    const D r0 = r.weight * (g00 - g11) / root, r1 = r.weight * 2.0 * g01 / root;
     values[0] = r0.v;
     values[1] = r1.v;
     for (int k = 0; k < 9; ++k) {
@@ -510,8 +511,9 @@ class ConformalDistortion final : public LinearizedTerm {
 
 void register_fairness(Registry* r) {
   r->add_term({"conformal_distortion", RowClass::fairness,
-               "sqrt(A) (G00 - G11, 2 G01) / trace G per triangle, G the metric of the map from the input triangle: "
-               "keeps triangle shapes, not sizes",
+               "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the input "
+               "triangle: the conformal distortion s1/s2 + s2/s1 - 2, a barrier against collapse that keeps shapes, "
+               "not sizes",
                {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(false); }});
   r->add_term({"conformal_step", RowClass::damping,
                "conformal_distortion of the step: the map from the current iterate's triangles (a step metric "

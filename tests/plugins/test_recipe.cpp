@@ -21,7 +21,7 @@ const json kMesh = {{"generate", "cylinder"}};
 TEST_CASE("recipe errors name the key and list the valid choices") {
   CHECK(error_of({{"mesh", kMesh}, {"class", "minimal"}, {"stopp", 1}}).find("'stopp'") != std::string::npos);
   CHECK(error_of({{"mesh", kMesh}, {"class", "minimal"}, {"stopp", 1}}).find("stop") != std::string::npos);
-  CHECK(error_of({{"mesh", kMesh}, {"class", "nope"}}).find("minimal-curvature, minimal-trace") != std::string::npos);
+  CHECK(error_of({{"mesh", kMesh}, {"class", "nope"}}).find("minimal-curvature, minimal-thesis, minimal-trace") != std::string::npos);
   CHECK(error_of({{"mesh", kMesh}, {"terms", {{{"term", "nope"}}}}}).find("face_normals") != std::string::npos);
   CHECK(error_of({{"mesh", kMesh}, {"class", "minimal"}, {"stop", {{"max_iterations", "many"}}}})
             .find("'stop.max_iterations' must be an integer") != std::string::npos);
