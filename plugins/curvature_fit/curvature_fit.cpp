@@ -275,7 +275,7 @@ void register_curvature_fit(Registry* r) {
   r->add_class({"cgc", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
                 class_recipe({{"kind", "gaussian"}}, 100, {{"quantity", "K-c"}, {"parameter_from", "K"}}, false),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
-  r->add_class({"total-curvature", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
+  r->add_class({"total-curvature-fit", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
                 class_recipe({{"kind", "total"}}, 300, {{"quantity", "willmore"}}, true), {}});
   r->add_class({"willmore-umbilic", "sum (k1 - k2)^2 A (the thesis's Willmore energy) on the fitted shape operator",
                 class_recipe({{"kind", "umbilic"}}, 300, {{"quantity", "willmore"}}, true), {}});

@@ -12,11 +12,13 @@
 //   mean_curvature_vector (target): 1/2 sum over the corners at k of c_h = 0, 3 rows
 //     per interior vertex k.
 #include <kappa/kappa.h>
+#include <kappa/autodiff.h>
 #include <kappa/linearized_term.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 
 namespace {
 
@@ -302,6 +304,78 @@ class MeanCurvatureVector final : public Term {
 // sq_mean_curvature defines it (H = (k1 + k2) / 2 from the area gradient; its tangential
 // part, which vanishes on a well-spaced mesh, counts too and keeps vertices spaced). Rows
 // linearised exactly at every refresh (kappa/linearized_term.h). Scale invariant.
+// The Gauss-Bonnet part of the total curvature sum (k1^2 + k2^2) A = sum (4 H^2 - 2 K) A:
+// with K A the angle defect, sum_interior K A = 2 pi chi - sum_b (pi - theta_b) (theta_b
+// the angle sum at boundary vertex b) on a triangle mesh, so -2 sum K A equals
+//     -4 pi chi + 2 sum_b (pi - theta_b),
+// a function of the corner angles at the boundary only (a constant on closed meshes: there
+// total curvature and Willmore energy have the same minimisers). One element per face: the
+// face's share of the constant and 2 (pi / faces(b) - angle) per corner at a boundary
+// vertex; exact gradient and Hessian by second-order dual numbers (kappa/autodiff.h).
+// On non-planar polygons the identity is approximate (their angle sums are not (d - 2) pi).
+class GaussBonnetEnergy final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<int> support;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      support.clear();
+      for (int v : m.face_vertices(f))
+        for (int c = 0; c < 3; ++c) support.push_back(3 * v + c);
+      s.add_element(support, m.face_vertices(f)[0]);
+    }
+  }
+  void initialize(const Context& c, std::span<double>) override {
+    const Mesh& m = *c.mesh;
+    const int chi = m.num_vertices() - m.num_edges() + m.num_faces();
+    face_constant_ = m.num_faces() > 0 ? -4.0 * std::numbers::pi * chi / m.num_faces() : 0.0;
+    faces_at_.assign(m.num_vertices(), 0);
+    for (int f = 0; f < m.num_faces(); ++f)
+      for (int v : m.face_vertices(f)) ++faces_at_[v];
+  }
+  void evaluate_elements(const Context& c, int begin, int end, const ElementOutput& out) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    for (int f = begin; f < end; ++f) {
+      const auto fv = m.face_vertices(f);
+      const int d = static_cast<int>(fv.size()), n = 3 * d;
+      double* g = out.gradient(f);
+      double* h = out.hessian(f);
+      std::fill(g, g + n, 0.0);
+      std::fill(h, h + n * n, 0.0);
+      double e = face_constant_;
+      for (int k = 0; k < d; ++k) {
+        if (!m.is_boundary_vertex(fv[k])) continue;
+        const int corner[3] = {(k + d - 1) % d, k, (k + 1) % d};
+        std::array<Dual2<9>, 9> q;
+        for (int a = 0; a < 3; ++a)
+          for (int i = 0; i < 3; ++i) q[3 * a + i] = Dual2<9>::variable(3 * a + i, x[fv[corner[a]]][i]);
+        std::array<Dual2<9>, 3> u, w;
+        for (int i = 0; i < 3; ++i) {
+          u[i] = q[i] - q[3 + i];
+          w[i] = q[6 + i] - q[3 + i];
+        }
+        const Dual2<9> dot = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+        const Dual2<9> cx = u[1] * w[2] - u[2] * w[1], cy = u[2] * w[0] - u[0] * w[2], cz = u[0] * w[1] - u[1] * w[0];
+        const Dual2<9> angle = atan2(sqrt(cx * cx + cy * cy + cz * cz), dot);
+        e += 2.0 * (std::numbers::pi / faces_at_[fv[k]] - angle.v);
+        for (int a = 0; a < 3; ++a)
+          for (int i = 0; i < 3; ++i) {
+            const int ra = 3 * corner[a] + i;
+            g[ra] -= 2.0 * angle.g[3 * a + i];
+            for (int b = 0; b < 3; ++b)
+              for (int j = 0; j < 3; ++j) h[ra * n + 3 * corner[b] + j] -= 2.0 * angle.h[(3 * a + i) * 9 + 3 * b + j];
+          }
+      }
+      out.energy(f) = e;
+    }
+  }
+
+ private:
+  double face_constant_ = 0.0;
+  std::vector<int> faces_at_;
+};
+
 class MeanCurvatureEnergy final : public LinearizedTerm {
  public:
   void declare_rows(RowSetup& s) override {
@@ -421,6 +495,32 @@ void register_minimal(Registry* r) {
                     {"term": "conformal_distortion",
                      "weight": {"from": 1, "to": 1e-2, "iterations": 60, "ramp": "log"}},
                     {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
+                  ],
+                  "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
+                           "max_retries": 12},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
+                  "estimate": {"quantity": "willmore"}
+                })"),
+                {}});
+  r->add_term({"gauss_bonnet", RowClass::target,
+               "-2 sum K A by the discrete Gauss-Bonnet theorem: -4 pi chi + 2 sum over boundary vertices of (pi - "
+               "angle sum) (energy elements, exact Hessian); with 4 x the Willmore energy the total curvature "
+               "sum (k1^2 + k2^2) A",
+               {}, [](const nlohmann::json&) { return std::make_unique<GaussBonnetEnergy>(); }});
+  // Total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A: the Willmore recipe with
+  // every weight doubled (weights multiply squared) and the Gauss-Bonnet part; on closed
+  // meshes the same iterates as willmore.
+  r->add_class({"total-curvature",
+                "total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A (H from the area gradient, K the angle "
+                "defect, Gauss-Bonnet), boundary fixed",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "mean_curvature_energy", "weight": 2},
+                    {"term": "gauss_bonnet", "weight": 1},
+                    {"term": "conformal_distortion",
+                     "weight": {"from": 2, "to": 2e-2, "iterations": 60, "ramp": "log"}},
+                    {"term": "dirichlet_step", "weight": 2, "params": {"majorize": false}}
                   ],
                   "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
                            "max_retries": 12},

@@ -38,6 +38,27 @@ Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}, c
   return out;
 }
 
+// Least-squares sphere through the points (|x|^2 = 2 c.x + d): centre, radius, RMS distance / radius.
+struct SphereFit {
+  Vec3 centre = Vec3::Zero();
+  double radius = 0, rms = 0;
+};
+SphereFit sphere_fit(const std::vector<Vec3>& p) {
+  Eigen::MatrixXd a(p.size(), 4);
+  Eigen::VectorXd b(p.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
+    b[i] = p[i].squaredNorm();
+  }
+  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
+  SphereFit fit;
+  fit.centre = s.head<3>();
+  fit.radius = std::sqrt(s[3] + fit.centre.squaredNorm());
+  for (const auto& q : p) fit.rms += std::pow((q - fit.centre).norm() - fit.radius, 2);
+  fit.rms = std::sqrt(fit.rms / static_cast<double>(p.size())) / fit.radius;
+  return fit;
+}
+
 }  // namespace
 
 TEST_CASE("catenoid neck parameter") { CHECK(catenoid_neck(1.0, 1.0) == doctest::Approx(0.84834).epsilon(1e-5)); }
@@ -201,22 +222,10 @@ TEST_CASE("cmc: a unit disc with H = 1 or with the hemisphere's volume prescribe
                          {"params", params}});
     const RunReport rep = optimize(*job.problem, job.options);
     const auto p = job.problem->model_positions();
-    // Sphere fit (algebraic least squares): |x|^2 = 2 c.x + d.
-    Eigen::MatrixXd a(p.size(), 4);
-    Eigen::VectorXd b(p.size());
-    for (size_t i = 0; i < p.size(); ++i) {
-      a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
-      b[i] = p[i].squaredNorm();
-    }
-    const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
-    const Vec3 c = s.head<3>();
-    const double radius = std::sqrt(s[3] + c.squaredNorm());
-    double apex = -1e300, rms = 0;
-    for (const auto& q : p) {
-      apex = std::max(apex, q.z());
-      rms += std::pow((q - c).norm() - radius, 2);
-    }
-    rms = std::sqrt(rms / static_cast<double>(p.size())) / radius;
+    const SphereFit fit = sphere_fit(p);
+    double apex = -1e300;
+    for (const auto& q : p) apex = std::max(apex, q.z());
+    const double radius = fit.radius, rms = fit.rms;
     return std::make_tuple(rep, radius, apex, rms);
   };
   const auto [by_h, r_h, apex_h, rms_h] = run({{"H", 1.0}});
@@ -235,4 +244,51 @@ TEST_CASE("cmc: a unit disc with H = 1 or with the hemisphere's volume prescribe
   for (const auto& m : by_v.iterations.back().metrics)
     if (m.name == "volume_error") volume_error = m.value;
   CHECK(std::abs(volume_error) < 1e-6);
+}
+
+TEST_CASE("gauss_bonnet: -2 sum K A from the boundary angles (Gauss-Bonnet), total-curvature on a closed mesh") {
+  auto energy = [](const nlohmann::json& mesh) {
+    Job job = test::job({{"mesh", mesh}, {"terms", {{{"term", "fixed_boundary"}}, {{"term", "gauss_bonnet"}}}}});
+    job.options.max_iterations = 1;
+    return optimize(*job.problem, job.options).initial.total;
+  };
+  // A planar disc: no interior curvature; the boundary turns by 2 pi, chi = 1.
+  CHECK(std::abs(energy({{"generate", "disc"}, {"rings", 6}})) < 1e-10);
+  // A closed sphere: -2 * 4 pi whatever the shape.
+  CHECK(energy({{"generate", "sphere"}, {"subdivisions", 2}}) == doctest::Approx(-8 * std::numbers::pi).epsilon(1e-12));
+  // A spherical cap: -e / 2 is the sum of the interior angle defects, computed here directly.
+  {
+    const nlohmann::json cap = {{"generate", "sphere_cap"}, {"sphere_radius", 1.5}, {"cap_radius", 0.8}, {"rings", 7}};
+    Job job = test::job({{"mesh", cap}, {"class", "minimal"}});
+    const Mesh& m = job.problem->mesh();
+    const auto p = job.problem->model_positions();
+    std::vector<double> angle_sum(m.num_vertices(), 0.0);
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 0; k < fv.size(); ++k) {
+        const Vec3 u = p[fv[(k + 1) % fv.size()]] - p[fv[k]], w = p[fv[(k + fv.size() - 1) % fv.size()]] - p[fv[k]];
+        angle_sum[fv[k]] += std::atan2(u.cross(w).norm(), u.dot(w));
+      }
+    }
+    double defects = 0;
+    for (int v = 0; v < m.num_vertices(); ++v)
+      if (!m.is_boundary_vertex(v)) defects += 2 * std::numbers::pi - angle_sum[v];
+    CHECK(defects > 0.5);
+    CHECK(-energy(cap) / 2 == doctest::Approx(defects).epsilon(1e-10));
+  }
+
+  // total-curvature rounds a perturbed sphere: on closed meshes it is 4 x Willmore - 8 pi
+  // (the same iterates as willmore). 642 vertices: on the 162-vertex icosphere both lower
+  // the discrete energy below 4 pi by crumpling (docs/surface-classes.md, known limits).
+  Job job = test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", 3}, {"perturb", 0.08}, {"seed", 2}}},
+                       {"class", "total-curvature"}});
+  const RunReport rep = optimize(*job.problem, job.options);
+  const double rms = sphere_fit(job.problem->model_positions()).rms;
+  double fairness = rep.best.fairness, willmore = (rep.best.target + 8 * std::numbers::pi) / 4;
+  MESSAGE("total-curvature on a perturbed icosphere: " << rep.iterations.size() << " iterations (" << rep.reason
+                                                       << "), energy " << rep.initial.total << " -> " << rep.best.total
+                                                       << ", Willmore energy / 4 pi " << willmore / (4 * std::numbers::pi)
+                                                       << ", radial rms " << rms << ", barrier " << fairness);
+  CHECK(rms < 1e-2);
+  CHECK(std::abs(willmore / (4 * std::numbers::pi) - 1) < 2e-2);
 }
