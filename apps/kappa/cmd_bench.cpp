@@ -10,6 +10,7 @@
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/optimizer.h>
 #include <kappa/recipe.h>
 
 #include <CLI/CLI.hpp>
@@ -24,8 +25,13 @@
 #include <map>
 #include <string>
 #include <thread>
+#include <vector>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 namespace kappa::cli {
 
@@ -599,10 +605,240 @@ void add_bench_minimal(CLI::App& bench, GlobalOptions& g) {
 }
 
 
+namespace {
+
+// The neck radius a of the catenoid r = a cosh(z / a) through two circles of radius r0 at
+// z = +-h/2 (the larger root: the stable catenoid).
+double catenoid_neck_radius(double r0, double h) {
+  double a = 0.85 * r0;
+  for (int i = 0; i < 100; ++i) {
+    const double u = 0.5 * h / a;
+    a -= (a * std::cosh(u) - r0) / (std::cosh(u) - u * std::sinh(u));
+  }
+  return a;
+}
+
+double catenoid_max_radial_error(const std::vector<Vec3>& p, double a) {
+  double err = 0;
+  for (const auto& q : p) {
+    const double exact = a * std::cosh(q.z() / a);
+    err = std::max(err, std::abs(std::hypot(q.x(), q.y()) - exact) / exact);
+  }
+  return err;
+}
+
+// The executable `name` on PATH, or "" (a name with a '/' is taken as a path).
+std::string find_on_path(const std::string& name) {
+  if (name.find('/') != std::string::npos) return access(name.c_str(), X_OK) == 0 ? name : "";
+  const char* path = std::getenv("PATH");
+  const std::string dirs = path ? path : "";
+  size_t start = 0;
+  while (start <= dirs.size()) {
+    const size_t end = std::min(dirs.find(':', start), dirs.size());
+    const std::string candidate = dirs.substr(start, end - start) + "/" + name;
+    if (end > start && access(candidate.c_str(), X_OK) == 0) return candidate;
+    start = end + 1;
+  }
+  return "";
+}
+
+// Surface Evolver's datafile of a mesh whose boundary vertices and edges are fixed.
+std::string evolver_datafile(const Mesh& m, const std::vector<Vec3>& p) {
+  std::string out = "vertices\n";
+  for (int v = 0; v < m.num_vertices(); ++v)
+    out += fmt::format("{} {:.17g} {:.17g} {:.17g}{}\n", v + 1, p[v].x(), p[v].y(), p[v].z(),
+                       m.is_boundary_vertex(v) ? " fixed" : "");
+  std::map<std::pair<int, int>, int> edge_id;
+  std::vector<std::pair<int, int>> edges;
+  auto id = [&](int a, int b) {
+    if (const auto it = edge_id.find({b, a}); it != edge_id.end()) return -it->second;
+    const auto [it, added] = edge_id.try_emplace({a, b}, static_cast<int>(edges.size()) + 1);
+    if (added) edges.emplace_back(a, b);
+    return it->second;
+  };
+  std::string faces = "faces\n";
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const auto fv = m.face_vertices(f);
+    faces += fmt::format("{}", f + 1);
+    for (size_t k = 0; k < fv.size(); ++k) faces += fmt::format(" {}", id(fv[k], fv[(k + 1) % fv.size()]));
+    faces += "\n";
+  }
+  out += "edges\n";
+  for (size_t e = 0; e < edges.size(); ++e) {
+    const auto [a, b] = edges[e];
+    const bool boundary = !edge_id.count({b, a});  // one face only
+    out += fmt::format("{} {} {}{}\n", e + 1, a + 1, b + 1, boundary ? " fixed" : "");
+  }
+  return out + faces;
+}
+
+struct EvolverRun {
+  bool ok = false;
+  double seconds = 0, load_seconds = 0, area = NAN;
+  std::vector<Vec3> positions;
+  std::string error;
+};
+
+// `evolver -f CMDS DATAFILE`: its wall time, the area that `print total_area` printed and
+// the vertices that `list vertices` printed.
+EvolverRun run_evolver(const std::string& evolver, const std::filesystem::path& dir, const std::string& tag,
+                       const std::string& commands, int num_vertices) {
+  using Clock = std::chrono::steady_clock;
+  EvolverRun r;
+  const auto fe = dir / (tag + ".fe"), cmd = dir / (tag + ".cmd"), out = dir / (tag + ".out");
+  write_file_atomically(cmd.string(), commands);
+  const std::string line =
+      fmt::format("'{}' -f '{}' '{}' > '{}' 2>&1 < /dev/null", evolver, cmd.string(), fe.string(), out.string());
+  const auto t0 = Clock::now();
+  const int status = std::system(line.c_str());
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (status != 0) {
+    r.error = fmt::format("evolver exited with status {}", status);
+    return r;
+  }
+  std::ifstream in(out);
+  r.positions.assign(num_vertices, Vec3::Constant(NAN));
+  int found = 0;
+  std::string l;
+  while (std::getline(in, l)) {
+    std::istringstream t(l);
+    // The leading numbers of the line (a vertex: id x y z, then attributes such as "fixed").
+    std::vector<double> numbers;
+    std::string word;
+    bool only_numbers = true;
+    while (t >> word) {
+      char* end = nullptr;
+      const double d = std::strtod(word.c_str(), &end);
+      if (end == word.c_str() || *end != '\0') {
+        only_numbers = false;
+        break;
+      }
+      numbers.push_back(d);
+    }
+    if (only_numbers && numbers.size() == 1 && std::isnan(r.area)) r.area = numbers[0];
+    if (numbers.size() >= 4 && numbers[0] >= 1 && numbers[0] <= num_vertices && numbers[0] == std::floor(numbers[0])) {
+      r.positions[static_cast<int>(numbers[0]) - 1] = Vec3(numbers[1], numbers[2], numbers[3]);
+      ++found;
+    }
+  }
+  r.ok = found >= num_vertices;
+  if (!r.ok) r.error = fmt::format("evolver listed {} of {} vertices", found, num_vertices);
+  return r;
+}
+
+// kappa bench evolver: the catenoid (kappa gen cylinder, radius 1, height 1, both circles
+// fixed) by the minimal class and by Surface Evolver's Newton iteration (hessian_seek,
+// then hessian steps) on identical meshes, in one run.
+void add_bench_evolver(CLI::App& bench, GlobalOptions& g) {
+  struct Args {
+    std::vector<std::string> sizes{"20x11", "40x21", "80x41", "160x81"};
+    std::string evolver = "evolver";
+    int newton_steps = 5;
+    std::string json_out;
+  };
+  auto a = std::make_shared<Args>();
+  auto* c = bench.add_subcommand(
+      "evolver", "the catenoid by the minimal class and by Surface Evolver's Newton iteration, side by side");
+  c->footer(
+      "Per size: kappa's minimal class with normal motion (the algorithm of Evolver's hessian_normal) and\n"
+      "with its default recipe, and `evolver -f CMDS mesh.fe` running hessian_seek and N hessian steps on\n"
+      "the same mesh (boundary fixed). Times: kappa in-process (set-up + iterations) and the history's\n"
+      "iteration time; Evolver's process wall time, and its Newton part (wall time minus that of a run\n"
+      "that only loads the datafile). Max radial error against the smooth catenoid. Skips Evolver with a\n"
+      "message where it is absent (Debian: apt-get install evolver-nox).");
+  c->add_option("--sizes", a->sizes, "segments x rings (comma separated)")->delimiter(',');
+  c->add_option("--evolver", a->evolver, "the Surface Evolver executable (default: evolver on PATH)");
+  c->add_option("--newton-steps", a->newton_steps, "hessian steps after hessian_seek (default 5)")
+      ->check(CLI::Range(1, 100));
+  c->add_option("--json", a->json_out, "also write the rows as JSON");
+  c->final_callback([a, &g] {
+    using Clock = std::chrono::steady_clock;
+    const std::string evolver = find_on_path(a->evolver);
+    if (evolver.empty())
+      std::printf("skipped Surface Evolver: '%s' not found (Debian: apt-get install evolver-nox)\n",
+                  a->evolver.c_str());
+    Session s;
+    s.load(g.plugin_dirs);
+    std::string tmpl = (std::filesystem::temp_directory_path() / "kappa-bench-evolver-XXXXXX").string();
+    if (!mkdtemp(tmpl.data())) throw InputError("bench evolver: cannot create a temporary folder");
+    const std::filesystem::path dir(tmpl);
+    const double neck = catenoid_neck_radius(1.0, 1.0);
+    std::printf("%-7s %6s | kappa normal motion: %3s %8s %8s %8s | default: %3s %8s %8s | evolver: %8s %8s %8s\n",
+                "size", "|V|", "it", "iter s", "wall s", "error", "it", "wall s", "error", "wall s", "newton s",
+                "error");
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& size : a->sizes) {
+      int seg = 0, rings = 0;
+      if (std::sscanf(size.c_str(), "%dx%d", &seg, &rings) != 2 || seg < 3 || rings < 2)
+        throw InputError("--sizes entry '" + size + "' must be SEGMENTSxRINGS, e.g. 40x21");
+      const nlohmann::json mesh = {{"generate", "cylinder"}, {"radius", 1.0}, {"height", 1.0},
+                                   {"segments", seg}, {"rings", rings}};
+      struct KappaRun {
+        int iterations = 0;
+        double iteration_seconds = 0, wall = 0, error = 0;
+        bool converged = false;
+      };
+      auto run_kappa = [&](const std::string& motion) {
+        nlohmann::json recipe = {{"mesh", mesh}, {"class", "minimal"}};
+        if (!motion.empty()) recipe["solver"] = {{"motion", motion}};
+        const auto t0 = Clock::now();
+        Job job = make_job(recipe, s.registry, ".");
+        const RunReport rep = optimize(*job.problem, job.options);
+        KappaRun k;
+        k.wall = std::chrono::duration<double>(Clock::now() - t0).count();
+        k.iterations = static_cast<int>(rep.iterations.size());
+        for (const auto& it : rep.iterations) k.iteration_seconds += it.time.total;
+        k.error = catenoid_max_radial_error(job.problem->model_positions(), neck);
+        k.converged = rep.converged;
+        return k;
+      };
+      const KappaRun normal = run_kappa("normal"), dflt = run_kappa("");
+      EvolverRun ev;
+      if (!evolver.empty()) {
+        Job job = make_job({{"mesh", mesh}, {"class", "minimal"}}, s.registry, ".");
+        const Mesh& m = job.problem->mesh();
+        write_file_atomically((dir / (size + ".fe")).string(), evolver_datafile(m, job.problem->model_positions()));
+        std::string cmds = "hessian_seek\n";
+        for (int i = 0; i < a->newton_steps; ++i) cmds += "hessian\n";
+        ev = run_evolver(evolver, dir, size, cmds + "print total_area\nlist vertices\nquit\n", m.num_vertices());
+        ev.load_seconds = run_evolver(evolver, dir, size + "-load", "quit\n", 0).seconds;
+        if (!ev.ok) std::printf("  evolver on %s: %s\n", size.c_str(), ev.error.c_str());
+      }
+      const double ev_error = ev.ok ? catenoid_max_radial_error(ev.positions, neck) : NAN;
+      std::printf("%-7s %6d |                      %3d %8.4f %8.4f %7.4f%% |          %3d %8.4f %7.4f%% |          "
+                  "%8.4f %8.4f %7.4f%%\n",
+                  size.c_str(), seg * rings, normal.iterations, normal.iteration_seconds, normal.wall,
+                  100 * normal.error, dflt.iterations, dflt.wall, 100 * dflt.error, ev.seconds,
+                  ev.seconds - ev.load_seconds, 100 * ev_error);
+      std::fflush(stdout);
+      auto kappa_json = [](const KappaRun& k) {
+        return nlohmann::json{{"iterations", k.iterations}, {"iteration_seconds", k.iteration_seconds},
+                              {"wall_seconds", k.wall}, {"max_radial_error", k.error}, {"converged", k.converged}};
+      };
+      rows.push_back({{"size", size},
+                      {"vertices", seg * rings},
+                      {"kappa_normal", kappa_json(normal)},
+                      {"kappa_default", kappa_json(dflt)},
+                      {"evolver", {{"ran", ev.ok},
+                                   {"wall_seconds", ev.seconds},
+                                   {"load_seconds", ev.load_seconds},
+                                   {"newton_steps", a->newton_steps},
+                                   {"max_radial_error", ev.ok ? nlohmann::json(ev_error) : nlohmann::json(nullptr)},
+                                   {"area", std::isfinite(ev.area) ? nlohmann::json(ev.area) : nlohmann::json(nullptr)}}}});
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+    if (!a->json_out.empty()) write_file_atomically(a->json_out, rows.dump(1) + "\n");
+  });
+}
+
+}  // namespace
+
 void add_bench(CLI::App& app, GlobalOptions& g) {
   auto* bench = app.add_subcommand("bench", "benchmarks: timed runs of a class (see `kappa bench --help`)");
   bench->require_subcommand(1);
   add_bench_minimal(*bench, g);
+  add_bench_evolver(*bench, g);
   add_bench_planar(*bench, g);
 }
 
