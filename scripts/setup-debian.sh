@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config
   libeigen3-dev libcgal-dev libsuitesparse-dev libmetis-dev libopenblas-dev
   libtbb-dev libfmt-dev doctest-dev libtinyobjloader-dev
-  libcli11-dev nlohmann-json3-dev libstb-dev
+  libcli11-dev nlohmann-json3-dev libstb-dev zlib1g-dev
 )
 missing=()
 for p in "${packages[@]}"; do

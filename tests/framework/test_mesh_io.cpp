@@ -343,7 +343,7 @@ TEST_CASE("writes are atomic: a failed write leaves an existing file untouched")
   }
   CHECK(read_bytes(path) == before);
   CHECK_THROWS_AS(kappa::write_mesh(dir.file("no/such/dir/m.obj"), m), kappa::InputError);
-  CHECK_THROWS_AS(kappa::write_mesh(dir.file("m.stl"), m), kappa::InputError);
+  CHECK_THROWS_AS(kappa::write_mesh(dir.file("m.3mf"), m), kappa::InputError);
   // A folder in place of the target: rename fails, the temporary is removed.
   fs::create_directories(dir.path / "taken.obj" / "x");
   CHECK_THROWS_AS(kappa::write_mesh(dir.file("taken.obj"), m), kappa::InputError);
@@ -360,10 +360,11 @@ TEST_CASE("writes are atomic: a failed write leaves an existing file untouched")
 }
 
 TEST_CASE("unsupported formats name the supported ones") {
-  std::string e = read_error("/tmp/whatever.ply.gz");
-  CHECK(contains(e, "whatever.ply.gz: unsupported format '.ply.gz' (supported: .obj, .off, .ply)"));
+  std::string e = read_error("/tmp/whatever.ply.xz");
+  CHECK(contains(e, "whatever.ply.xz: unsupported format '.ply.xz' (supported: .obj, .off, .ply, .stl; "
+                    "for reading also gzip-compressed: .obj.gz, .off.gz, .ply.gz, .stl.gz)"));
   CHECK(contains(e, "decompress"));
-  CHECK(contains(read_error("/tmp/a.stl"), "unsupported format '.stl'"));
+  CHECK(contains(read_error("/tmp/a.3mf"), "unsupported format '.3mf'"));
   CHECK(contains(read_error("/tmp/noextension"), "unsupported format (no extension"));
 }
 
@@ -475,7 +476,7 @@ TEST_CASE("shared: known defects give the right error or warning") {
       {"closed/blobby-shuffled.off", "inconsistent orientation: faces"},
       {"closed/teapot.obj", "non-manifold vertex"},
       {"features/angel_scan.obj", "non-manifold vertex"},
-      {"closed/dragon_vrip_res2.ply.gz", "unsupported format '.ply.gz'"},
+      {"closed/dragon_vrip_res2.ply.gz", "non-manifold"},  // read through gzip, then validated
   };
   for (const Expect& c : errors) {
     const std::string path = shared(c.file);

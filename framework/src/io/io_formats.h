@@ -5,6 +5,7 @@
 #include <kappa/error.h>
 #include <kappa/fields.h>
 #include <kappa/mesh.h>
+#include <kappa/mesh_io.h>
 
 #include <bit>
 #include <charconv>
@@ -16,16 +17,30 @@
 
 namespace kappa::detail {
 
-PolygonSoup read_obj(const std::string& path, const std::string& bytes);
+// `attributes` (may be null) receives the colours, UVs and normals found.
+PolygonSoup read_obj(const std::string& path, const std::string& bytes,
+                     VertexAttributes* attributes);
 PolygonSoup read_off(const std::string& path, const std::string& bytes);
-PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* fields);
+PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* fields,
+                     VertexAttributes* attributes);
+// ASCII or binary STL, corners welded where their coordinates are exactly equal.
+PolygonSoup read_stl(const std::string& path, const std::string& bytes);
 
-std::string obj_text(const Mesh& mesh, const std::vector<Vec3>& positions);
+std::string obj_text(const Mesh& mesh, const std::vector<Vec3>& positions,
+                     const VertexAttributes& attributes);
 std::string off_text(const Mesh& mesh, const std::vector<Vec3>& positions);
-// Binary little-endian PLY: float64 x y z and every vertex field, faces as a list of
-// int (count uchar when every face has at most 255 vertices), float64 face fields.
+// Binary little-endian PLY: float64 x y z and every vertex field, the attributes
+// (uchar colours, float normals and s t), faces as a list of int (count uchar when
+// every face has at most 255 vertices), float64 face fields.
 std::string ply_bytes(const std::string& path, const Mesh& mesh,
-                      const std::vector<Vec3>& positions, const Fields& fields);
+                      const std::vector<Vec3>& positions, const Fields& fields,
+                      const VertexAttributes& attributes);
+std::string stl_bytes(const Mesh& mesh, const std::vector<Vec3>& positions,
+                      StlEncoding encoding);
+
+// Unit area-weighted vertex normals (sum of the Newell vectors of the incident faces);
+// zero for an isolated vertex.
+std::vector<Vec3> vertex_normals(const Mesh& mesh, const std::vector<Vec3>& positions);
 
 // Whitespace-separated tokens of a text, with 1-based line numbers; '#' starts a
 // comment to the end of the line when `comments` is set. CR counts as whitespace.

@@ -2,10 +2,16 @@
 // writing. Vertex x y z of any numeric type; every other scalar vertex/face property
 // becomes a Field (as double); the face list is vertex_indices or vertex_index of any
 // integer type; other elements and list properties are skipped.
+//
+// Vertex attributes carried to the output (mesh_io.h, VertexAttributes) are read from
+// the vertex properties red green blue (integer types scaled by their maximum, e.g.
+// uchar / 255; float as is), s t (or u v, texture_u texture_v) and nx ny nz (only
+// their presence: normals are recomputed). They stay in the fields too.
 #include "io_formats.h"
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -106,7 +112,75 @@ class BodyReader {
 
 }  // namespace
 
-PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* fields) {
+namespace {
+
+double type_max(Type t) {
+  switch (t) {
+    case Type::kInt8: return 127;
+    case Type::kUint8: return 255;
+    case Type::kInt16: return 32767;
+    case Type::kUint16: return 65535;
+    case Type::kInt32: return 2147483647.0;
+    case Type::kUint32: return 4294967295.0;
+    default: return 1;
+  }
+}
+
+// Colours, UVs and normals among the vertex fields; the other properties noted as dropped.
+void collect_attributes(const std::vector<Element>& elements, const Fields& found, size_t nv,
+                        VertexAttributes& a) {
+  auto type_of = [&](const std::string& name) -> std::optional<Type> {
+    for (const Element& e : elements)
+      if (e.name == "vertex")
+        for (const Property& p : e.props)
+          if (!p.list && p.name == name) return p.type;
+    return std::nullopt;
+  };
+  std::vector<std::string> used;
+  auto all = [&](std::initializer_list<const char*> names) {
+    for (const char* n : names)
+      if (!found.find_vertex(n)) return false;
+    for (const char* n : names) used.push_back(n);
+    return true;
+  };
+  if (all({"red", "green", "blue"})) {
+    a.colour.assign(nv, Vec3::Zero());
+    int c = 0;
+    for (const char* n : {"red", "green", "blue"}) {
+      const double max = type_max(*type_of(n));
+      const auto& values = found.find_vertex(n)->values;
+      for (size_t v = 0; v < nv; ++v) a.colour[v][c] = values[v] / max;
+      ++c;
+    }
+  }
+  for (auto [u, v] : {std::pair{"s", "t"}, std::pair{"u", "v"}, std::pair{"texture_u", "texture_v"}}) {
+    if (!all({u, v})) continue;
+    const auto &us = found.find_vertex(u)->values, &vs = found.find_vertex(v)->values;
+    a.uv.resize(nv);
+    for (size_t i = 0; i < nv; ++i) a.uv[i] = {us[i], vs[i]};
+    break;
+  }
+  a.normals = all({"nx", "ny", "nz"});
+  std::string other;
+  for (const Field& f : found.vertex)
+    if (std::find(used.begin(), used.end(), f.name) == used.end()) other += (other.empty() ? "" : ", ") + f.name;
+  if (!other.empty()) a.dropped.push_back("vertex properties " + other);
+  other.clear();
+  for (const Field& f : found.face) other += (other.empty() ? "" : ", ") + f.name;
+  for (const Element& e : elements)
+    if (e.name == "face")
+      for (const Property& p : e.props)
+        if (p.list && p.name != "vertex_indices" && p.name != "vertex_index")
+          other += (other.empty() ? "" : ", ") + p.name;
+  if (!other.empty()) a.dropped.push_back("face properties " + other);
+  for (const Element& e : elements)
+    if (e.name != "vertex" && e.name != "face") a.dropped.push_back("element " + e.name);
+}
+
+}  // namespace
+
+PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* fields,
+                     VertexAttributes* attributes) {
   // Header: lines up to "end_header".
   size_t pos = 0;
   int line = 0;
@@ -239,6 +313,7 @@ PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* 
     }
   }
   if (!have_vertices) throw InputError(path + ": the PLY file has no vertex element");
+  if (attributes) collect_attributes(elements, found, soup.points.size(), *attributes);
   if (fields) *fields = std::move(found);
   return soup;
 }
@@ -278,15 +353,29 @@ void check_fields(const std::string& path, const std::vector<Field>& fields, siz
 }  // namespace
 
 std::string ply_bytes(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
-                      const Fields& fields) {
+                      const Fields& fields, const VertexAttributes& attributes) {
   const size_t nv = mesh.num_vertices(), nf = mesh.num_faces();
+  const bool colour = !attributes.colour.empty(), uv = !attributes.uv.empty();
+  const bool normals = attributes.normals;
   check_fields(path, fields.vertex, nv, "vertex", {"x", "y", "z"});
+  for (const Field& f : fields.vertex) {
+    const bool clash = (colour && (f.name == "red" || f.name == "green" || f.name == "blue")) ||
+                       (uv && (f.name == "s" || f.name == "t")) ||
+                       (normals && (f.name == "nx" || f.name == "ny" || f.name == "nz"));
+    if (clash)
+      throw InputError(fmt::format("{}: vertex field {} clashes with the vertex attribute of that name",
+                                   path, quoted(f.name)));
+  }
+  const std::vector<Vec3> vn = normals ? vertex_normals(mesh, positions) : std::vector<Vec3>{};
   check_fields(path, fields.face, nf, "face", {"vertex_indices"});
   const bool small = mesh.max_face_degree() <= 255;
   std::string out = fmt::format("ply\nformat binary_little_endian 1.0\ncomment written by kappa\n"
                                 "element vertex {}\nproperty double x\nproperty double y\n"
                                 "property double z\n", nv);
   for (const Field& f : fields.vertex) out += "property double " + f.name + "\n";
+  if (normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (colour) out += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (uv) out += "property float s\nproperty float t\n";
   out += fmt::format("element face {}\nproperty list {} int vertex_indices\n", nf,
                      small ? "uchar" : "int");
   for (const Field& f : fields.face) out += "property double " + f.name + "\n";
@@ -296,6 +385,22 @@ std::string ply_bytes(const std::string& path, const Mesh& mesh, const std::vect
   for (size_t v = 0; v < nv; ++v) {
     for (int c = 0; c < 3; ++c) append_le(out, &positions[v][c], 8);
     for (const Field& f : fields.vertex) append_le(out, &f.values[v], 8);
+    if (normals)
+      for (int c = 0; c < 3; ++c) {
+        const float x = static_cast<float>(vn[v][c]);
+        append_le(out, &x, 4);
+      }
+    if (colour)
+      for (int c = 0; c < 3; ++c) {
+        const double x = attributes.colour[v][c];
+        const uint8_t b = static_cast<uint8_t>(std::lround(std::clamp(std::isfinite(x) ? x : 0.0, 0.0, 1.0) * 255));
+        append_le(out, &b, 1);
+      }
+    if (uv)
+      for (int c = 0; c < 2; ++c) {
+        const float x = static_cast<float>(attributes.uv[v][c]);
+        append_le(out, &x, 4);
+      }
   }
   for (size_t f = 0; f < nf; ++f) {
     const auto fv = mesh.face_vertices(static_cast<int>(f));

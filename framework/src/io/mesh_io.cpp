@@ -1,9 +1,13 @@
-// Format dispatch by extension, whole-file reading, atomic writing.
+// Format dispatch by extension, whole-file reading (gzip-compressed too), atomic
+// writing, and the vertex attributes carried from input to output.
 #include <kappa/mesh_io.h>
 
 #include "io_formats.h"
 
+#include <kappa/geometry.h>
+
 #include <fmt/format.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -11,39 +15,111 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <unistd.h>
 
 namespace kappa {
 
 namespace {
 
-enum class Format { kObj, kOff, kPly };
+enum class Format { kObj, kOff, kPly, kStl };
+
+constexpr const char* kSupported =
+    ".obj, .off, .ply, .stl; for reading also gzip-compressed: .obj.gz, .off.gz, .ply.gz, .stl.gz";
 
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
 }
 
-// The format of `path` by its extension (case-insensitive).
-Format format_of(const std::string& path) {
+struct FileKind {
+  Format format;
+  bool gzip;
+};
+
+// The format of `path` by its extension (case-insensitive); a final ".gz" means gzip
+// around the format of the extension before it (for reading only).
+FileKind kind_of(const std::string& path, bool writing) {
   const std::string name = lower(std::filesystem::path(path).filename().string());
-  const size_t dot = name.rfind('.');
-  const std::string ext = dot == std::string::npos ? "" : name.substr(dot);
-  if (ext == ".obj") return Format::kObj;
-  if (ext == ".off") return Format::kOff;
-  if (ext == ".ply") return Format::kPly;
+  size_t dot = name.rfind('.');
+  std::string ext = dot == std::string::npos ? "" : name.substr(dot);
   std::string shown = ext;
-  std::string hint;
-  if (ext == ".gz" || ext == ".bz2" || ext == ".xz" || ext == ".zip" || ext == ".zst") {
-    const size_t dot2 = dot > 0 ? name.rfind('.', dot - 1) : std::string::npos;
-    if (dot2 != std::string::npos) shown = name.substr(dot2);
-    hint = "; decompress the file first";
+  bool gzip = false;
+  if (ext == ".gz" && dot > 0) {
+    const size_t dot2 = name.rfind('.', dot - 1);
+    if (dot2 != std::string::npos) {
+      shown = name.substr(dot2);
+      ext = name.substr(dot2, dot - dot2);
+      gzip = true;
+    }
   }
-  if (ext.empty())
-    throw InputError(fmt::format("{}: unsupported format (no extension; supported: .obj, .off, "
-                                 ".ply)", path));
-  throw InputError(fmt::format("{}: unsupported format '{}' (supported: .obj, .off, .ply){}", path,
-                               shown, hint));
+  auto format = [&]() -> std::optional<Format> {
+    if (ext == ".obj") return Format::kObj;
+    if (ext == ".off") return Format::kOff;
+    if (ext == ".ply") return Format::kPly;
+    if (ext == ".stl") return Format::kStl;
+    return std::nullopt;
+  }();
+  if (format && gzip && writing)
+    throw InputError(fmt::format("{}: writing compressed meshes is not supported; write '{}' and "
+                                 "compress it", path, ext));
+  if (format) return {*format, gzip};
+  std::string hint;
+  if (shown.ends_with(".gz") || shown.ends_with(".bz2") || shown.ends_with(".xz") ||
+      shown.ends_with(".zip") || shown.ends_with(".zst")) {
+    if (!shown.ends_with(".gz")) hint = "; decompress the file first";
+    if (shown == ext) {  // "x.gz": no format before the compression suffix
+      const size_t dot2 = dot > 0 ? name.rfind('.', dot - 1) : std::string::npos;
+      if (dot2 != std::string::npos) shown = name.substr(dot2);
+    }
+  }
+  if (shown.empty())
+    throw InputError(fmt::format("{}: unsupported format (no extension; supported: {})", path,
+                                 kSupported));
+  throw InputError(fmt::format("{}: unsupported format '{}' (supported: {}){}", path, shown,
+                               kSupported, hint));
+}
+
+// The gzip members of `data` (concatenated members are one stream, as gunzip does).
+std::string gunzip(const std::string& path, const std::string& data) {
+  z_stream z{};
+  // 16 + MAX_WBITS: a gzip wrapper (not raw deflate or zlib) is expected.
+  if (inflateInit2(&z, 16 + MAX_WBITS) != Z_OK)
+    throw InputError(path + ": cannot initialise zlib");
+  std::string out;
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+  z.avail_in = static_cast<uInt>(data.size());
+  if (data.size() > UINT32_MAX) {
+    inflateEnd(&z);
+    throw InputError(path + ": compressed files of 4 GiB and more are not supported");
+  }
+  char buf[1 << 16];
+  int rc = Z_OK;
+  for (;;) {
+    z.next_out = reinterpret_cast<Bytef*>(buf);
+    z.avail_out = sizeof buf;
+    rc = inflate(&z, Z_NO_FLUSH);
+    out.append(buf, sizeof buf - z.avail_out);
+    if (rc == Z_STREAM_END) {
+      if (z.avail_in == 0) break;
+      inflateReset(&z);  // another member follows
+      continue;
+    }
+    if (rc != Z_OK) break;
+    if (z.avail_in == 0 && z.avail_out != 0) {
+      rc = Z_BUF_ERROR;  // input exhausted before the end of the stream
+      break;
+    }
+  }
+  const std::string msg = z.msg ? z.msg : "";
+  const size_t at = z.total_in;
+  inflateEnd(&z);
+  if (rc == Z_STREAM_END) return out;
+  if (rc == Z_BUF_ERROR)
+    throw InputError(fmt::format("{}: truncated gzip data (the compressed stream ends after {} "
+                                 "bytes, before its end marker)", path, data.size()));
+  throw InputError(fmt::format("{}: corrupt gzip data near compressed byte {} (zlib: {})", path, at,
+                               msg.empty() ? "error " + std::to_string(rc) : msg));
 }
 
 std::string read_bytes(const std::string& path) {
@@ -78,20 +154,35 @@ class TempFile {
 
 }  // namespace
 
-PolygonSoup read_polygon_soup(const std::string& path, Fields* fields) {
-  const Format format = format_of(path);
-  const std::string bytes = read_bytes(path);
-  switch (format) {
-    case Format::kObj: return detail::read_obj(path, bytes);
+std::string VertexAttributes::names() const {
+  std::string s;
+  auto add = [&](bool has, const char* name) {
+    if (has) s += (s.empty() ? "" : ", ") + std::string(name);
+  };
+  add(!colour.empty(), "colours");
+  add(!uv.empty(), "UVs");
+  add(normals, "normals");
+  return s;
+}
+
+PolygonSoup read_polygon_soup(const std::string& path, Fields* fields,
+                              VertexAttributes* attributes) {
+  const FileKind kind = kind_of(path, false);
+  std::string bytes = read_bytes(path);
+  if (kind.gzip) bytes = gunzip(path, bytes);
+  if (attributes) *attributes = {};
+  switch (kind.format) {
+    case Format::kObj: return detail::read_obj(path, bytes, attributes);
     case Format::kOff: return detail::read_off(path, bytes);
-    case Format::kPly: return detail::read_ply(path, bytes, fields);
+    case Format::kPly: return detail::read_ply(path, bytes, fields, attributes);
+    case Format::kStl: return detail::read_stl(path, bytes);
   }
   return {};
 }
 
 LoadedMesh read_mesh(const std::string& path) {
   LoadedMesh out;
-  PolygonSoup soup = read_polygon_soup(path, &out.fields);
+  PolygonSoup soup = read_polygon_soup(path, &out.fields, &out.attributes);
   out.mesh = Mesh::build(std::move(soup), path, &out.warnings);
   return out;
 }
@@ -119,19 +210,71 @@ void write_file_atomically(const std::string& path, const std::string& text) {
   temp.commit();
 }
 
-void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
-                const Fields& fields) {
-  const Format format = format_of(path);
-  if (static_cast<int>(positions.size()) != mesh.num_vertices())
+namespace detail {
+
+std::vector<Vec3> vertex_normals(const Mesh& mesh, const std::vector<Vec3>& positions) {
+  std::vector<Vec3> n(mesh.num_vertices(), Vec3::Zero());
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const Vec3 a = face_vector_area2(mesh, positions.data(), f);
+    for (int v : mesh.face_vertices(f)) n[v] += a;
+  }
+  for (Vec3& x : n) {
+    const double len = x.norm();
+    if (len > 0) x /= len;
+  }
+  return n;
+}
+
+}  // namespace detail
+
+namespace {
+
+void check_write(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
+                 const VertexAttributes& attributes) {
+  const size_t nv = mesh.num_vertices();
+  if (positions.size() != nv)
     throw InputError(fmt::format("{}: {} positions given for a mesh of {} vertices", path,
-                                 positions.size(), mesh.num_vertices()));
+                                 positions.size(), nv));
+  if (!attributes.colour.empty() && attributes.colour.size() != nv)
+    throw InputError(fmt::format("{}: {} vertex colours given for a mesh of {} vertices", path,
+                                 attributes.colour.size(), nv));
+  if (!attributes.uv.empty() && attributes.uv.size() != nv)
+    throw InputError(fmt::format("{}: {} texture coordinates given for a mesh of {} vertices", path,
+                                 attributes.uv.size(), nv));
+}
+
+}  // namespace
+
+void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
+                const Fields& fields, const VertexAttributes& attributes) {
+  const Format format = kind_of(path, true).format;
+  check_write(path, mesh, positions, attributes);
   switch (format) {
-    case Format::kObj: write_file_atomically(path, detail::obj_text(mesh, positions)); break;
+    case Format::kObj:
+      write_file_atomically(path, detail::obj_text(mesh, positions, attributes));
+      break;
     case Format::kOff: write_file_atomically(path, detail::off_text(mesh, positions)); break;
     case Format::kPly:
-      write_file_atomically(path, detail::ply_bytes(path, mesh, positions, fields));
+      write_file_atomically(path, detail::ply_bytes(path, mesh, positions, fields, attributes));
+      break;
+    case Format::kStl:
+      write_file_atomically(path, detail::stl_bytes(mesh, positions, StlEncoding::kBinary));
       break;
   }
+}
+
+void write_stl(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
+               StlEncoding encoding) {
+  if (kind_of(path, true).format != Format::kStl)
+    throw InputError(fmt::format("{}: write_stl needs a file name ending in .stl", path));
+  check_write(path, mesh, positions, {});
+  write_file_atomically(path, detail::stl_bytes(mesh, positions, encoding));
+}
+
+std::string attributes_not_written(const std::string& path, const VertexAttributes& attributes) {
+  const Format format = kind_of(path, true).format;
+  if (format == Format::kObj || format == Format::kPly) return "";
+  return attributes.names();
 }
 
 }  // namespace kappa
