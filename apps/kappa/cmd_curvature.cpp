@@ -79,7 +79,7 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
       "PLY with the vertex properties k1 k2 H K d1x d1y d1z d2x d2y d2z valid; with --method both the\n"
       "shape-operator values carry these names and the paraboloid ones the prefix 'paraboloid_'.\n"
       "Boundary and isolated vertices are not estimated: NaN and valid = 0.");
-  c->add_option("mesh", a->mesh, "input mesh (.obj, .off, .ply)")->required();
+  c->add_option("mesh", a->mesh, "input mesh (.obj, .off, .ply, .stl; also gzip-compressed, e.g. .ply.gz)")->required();
   c->add_option("-o,--output", a->output, "output PLY with the per-vertex fields")->type_name("FIELDS.ply");
   c->add_option("--method", a->method, "shape-operator, paraboloid or both (default both)")
       ->check(CLI::IsMember({"shape-operator", "paraboloid", "both"}));

@@ -27,7 +27,7 @@ void add_gen(CLI::App& app, GlobalOptions&) {
   auto a = std::make_shared<Args>();
   auto* c = app.add_subcommand("gen", "generate an example mesh (cylinder, catenoid, helicoid, sphere, ...)");
   c->add_option("shape", a->shape, "shape name (--list shows all with their parameters)");
-  c->add_option("-o,--output", a->output, "output mesh (.obj or .ply)");
+  c->add_option("-o,--output", a->output, "output mesh (.obj, .ply, .off or .stl)");
   c->add_option("--radius", a->radius, "radius (shapes that have one)");
   c->add_option("--height", a->height, "height (surfaces of revolution)");
   c->add_option("--segments", a->segments, "vertices around");

@@ -50,6 +50,7 @@ void apply_set(nlohmann::json& r, const std::string& assignment) {
 
 std::string default_output(const std::string& input, const std::string& cls) {
   fs::path p(input);
+  if (p.extension() == ".gz" || p.extension() == ".GZ") p = p.stem();  // x.obj.gz -> x
   return (p.stem().string() + "." + cls + ".obj");
 }
 
@@ -58,9 +59,9 @@ std::string default_output(const std::string& input, const std::string& cls) {
 void add_optimize(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<OptimizeArgs>();
   auto* c = app.add_subcommand("optimize", "optimise a mesh to a surface class (boundary fixed by default)");
-  c->add_option("input", a->input, "input mesh (.obj, .off, .ply)")->required()->type_name("MESH");
+  c->add_option("input", a->input, "input mesh (.obj, .off, .ply, .stl; also gzip-compressed, e.g. .obj.gz)")->required()->type_name("MESH");
   c->add_option("--class", a->class_name, "surface class (see `kappa plugins`)")->required();
-  c->add_option("-o,--output", a->output, "result mesh (.obj or .ply); default: <input stem>.<class>.obj");
+  c->add_option("-o,--output", a->output, "result mesh (.obj, .ply, .off or .stl; .obj and .ply keep the input's colours, UVs and normals); default: <input stem>.<class>.obj");
   c->add_option("--iterations", a->iterations, "maximum number of iterations");
   c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg, pcg");
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");

@@ -51,7 +51,7 @@ std::string field_list(const Fields& f) {
 void add_render(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<RenderArgs>();
   auto* c = app.add_subcommand("render", "render a mesh to a PNG (offscreen, deterministic), coloured by a field");
-  c->add_option("input", a->input, "mesh (.obj, .off, .ply; fields come from PLY properties)")
+  c->add_option("input", a->input, "mesh (.obj, .off, .ply, .stl, also gzip-compressed; fields come from PLY properties)")
       ->required()
       ->type_name("MESH");
   c->add_option("-o,--output", a->output, "PNG to write")->required()->type_name("OUT.png");

@@ -100,14 +100,31 @@ int run_job(Job& job, const RunSettings& settings) {
     if (!p.allFinite()) throw SolverError("the result has non-finite coordinates; nothing was written");
   const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
 
+  // The input's colours, UVs and normals go to the outputs (the connectivity is the
+  // input's); what an output's format cannot hold, or the input had beyond them, is
+  // named in one notice line each.
+  const VertexAttributes& attributes = job.attributes;
   std::vector<std::string> written;
+  auto note_dropped = [&](const std::string& out) {
+    const std::string missing = attributes_not_written(out, attributes);
+    if (!missing.empty())
+      std::fprintf(stderr, "kappa: note: %s cannot hold the input's %s; they were dropped\n", out.c_str(),
+                   missing.c_str());
+  };
   if (!job.outputs.mesh.empty()) {
-    write_mesh(job.outputs.mesh, mesh, positions);
+    write_mesh(job.outputs.mesh, mesh, positions, {}, attributes);
+    note_dropped(job.outputs.mesh);
     written.push_back(job.outputs.mesh);
   }
   if (!job.outputs.fields.empty()) {
-    write_mesh(job.outputs.fields, mesh, positions, result_fields(problem, job.options, report, input));
+    write_mesh(job.outputs.fields, mesh, positions, result_fields(problem, job.options, report, input), attributes);
+    note_dropped(job.outputs.fields);
     written.push_back(job.outputs.fields);
+  }
+  if (!written.empty() && !attributes.dropped.empty()) {
+    std::string d;
+    for (const auto& x : attributes.dropped) d += (d.empty() ? "" : "; ") + x;
+    std::fprintf(stderr, "kappa: note: not carried from %s to the result: %s\n", job.mesh_source.c_str(), d.c_str());
   }
   auto history = [&] {
     auto h = history_json(report, mesh);

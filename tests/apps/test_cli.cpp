@@ -74,6 +74,47 @@ TEST_CASE("gen and optimize: outputs, history contract, vertex order kept") {
     CHECK(f.fields.find_vertex(name) != nullptr);
 }
 
+TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals carried or noted") {
+  TempDir d;
+  auto r = test::kappa("gen cylinder --radius 1 --height 1 --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.stl", d);
+  REQUIRE(r.status == 0);
+  r = test::kappa("optimize c.stl --class minimal -o out.stl", d);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.empty());
+  const auto in = read_mesh(d / "c.stl"), out = read_mesh(d / "out.stl");
+  CHECK(in.mesh.num_vertices() == 16 * 9);
+  CHECK(out.mesh.num_vertices() == in.mesh.num_vertices());
+  CHECK(out.mesh.num_faces() == in.mesh.num_faces());
+
+  // An OBJ with colours and normals, gzip-compressed.
+  VertexAttributes a;
+  for (int v = 0; v < in.mesh.num_vertices(); ++v) a.colour.emplace_back(v % 2, 0.5, 1.0);
+  a.normals = true;
+  write_mesh(d / "col.obj", in.mesh, in.mesh.positions(), {}, a);
+  REQUIRE(std::system(("gzip -k '" + (d / "col.obj") + "'").c_str()) == 0);
+  r = test::kappa("optimize col.obj.gz --class minimal", d);  // default output: col.minimal.obj
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.empty());
+  const auto res = read_mesh(d / "col.minimal.obj");
+  CHECK(res.attributes.colour == a.colour);
+  CHECK(res.attributes.normals);
+  // An output that cannot hold them: one notice line, the run succeeds.
+  r = test::kappa("optimize col.obj --class minimal -o out2.stl", d);
+  REQUIRE(r.status == 0);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err == "kappa: note: out2.stl cannot hold the input's colours, normals; they were dropped\n");
+  // What the input had beyond them is named too.
+  {
+    std::ofstream g(d / "g.obj");
+    g << "o part\n" << test::read_text(d / "col.obj");
+  }
+  r = test::kappa("optimize g.obj --class minimal -o out3.obj", d);
+  REQUIRE(r.status == 0);
+  CHECK(r.err == "kappa: note: not carried from g.obj to the result: groups and objects (g/o)\n");
+}
+
 TEST_CASE("bad input: one line, exit status 2, nothing clobbered") {
   TempDir d;
   {

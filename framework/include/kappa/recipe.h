@@ -4,6 +4,7 @@
 // A surface class is a recipe fragment registered by a plugin; a recipe naming a class
 // starts from it and overrides or adds terms.
 #include <kappa/fields.h>
+#include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
 #include <kappa/problem.h>
 #include <kappa/registry.h>
@@ -29,6 +30,7 @@ struct Job {
   OptimizerOptions options;
   RecipeOutputs outputs;
   std::vector<std::string> warnings;     // from loading the mesh
+  VertexAttributes attributes;           // colours, UVs, normals of the input file, for the outputs
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
@@ -37,8 +39,9 @@ struct Job {
 // {"generate": SHAPE, params..., "quad", "perturb", "perturb_mode", "seed"} as a ShapeSpec.
 struct ShapeSpec;
 ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
+// `attributes` (may be null) receives the vertex attributes of a file (none for a generated shape).
 Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
-                      std::vector<std::string>& warnings);
+                      std::vector<std::string>& warnings, VertexAttributes* attributes = nullptr);
 
 // Merges the class fragment (if "class" is given), checks every key, fills defaults.
 // Throws RecipeError naming the key and listing the valid choices.

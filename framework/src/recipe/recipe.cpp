@@ -275,7 +275,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   Job job;
   job.recipe = resolve_recipe(recipe, registry);
   const json& r = job.recipe;
-  Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings);
+  Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
   job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
                                  : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal

@@ -40,13 +40,14 @@ ShapeSpec shape_spec_from_json(const nlohmann::json& j) {
 }
 
 Mesh load_recipe_mesh(const nlohmann::json& m, const std::string& base_dir, std::string& description,
-                      std::vector<std::string>& warnings) {
+                      std::vector<std::string>& warnings, VertexAttributes* attributes) {
   auto from_file = [&](const std::string& file) {
     std::filesystem::path p(file);
     if (p.is_relative() && !base_dir.empty()) p = std::filesystem::path(base_dir) / p;
     description = p.lexically_normal().string();
     LoadedMesh lm = read_mesh(description);
     for (auto& w : lm.warnings) warnings.push_back(std::move(w));
+    if (attributes) *attributes = std::move(lm.attributes);
     return std::move(lm.mesh);
   };
   if (m.is_string()) return from_file(m.get<std::string>());
