@@ -27,8 +27,14 @@ set(KAPPA_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/kappa/plugins)
 set(KAPPA_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${KAPPA_PLUGIN_SUBDIR})
 file(RELATIVE_PATH KAPPA_PLUGIN_RELATIVE_TO_BIN
      ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${KAPPA_PLUGIN_OUTPUT_DIR})
+# Installed, bin/kappa finds lib/libkappa.so through an $ORIGIN-relative RPATH and the
+# plugins through KAPPA_PLUGIN_RELATIVE_TO_BIN, so a prefix can be moved or put anywhere
+# (README: cmake --install build/release --prefix ~/.local). The libraries in lib/
+# find each other the same way; the plugins set their own RPATH (cmake/KappaPlugin.cmake).
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
-set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+file(RELATIVE_PATH KAPPA_LIB_RELATIVE_TO_BIN
+     ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
+set(CMAKE_INSTALL_RPATH "$ORIGIN/${KAPPA_LIB_RELATIVE_TO_BIN}")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CGAL REQUIRED)

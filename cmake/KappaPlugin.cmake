@@ -10,7 +10,9 @@ function(kappa_add_plugin name)
   set_target_properties(${target} PROPERTIES
     OUTPUT_NAME kappa_${name} PREFIX "lib"
     LIBRARY_OUTPUT_DIRECTORY ${KAPPA_PLUGIN_OUTPUT_DIR}
-    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    # Installed in <prefix>/lib/kappa/plugins: libkappa is two folders up.
+    INSTALL_RPATH "$ORIGIN/../..")
   add_dependencies(kappa_plugins ${target})
   install(TARGETS ${target} LIBRARY DESTINATION ${KAPPA_PLUGIN_SUBDIR})
   if(KAPPA_BUILD_TESTS AND ARG_TESTS)

@@ -1,6 +1,10 @@
 # Linear solver back ends, linked into the framework library.
 file(GLOB KAPPA_SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_solvers STATIC ${KAPPA_SOLVER_SOURCES})
-target_include_directories(kappa_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(kappa_solvers PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(kappa_solvers PUBLIC Eigen3::Eigen PRIVATE CHOLMOD::CHOLMOD fmt::fmt TBB::tbb ${CMAKE_DL_LIBS})
 target_include_directories(kappa_solvers PRIVATE ${CMAKE_SOURCE_DIR}/framework/include)
+# The library itself is linked into libkappa; its header is public (optimizer.h and
+# every plugin that picks a solver include it), so it is installed with the others.
+install(DIRECTORY include/kappa DESTINATION include)

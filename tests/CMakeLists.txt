@@ -28,3 +28,16 @@ if(TARGET kappa_test_plugins)
     KAPPA_TEST_BAD_PLUGIN="$<TARGET_FILE:kappa_test_bad_abi_plugin>"
     KAPPA_FRAMEWORK_LIBRARY="$<TARGET_FILE:kappa_framework>")
 endif()
+
+# `cmake --install` to a temporary prefix, then the installed kappa runs its demo from
+# an unrelated folder (tests/install/install_test.cmake).
+if(TARGET kappa)
+  get_target_property(KAPPA_EIGEN_INCLUDE Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  list(GET KAPPA_EIGEN_INCLUDE 0 KAPPA_EIGEN_INCLUDE)
+  add_test(NAME install
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DCXX=${CMAKE_CXX_COMPILER}
+                   -DEIGEN_INCLUDE=${KAPPA_EIGEN_INCLUDE}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.cmake)
+  set_tests_properties(install PROPERTIES TIMEOUT 600)
+endif()
