@@ -20,7 +20,7 @@ namespace kappa::cli {
 namespace {
 
 struct OptimizeArgs {
-  std::string input, class_name, output, solver, history, fields, report, recipe_out;
+  std::string input, class_name, output, solver, max_memory, history, fields, report, recipe_out;
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   int iterations = -1;
   std::vector<std::string> params, sets;
@@ -63,7 +63,12 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--class", a->class_name, "surface class (see `kappa plugins`)")->required();
   c->add_option("-o,--output", a->output, "result mesh (.obj, .ply, .off or .stl; .obj and .ply keep the input's colours, UVs and normals); default: <input stem>.<class>.obj");
   c->add_option("--iterations", a->iterations, "maximum number of iterations");
-  c->add_option("--solver", a->solver, "linear solver: cholmod (default), ldlt, cg, pcg");
+  c->add_option("--solver", a->solver,
+                "linear solver: auto (default: cholmod where its factor fits the memory budget, else pcg), "
+                "cholmod, ldlt, cg, pcg");
+  c->add_option("--max-memory", a->max_memory,
+                "memory budget of the factorisation, e.g. 4G or 512M (default: 80% of the available memory)")
+      ->type_name("SIZE");
   c->add_option("--param", a->params, "KEY=VALUE parameter of the class or its terms (repeatable)");
   c->add_option("--set", a->sets,
                 "PATH=VALUE recipe setting over the class's, e.g. solver.motion=full or stop.max_iterations=50 "
@@ -94,6 +99,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     if (!a->reference.empty()) r["params"]["reference"] = a->reference;
     for (const auto& set : a->sets) apply_set(r, set);
     if (!a->solver.empty()) r["solver"]["name"] = a->solver;
+    if (!a->max_memory.empty()) r["solver"]["max_memory"] = a->max_memory;
     if (a->iterations >= 0) r["stop"]["max_iterations"] = a->iterations;
     r["output"]["mesh"] = a->output.empty() ? default_output(a->input, a->class_name) : a->output;
     if (!a->history.empty()) r["output"]["history"] = a->history;

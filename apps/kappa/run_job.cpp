@@ -172,6 +172,7 @@ int run_job(Job& job, const RunSettings& settings) {
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,
               n_it ? (report.seconds - report.setup_seconds) / n_it : 0.0, report.analyze_count);
+  if (!report.solver_reason.empty()) std::printf("  solver %s\n", report.solver_reason.c_str());
   if (!written.empty()) {
     std::string w;
     for (const auto& p : written) w += (w.empty() ? "" : ", ") + p;

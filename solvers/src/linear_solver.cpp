@@ -12,10 +12,11 @@
 
 namespace kappa {
 
-std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg", "pcg"}; }
+std::vector<std::string> linear_solver_names() { return {"auto", "cholmod", "ldlt", "cg", "pcg"}; }
 
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options) {
-  if (options.name == "cholmod") return detail::make_cholmod_solver(options);
+  // "auto" is cholmod here; the optimizer switches to pcg when its factor would not fit.
+  if (options.name == "cholmod" || options.name == "auto") return detail::make_cholmod_solver(options);
   if (options.name == "ldlt") return detail::make_ldlt_solver(options);
   if (options.name == "cg") return detail::make_cg_solver(options);
   if (options.name == "pcg") return detail::make_pcg_solver(options);

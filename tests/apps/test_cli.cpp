@@ -231,3 +231,36 @@ TEST_CASE("kappa run and kappa plugins") {
     CHECK(j["terms"].contains(t));
   CHECK(j["classes"].contains("minimal"));
 }
+
+TEST_CASE("memory budget: auto switches to pcg, an explicit cholmod stops with one line before factorising") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 20 --rings 11 -o c.obj", d).status == 0);
+  // Within the budget: cholmod, and the history says why.
+  auto r = test::kappa("optimize c.obj --class minimal -o a.obj --history a.json", d);
+  REQUIRE(r.status == 0);
+  auto h = nlohmann::json::parse(test::read_text(d / "a.json"));
+  CHECK(h["solver"]["name"] == "cholmod");
+  CHECK(h["solver"]["reason"].get<std::string>().find("fits") != std::string::npos);
+  CHECK(h["solver"]["factor_estimate_mib"].get<double>() > 0);
+  // A budget of 1 KiB: the automatic choice takes the iterative path and still converges.
+  r = test::kappa("optimize c.obj --class minimal -o b.obj --history b.json --max-memory 1K", d);
+  CAPTURE(r.out);
+  REQUIRE(r.status == 0);
+  h = nlohmann::json::parse(test::read_text(d / "b.json"));
+  CHECK(h["solver"]["name"] == "pcg");
+  CHECK(h["solver"]["memory_budget_mib"].get<double>() == doctest::Approx(1.0 / 1024));
+  CHECK(r.out.find("solver pcg: cholmod's factor would need") != std::string::npos);
+  CHECK(h["converged"] == true);
+  // cholmod requested explicitly: one line naming estimate and budget, exit 2, nothing written.
+  std::ofstream(d / "keep.obj") << "precious\n";
+  r = test::kappa("optimize c.obj --class minimal -o keep.obj --max-memory 1K --solver cholmod", d);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find("over the memory budget") != std::string::npos);
+  CHECK(r.err.find("--max-memory") != std::string::npos);
+  CHECK(test::read_text(d / "keep.obj") == "precious\n");
+  // Sizes that are not sizes are recipe errors.
+  r = test::kappa("optimize c.obj --class minimal -o x.obj --max-memory lots", d);
+  CHECK(r.status == 2);
+  CHECK(r.err.find("max_memory") != std::string::npos);
+}

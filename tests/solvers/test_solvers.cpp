@@ -163,10 +163,12 @@ std::string thrown_message(auto&& f) {
 }  // namespace
 
 TEST_CASE("solver names and factory") {
-  CHECK(kappa::linear_solver_names() == std::vector<std::string>{"cholmod", "ldlt", "cg", "pcg"});
+  CHECK(kappa::linear_solver_names() == std::vector<std::string>{"auto", "cholmod", "ldlt", "cg", "pcg"});
   for (const auto& name : kappa::linear_solver_names())
-    CHECK(kappa::make_linear_solver(options_for(name))->name() == name);
-  CHECK(kappa::make_linear_solver(SolverOptions{})->name() == "cholmod");  // the default
+    CHECK(kappa::make_linear_solver(options_for(name))->name() == (name == "auto" ? "cholmod" : name));
+  // The default is "auto": cholmod here, the optimizer takes pcg when the factor does not fit.
+  CHECK(SolverOptions{}.name == "auto");
+  CHECK(kappa::make_linear_solver(SolverOptions{})->name() == "cholmod");
 
   const std::string unknown = thrown_message([] { kappa::make_linear_solver(options_for("lu")); });
   CHECK(unknown.find("'lu'") != std::string::npos);

@@ -69,6 +69,11 @@ struct OptimizerOptions {
   // tolerance; checked on the input too, so a mesh that already meets them stays put.
   std::vector<Metric> metric_tolerance;
   SolverOptions solver;
+  // Memory the factorisation may take, MiB (0: 80% of the memory available when the run
+  // starts, /proc/meminfo MemAvailable). After the symbolic analysis a direct solver's
+  // predicted factor is compared with it: solver "auto" switches to pcg, an explicit
+  // direct solver stops the run with a SolverError naming estimate and budget.
+  double max_memory_mib = 0;
   // Schedules per row class, multiplied with each term's own weight.
   Schedule class_weight[kRowClassCount] = {Schedule(1.0), Schedule(1.0), Schedule(1.0), Schedule(1.0)};
   // Damping-class terms: their weight is multiplied by mu, which starts at damping_start,
@@ -138,6 +143,9 @@ struct RunReport {
   std::vector<std::string> term_names;
   std::vector<std::string> term_classes;
   SolverStats solver;
+  // The solver the run used and why ("auto": the choice against the memory budget).
+  std::string solver_name, solver_reason;
+  double factor_estimate_mib = 0, memory_budget_mib = 0;
   std::int64_t unknowns = 0, free_unknowns = 0, rows = 0, jacobian_nnz = 0, hessian_nnz = 0;
 };
 

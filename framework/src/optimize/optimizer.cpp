@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 
@@ -140,6 +141,25 @@ std::string describe_faces(const Problem& p, const std::vector<int>& faces) {
 
 }  // namespace
 
+// Memory a direct factorisation adds, MiB, from its symbolic analysis: the factor's values
+// (8 bytes per entry of nnz(L)), the solver's copy of the lower matrix and the assembled
+// values (8 + 4 + 8 bytes per entry of the pattern).
+double factor_memory_mib(const SolverStats& s, std::int64_t pattern_nnz) {
+  return (8.0 * static_cast<double>(s.factor_nnz) + 20.0 * static_cast<double>(pattern_nnz)) / (1024.0 * 1024.0);
+}
+
+// MemAvailable of /proc/meminfo in MiB; 0 when unknown.
+double available_memory_mib() {
+  std::FILE* f = std::fopen("/proc/meminfo", "r");
+  if (!f) return 0.0;
+  char line[256];
+  double kib = 0.0;
+  while (std::fgets(line, sizeof line, f))
+    if (std::sscanf(line, "MemAvailable: %lf kB", &kib) == 1) break;
+  std::fclose(f);
+  return kib / 1024.0;
+}
+
 RunReport optimize(Problem& problem, const OptimizerOptions& options, const IterationCallback& on_iteration) {
   const auto t_start = Clock::now();
   RunReport report;
@@ -158,12 +178,49 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   if (options.adaptive_damping) solver_options.shift_on_failure = false;
   // One solver per step subspace (full, normal), each analysed once, on first use.
   std::unique_ptr<LinearSolver> solvers[2];
+  const double budget = options.max_memory_mib > 0 ? options.max_memory_mib : 0.8 * available_memory_mib();
+  report.memory_budget_mib = budget;
+  report.solver_name = solver_options.name == "auto" ? "cholmod" : solver_options.name;
   auto active_solver = [&]() -> LinearSolver& {
     const int k = problem.normal_motion_active() ? 1 : 0;
     if (!solvers[k]) {
       solvers[k] = make_schur_solver(solver_options, problem.elimination_groups());
-      if (options.solver.name == "pcg" && k == 0) solvers[k]->set_lines(problem.solver_lines());
+      if (solver_options.name == "pcg" && k == 0) solvers[k]->set_lines(problem.solver_lines());
       solvers[k]->analyze(problem.solver_pattern());
+      const bool direct = solver_options.name == "auto" || solver_options.name == "cholmod" || solver_options.name == "ldlt";
+      if (direct) {
+        const double estimate = factor_memory_mib(solvers[k]->stats(), problem.solver_pattern().nnz());
+        report.factor_estimate_mib = std::max(report.factor_estimate_mib, estimate);
+        const bool fits = !(budget > 0) || estimate <= budget;
+        if (solver_options.name == "auto") {
+          if (fits) {
+            report.solver_reason = budget > 0 ? fmt::format("cholmod: its factor (estimated {:.3g} MiB) fits the memory "
+                                                            "budget of {:.3g} MiB",
+                                                            estimate, budget)
+                                              : "cholmod: the available memory is unknown";
+          } else {
+            report.solver_reason = fmt::format("pcg: cholmod's factor would need an estimated {:.3g} MiB, over the "
+                                               "memory budget of {:.3g} MiB",
+                                               estimate, budget);
+            report.solver_name = "pcg";
+            solver_options.name = "pcg";
+            if (!(solver_options.cg_tolerance > 1e-10)) solver_options.cg_tolerance = 1e-4;
+            solvers[k] = make_schur_solver(solver_options, problem.elimination_groups());
+            if (k == 0) solvers[k]->set_lines(problem.solver_lines());
+            solvers[k]->analyze(problem.solver_pattern());
+          }
+        } else if (!fits) {
+          throw SolverError(fmt::format(
+              "the {} factorisation needs an estimated {:.3g} MiB (nnz(L) {}), over the memory budget of {:.3g} MiB; "
+              "use --solver pcg (or solver \"auto\"), or raise --max-memory",
+              solver_options.name, estimate, solvers[k]->stats().factor_nnz, budget));
+        } else if (report.solver_reason.empty()) {
+          report.solver_reason = fmt::format("{} as requested (factor estimated {:.3g} MiB, budget {:.3g} MiB)",
+                                             solver_options.name, estimate, budget);
+        }
+      } else if (report.solver_reason.empty()) {
+        report.solver_reason = solver_options.name + " as requested";
+      }
     }
     return *solvers[k];
   };

@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cstdlib>
 #include <cmath>
 #include <set>
 
@@ -46,11 +48,37 @@ json overlay(json base, const json& over) {
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate"};
 constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
+
+// solver.max_memory: MiB as a number, or a size string "512M", "4G", "1.5GiB", "2T" (binary
+// units); 0: the default budget (80% of the available memory).
+double memory_mib(const json& v) {
+  if (v.is_number()) {
+    const double mib = v.get<double>();
+    if (!(mib >= 0) || !std::isfinite(mib))
+      throw RecipeError(fmt::format("solver.max_memory must be >= 0 MiB, not {}", v.dump()));
+    return mib;
+  }
+  if (!v.is_string())
+    throw RecipeError(fmt::format("solver.max_memory must be a number of MiB or a size such as \"4G\", not {}", v.dump()));
+  const std::string text = v.get<std::string>();
+  char* end = nullptr;
+  const double number = std::strtod(text.c_str(), &end);
+  std::string unit(end);
+  for (auto& ch : unit) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  double scale = -1;
+  if (unit == "K" || unit == "KB" || unit == "KIB") scale = 1.0 / 1024;
+  else if (unit == "" || unit == "M" || unit == "MB" || unit == "MIB") scale = 1;
+  else if (unit == "G" || unit == "GB" || unit == "GIB") scale = 1024;
+  else if (unit == "T" || unit == "TB" || unit == "TIB") scale = 1024.0 * 1024;
+  if (end == text.c_str() || scale < 0 || !(number >= 0) || !std::isfinite(number))
+    throw RecipeError(fmt::format("solver.max_memory '{}' is not a size: a number with K, M, G or T (e.g. 4G)", text));
+  return number * scale;
+}
 // "class" is informational (resolved recipes carry it); it must match the term's class.
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",       "damping",
                                               "cg_tolerance", "cg_max_iterations", "eliminate", "motion",
-                                              "relax",        "motion_switch"};
+                                              "relax",        "motion_switch",     "max_memory"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle"};
@@ -197,6 +225,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
     throw RecipeError(fmt::format("unknown solver '{}'; valid: {}",
                                   solver["name"].is_string() ? solver["name"].get<std::string>() : solver["name"].dump(),
                                   join(names)));
+  fill("max_memory", 0);
+  solver["max_memory"] = memory_mib(solver["max_memory"]);
   fill("ordering", so.ordering);
   fill("eps", 1e-3);
   Schedule::from_json(solver["eps"], "solver.eps");
@@ -303,6 +333,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
   o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
   o.solver.eliminate = s["eliminate"].get<std::string>();
+  o.max_memory_mib = s["max_memory"].get<double>();
   o.eps = Schedule::from_json(s["eps"], "solver.eps");
   o.adaptive_damping = s["damping"] == "adaptive";
   o.relax = s["relax"].get<double>();
@@ -394,6 +425,10 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
                  {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
                  {"eliminated", r.solver.eliminated}, {"factor_flops", r.solver.factor_flops}};
+  h["solver"]["name"] = r.solver_name;
+  h["solver"]["reason"] = r.solver_reason;
+  h["solver"]["factor_estimate_mib"] = r.factor_estimate_mib;
+  h["solver"]["memory_budget_mib"] = r.memory_budget_mib;
   if (r.solver.total_iterations > 0) h["solver"]["cg_iterations"] = r.solver.total_iterations;
   if (r.solver.lines > 0) h["solver"]["lines"] = r.solver.lines;
   json terms = json::array();

@@ -21,7 +21,10 @@ struct SparsePattern {
 };
 
 struct SolverOptions {
-  std::string name = "cholmod";   // cholmod | ldlt | cg | pcg
+  // auto | cholmod | ldlt | cg | pcg. auto: cholmod where the factor the symbolic analysis
+  // predicts fits the memory budget, else pcg (the optimizer decides; make_linear_solver
+  // gives cholmod for it).
+  std::string name = "auto";
   std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
   double cg_tolerance = 1e-10;    // cg: relative residual
   int cg_max_iterations = 0;      // cg: 0 means 2 n
