@@ -263,6 +263,13 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     report.termination = Termination::converged;
     report.reason = "converged: the input already meets the tolerances (" + met + ")";
     stopped = true;
+  } else if (options.adaptive_damping && std::abs(report.initial.total) <= options.energy_atol) {
+    // An input at the energy's minimum (a flat patch under willmore): no step can lower it.
+    report.converged = true;
+    report.termination = Termination::converged;
+    report.reason = fmt::format("converged: the input's energy {:.3g} is at the absolute tolerance {:.3g}",
+                                report.initial.total, options.energy_atol);
+    stopped = true;
   }
   const double cos_fold = options.fold_angle > 0 ? std::cos(options.fold_angle * M_PI / 180.0) : -2.0;
   std::vector<Vec3> normals_before;
@@ -466,9 +473,13 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         problem.evaluate(it);
         report.converged = true;
         report.termination = Termination::converged;
-        report.reason = fmt::format("converged: the step's model predicts a relative decrease of {:.3g}, below {:.3g}",
-                                    (e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
-                                    options.energy_rtol);
+        report.reason =
+            options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
+                ? fmt::format("converged: the step's model predicts a relative decrease of {:.3g}, below {:.3g}",
+                              (e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300), options.energy_rtol)
+                : fmt::format("converged: the energy {:.3g} is at the absolute tolerance (the step's model predicts a "
+                              "change of {:.3g}, below {:.3g})",
+                              e_cur.total, std::abs(e_cur.total - predicted), options.energy_atol);
         stopped = true;
         break;
       }
@@ -639,9 +650,15 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       // Neither the energy nor its model change: nothing is left to gain, whatever the damping.
       report.converged = true;
       report.termination = Termination::converged;
-      report.reason = fmt::format("converged: relative energy change {:.3g} and predicted change {:.3g}, both below {:.3g}",
-                                  last_rel, std::abs(e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
-                                  options.energy_rtol);
+      report.reason =
+          options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
+              ? fmt::format("converged: relative energy change {:.3g} and predicted change {:.3g}, both below {:.3g}",
+                            last_rel, std::abs(e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
+                            options.energy_rtol)
+              : fmt::format("converged: the energy {:.3g} is at the absolute tolerance (change {:.3g}, predicted "
+                            "{:.3g}, both below {:.3g})",
+                            rec.energy.total, std::abs(rec.energy.total - e_cur.total),
+                            std::abs(e_cur.total - predicted), options.energy_atol);
       stopped = true;
     } else if (rec.step < options.step_tol && damping_settled) {
       report.converged = true;
