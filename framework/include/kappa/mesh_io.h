@@ -26,7 +26,10 @@ LoadedMesh read_mesh(const std::string& path);
 // optional fields. .obj ignores fields; .ply writes them as float64 properties (the
 // field named "quality" too, which MeshLab colours by). The file is written to a
 // temporary name in the same folder and renamed, so a failure leaves an existing
-// file untouched. Throws InputError for an unknown extension or unwritable folder.
+// file untouched. Throws InputError for an unknown extension or unwritable folder, and
+// refuses (InputError, nothing written) non-finite coordinates and infinite field
+// values; NaN in a field marks a value that is undefined there (e.g. a curvature
+// without a fit at a vertex) and is written as such.
 void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
                 const Fields& fields = {});
 inline void write_mesh(const std::string& path, const Mesh& mesh, const Fields& fields = {}) {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -125,6 +126,16 @@ void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec
   if (static_cast<int>(positions.size()) != mesh.num_vertices())
     throw InputError(fmt::format("{}: {} positions given for a mesh of {} vertices", path,
                                  positions.size(), mesh.num_vertices()));
+  for (size_t v = 0; v < positions.size(); ++v)
+    if (!positions[v].allFinite())
+      throw InputError(fmt::format("{}: vertex {} has non-finite coordinates ({}, {}, {}); nothing was written", path,
+                                   v, positions[v].x(), positions[v].y(), positions[v].z()));
+  for (const auto* list : {&fields.vertex, &fields.face})
+    for (const auto& f : *list)
+      for (size_t i = 0; i < f.values.size(); ++i)
+        if (std::isinf(f.values[i]))
+          throw InputError(fmt::format("{}: field '{}' is infinite at {} {}; nothing was written", path, f.name,
+                                       list == &fields.vertex ? "vertex" : "face", i));
   switch (format) {
     case Format::kObj: write_file_atomically(path, detail::obj_text(mesh, positions)); break;
     case Format::kOff: write_file_atomically(path, detail::off_text(mesh, positions)); break;
