@@ -1,5 +1,6 @@
 // kappa optimize / run / demo.
 #include "commands.h"
+#include "interrupt.h"
 #include "run_job.h"
 #include "session.h"
 
@@ -24,7 +25,7 @@ struct OptimizeArgs {
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   int iterations = -1;
   std::vector<std::string> params, sets;
-  bool verbose = false, strict = false;
+  bool verbose = false, strict = false, quiet = false;
 };
 
 // "solver.motion=full": sets r["solver"]["motion"] to the value (JSON if it parses, else
@@ -76,9 +77,12 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   c->add_option("--report", a->report, "write a report folder (index.html, pictures, plot, history)")
       ->type_name("DIR");
   c->add_option("--recipe-out", a->recipe_out, "write the resolved recipe as JSON")->type_name("R.json");
-  c->add_flag("--verbose", a->verbose, "one line per iteration on stderr, even when not a terminal");
+  auto* verbose = c->add_flag("--verbose", a->verbose, "one line per iteration on stderr, also on a terminal");
+  c->add_flag("--quiet", a->quiet, "no progress lines on stderr (warnings and errors still)")->excludes(verbose);
   c->add_flag("--strict", a->strict, "exit with status 3 if the run does not converge");
   c->final_callback([a, &g] {
+    install_interrupt_handlers();
+    const RunSettings settings{a->verbose || g.verbose, a->strict, a->quiet || g.quiet};
     Session s;
     s.load(g.plugin_dirs);
     nlohmann::json r;
@@ -98,9 +102,11 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     if (!a->history.empty()) r["output"]["history"] = a->history;
     if (!a->fields.empty()) r["output"]["fields"] = a->fields;
     if (!a->report.empty()) r["output"]["report"] = a->report;
+    resolve_recipe(r, s.registry);  // recipe errors before any progress line: one line, exit 2
+    progress_phase(settings, "setting up " + a->class_name + " on " + a->input);
     Job job = make_job(r, s.registry, ".");
     if (!a->recipe_out.empty()) write_file_atomically(a->recipe_out, job.recipe.dump(2) + "\n");
-    const int code = run_job(job, {a->verbose || g.verbose, a->strict});
+    const int code = run_job(job, settings);
     if (code != 0) throw CLI::RuntimeError(code);
   });
 }
@@ -109,11 +115,15 @@ void add_run(CLI::App& app, GlobalOptions& g) {
   auto file = std::make_shared<std::string>();
   auto verbose = std::make_shared<bool>(false);
   auto strict = std::make_shared<bool>(false);
+  auto quiet = std::make_shared<bool>(false);
   auto* c = app.add_subcommand("run", "run a recipe (JSON; see docs/recipes.md)");
   c->add_option("recipe", *file, "recipe file")->required()->type_name("RECIPE.json");
-  c->add_flag("--verbose", *verbose, "one line per iteration on stderr");
+  auto* verbose_flag = c->add_flag("--verbose", *verbose, "one line per iteration on stderr, also on a terminal");
+  c->add_flag("--quiet", *quiet, "no progress lines on stderr (warnings and errors still)")->excludes(verbose_flag);
   c->add_flag("--strict", *strict, "exit with status 3 if the run does not converge");
-  c->final_callback([file, verbose, strict, &g] {
+  c->final_callback([file, verbose, strict, quiet, &g] {
+    install_interrupt_handlers();
+    const RunSettings settings{*verbose || g.verbose, *strict, *quiet || g.quiet};
     std::ifstream in(*file);
     if (!in) throw InputError("cannot read recipe '" + *file + "'");
     std::stringstream ss;
@@ -124,8 +134,11 @@ void add_run(CLI::App& app, GlobalOptions& g) {
     s.load(g.plugin_dirs);
     const std::string base = fs::path(*file).parent_path().string();
     // The mesh path is relative to the recipe's folder; outputs to the working folder.
+    resolve_recipe(r, s.registry);  // recipe errors before any progress line
+    const bool named = r.is_object() && r.contains("class") && r["class"].is_string();
+    progress_phase(settings, "setting up " + (named ? r["class"].get<std::string>() : "the recipe") + " from " + *file);
     Job job = make_job(r, s.registry, base.empty() ? "." : base);
-    const int code = run_job(job, {*verbose || g.verbose, *strict});
+    const int code = run_job(job, settings);
     if (code != 0) throw CLI::RuntimeError(code);
   });
 }
@@ -135,7 +148,9 @@ void add_demo(CLI::App& app, GlobalOptions& g) {
   auto* c = app.add_subcommand("demo", "built-in example: a cylinder optimised to a minimal surface (a catenoid)");
   c->add_option("-o,--out", *out, "folder for the results")->type_name("DIR");
   c->add_flag("--verbose", g.verbose, "one line per iteration on stderr");
+  c->add_flag("--quiet", g.quiet, "no progress lines on stderr");
   c->final_callback([out, &g] {
+    install_interrupt_handlers();
     Session s;
     s.load(g.plugin_dirs);
     std::error_code ec;
@@ -152,7 +167,7 @@ void add_demo(CLI::App& app, GlobalOptions& g) {
     Job job = make_job(r, s.registry, ".");
     write_mesh((fs::path(*out) / "cylinder.obj").string(), job.problem->mesh());
     write_file_atomically((fs::path(*out) / "recipe.json").string(), job.recipe.dump(2) + "\n");
-    run_job(job, {g.verbose, false});
+    if (const int code = run_job(job, {g.verbose, false, g.quiet}); code != 0) throw CLI::RuntimeError(code);
     // Compare with the analytic catenoid r(z) = a cosh(z/a), a cosh(1/(2a)) = 1.
     double a = 0.84834;
     for (int i = 0; i < 60; ++i) a -= (a * std::cosh(0.5 / a) - 1.0) / (std::cosh(0.5 / a) - 0.5 / a * std::sinh(0.5 / a));

@@ -17,6 +17,7 @@ namespace kappa::cli {
 struct GlobalOptions {
   std::vector<std::string> plugin_dirs;
   bool verbose = false;
+  bool quiet = false;
 };
 
 void add_optimize(CLI::App& app, GlobalOptions& g);

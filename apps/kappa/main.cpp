@@ -1,5 +1,6 @@
 // kappa: discrete surfaces under curvature constraints. `kappa --help` lists commands.
 #include "commands.h"
+#include "run_job.h"
 
 #include <kappa/error.h>
 #include <kappa/version.h>
@@ -17,6 +18,7 @@ int main(int argc, char** argv) {
   GlobalOptions g;
   app.add_option("--plugin-dir", g.plugin_dirs, "extra folder to load plugins from (repeatable)")->type_name("DIR");
   app.add_flag("--verbose", g.verbose, "one line per iteration on stderr");
+  app.add_flag("--quiet", g.quiet, "no progress lines on stderr (warnings and errors still)");
   add_demo(app, g);
   add_gen(app, g);
   add_optimize(app, g);
@@ -35,6 +37,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::RuntimeError& e) {
     return e.get_exit_code();
+  } catch (const RunFailure& e) {
+    std::fprintf(stderr, "kappa: error: %s\n", e.what());
+    return e.status;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "kappa: error: %s (see kappa --help)\n", e.what());
     return 2;

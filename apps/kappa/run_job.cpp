@@ -1,5 +1,6 @@
 // Running a job: progress line, outputs written atomically, the final statement.
 #include "run_job.h"
+#include "interrupt.h"
 
 #include <kappa/curvature.h>
 #include <kappa/error.h>
@@ -9,7 +10,9 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -41,13 +44,51 @@ std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
   return {quantity, parameter};
 }
 
+bool stderr_is_terminal() {
+  static const bool tty = isatty(fileno(stderr));
+  return tty;
+}
+
+// The first non-finite value of the result, described; "" when everything is finite.
+std::string first_non_finite(const std::vector<Vec3>& positions, const RunReport& report, const Fields* fields) {
+  for (size_t v = 0; v < positions.size(); ++v)
+    if (!positions[v].allFinite()) return fmt::format("coordinates of vertex {}", v);
+  const Energies& e = report.best;
+  for (const auto& [name, value] : {std::pair{"total", e.total}, std::pair{"hard", e.hard},
+                                    std::pair{"fairness", e.fairness}, std::pair{"target", e.target}})
+    if (!std::isfinite(value)) return fmt::format("the {} energy ({})", name, value);
+  for (const auto& m : report.best_metrics)
+    if (!std::isfinite(m.value)) return fmt::format("the metric {} ({})", m.name, m.value);
+  if (fields)
+    for (const auto* list : {&fields->vertex, &fields->face})
+      for (const auto& f : *list)
+        for (size_t i = 0; i < f.values.size(); ++i)
+          if (!std::isfinite(f.values[i]))
+            return fmt::format("the field {} at {} {} ({})", f.name, list == &fields->vertex ? "vertex" : "face", i,
+                               f.values[i]);
+  return "";
+}
+
 }  // namespace
 
+void progress_phase(const RunSettings& settings, const std::string& text) {
+  if (settings.quiet) return;
+  if (stderr_is_terminal() && !settings.verbose)
+    std::fprintf(stderr, "\rkappa: %s\033[K", text.c_str());
+  else
+    std::fprintf(stderr, "kappa: %s\n", text.c_str());
+  std::fflush(stderr);
+}
+
 int run_job(Job& job, const RunSettings& settings) {
+  using Clock = std::chrono::steady_clock;
   Problem& problem = *job.problem;
   const Mesh& mesh = problem.mesh();
   const std::vector<Vec3> input = mesh.positions();
   for (const auto& w : job.warnings) std::fprintf(stderr, "kappa: warning: %s\n", w.c_str());
+  if (mesh.num_faces() == 0)
+    throw RunFailure(kExitEmptyMesh, fmt::format("{}: the mesh has no faces (an empty file, or not a mesh); "
+                                                 "nothing was written", job.mesh_source));
 
   // Refuse early if an output folder does not exist, before spending the time.
   for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history, &job.outputs.report}) {
@@ -65,19 +106,30 @@ int run_job(Job& job, const RunSettings& settings) {
                                    job.outputs.report));
   }
 
-  const bool tty = isatty(fileno(stderr));
+  // SIGINT / SIGTERM end the loop with the best iterate, which is written below.
+  job.options.interrupt = install_interrupt_handlers();
+
+  const bool live = stderr_is_terminal() && !settings.verbose && !settings.quiet;
+  const bool lines = !settings.quiet && !live;  // a log: phases and iterations as lines
   const int max_it = job.options.max_iterations;
+  auto last_line = Clock::now();
   auto progress = [&](const IterationRecord& r, const Problem&) {
+    if (settings.quiet) return;
+    const auto now = Clock::now();
+    // Without a terminal: every iteration, at most one line every 10 s (the first always).
+    if (lines && !settings.verbose && r.iteration > 1 && now - last_line < std::chrono::seconds(10)) return;
+    last_line = now;
     const std::string line = fmt::format(
         "iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s", r.iteration, max_it,
         sci(r.energy.total), sci(r.energy.hard), sci(r.energy.fairness), sci(r.energy.target), r.step,
         r.time.total);
     std::string metrics;
     for (const auto& m : r.metrics) metrics += fmt::format("  {} {:.3e}", m.name, m.value);
-    if (settings.verbose)
-      std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
-    else if (tty)
+    if (live)
       std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
+    else
+      std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
+    std::fflush(stderr);
   };
   const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
   const double estimate_initial =
@@ -88,16 +140,33 @@ int run_job(Job& job, const RunSettings& settings) {
     report_builder.emplace(problem, job.options);
     report_builder->capture_initial(problem);
   }
+  progress_phase(settings, fmt::format("optimising: |V| {}, |F| {}, {} rows; at most {} iterations (the first "
+                                       "includes the symbolic analysis)",
+                                       mesh.num_vertices(), mesh.num_faces(), problem.num_rows(), max_it));
+  last_line = Clock::now();
   auto on_iteration = [&](const IterationRecord& r, const Problem& p) {
     progress(r, p);
     if (report_builder) report_builder->on_iteration(r, p);
   };
   RunReport report = optimize(problem, job.options, on_iteration);
-  if (tty && !settings.verbose) std::fprintf(stderr, "\r\033[K");
+  if (live) std::fprintf(stderr, "\r\033[K");
+  const bool interrupted = report.termination == Termination::interrupted;
 
   const auto positions = problem.model_positions();
-  for (const auto& p : positions)
-    if (!p.allFinite()) throw SolverError("the result has non-finite coordinates; nothing was written");
+  std::optional<Fields> fields;
+  if (!job.outputs.fields.empty() || report_builder) fields = result_fields(problem, job.options, report, input);
+  if (const std::string bad = first_non_finite(positions, report, fields ? &*fields : nullptr); !bad.empty())
+    throw RunFailure(kExitNonFinite, fmt::format("the result is not finite ({}; {}); nothing was written", bad,
+                                                 report.reason));
+  if (report.termination == Termination::solver_failure)
+    throw RunFailure(kExitSolverFailure, fmt::format("{} (iteration {}); nothing was written", report.reason,
+                                                     report.iterations.size() + 1));
+  // Every step rejected: the "result" would be the input, which is no result. A run
+  // asked for zero iterations, one that starts converged, or an interrupted one is not this.
+  if (report.best_iteration == 0 && max_it > 0 && !interrupted && report.termination != Termination::converged)
+    throw RunFailure(kExitNoProgress,
+                     fmt::format("no step improved the input ({}); nothing was written", report.reason));
+  if (interrupted) progress_phase(settings, "interrupted; writing the best iterate");
   const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
 
   std::vector<std::string> written;
@@ -106,7 +175,7 @@ int run_job(Job& job, const RunSettings& settings) {
     written.push_back(job.outputs.mesh);
   }
   if (!job.outputs.fields.empty()) {
-    write_mesh(job.outputs.fields, mesh, positions, result_fields(problem, job.options, report, input));
+    write_mesh(job.outputs.fields, mesh, positions, *fields);
     written.push_back(job.outputs.fields);
   }
   auto history = [&] {
@@ -129,7 +198,7 @@ int run_job(Job& job, const RunSettings& settings) {
     in.description = job.recipe.value("description", std::string());
     in.description += (in.description.empty() ? "" : ". ") + std::string("Mesh: ") + job.mesh_source + ".";
     in.history = history();
-    in.result_fields = result_fields(problem, job.options, report, input);
+    in.result_fields = *fields;
     in.extra_rows.push_back({estimate_quantity + " estimated with osculating paraboloid", estimate_initial,
                              estimate_result});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
@@ -161,7 +230,13 @@ int run_job(Job& job, const RunSettings& settings) {
     std::printf("  wrote %s\n", w.c_str());
   }
   if (!report_index.empty()) std::printf("  report %s\n", report_index.c_str());
-  return settings.strict && !report.converged ? 3 : 0;
+  std::fflush(stdout);
+  if (interrupted) {
+    std::fprintf(stderr, "kappa: interrupted (%s): wrote the best iterate (iteration %d)\n",
+                 interrupt_signal() == SIGTERM ? "SIGTERM" : "SIGINT", report.best_iteration);
+    return kExitInterrupted;
+  }
+  return settings.strict && !report.converged ? kExitNotConverged : kExitSuccess;
 }
 
 }  // namespace kappa::cli

@@ -32,11 +32,11 @@ TEST_CASE("gen and optimize: outputs, history contract, vertex order kept") {
   TempDir d;
   auto r = test::kappa("gen cylinder --radius 1 --height 1 --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.obj", d);
   REQUIRE(r.status == 0);
-  r = test::kappa("optimize c.obj --class minimal -o out.obj --history h.json --fields f.ply", d);
+  r = test::kappa("optimize c.obj --class minimal -o out.obj --history h.json --fields f.ply --quiet", d);
   INFO(r.err);
   REQUIRE(r.status == 0);
   CHECK(r.out.find("converged") != std::string::npos);
-  CHECK(r.err.empty());  // quiet when not a terminal
+  CHECK(r.err.empty());  // --quiet: no progress lines (test_cli_run_status.cpp has them)
 
   const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
   for (const char* k : {"converged", "reason", "analyze_count", "mesh", "iterations"}) CHECK(h.contains(k));
@@ -110,7 +110,8 @@ TEST_CASE("bad input: one line, exit status 2, nothing clobbered") {
                      "non-manifold"});
   for (const auto& c : cases) {
     CAPTURE(c.args);
-    const auto r = test::kappa(c.args, d);
+    // --quiet: the error is the only line (without it, progress lines may precede it).
+    const auto r = test::kappa(c.args + " --quiet", d);
     CAPTURE(r.err);
     CHECK(r.status == 2);
     CHECK(count_lines(r.err) == 1);
