@@ -161,11 +161,17 @@ int run_job(Job& job, const RunSettings& settings) {
   if (report.termination == Termination::solver_failure)
     throw RunFailure(kExitSolverFailure, fmt::format("{} (iteration {}); nothing was written", report.reason,
                                                      report.iterations.size() + 1));
-  // Every step rejected: the "result" would be the input, which is no result. A run
-  // asked for zero iterations, one that starts converged, or an interrupted one is not this.
-  if (report.best_iteration == 0 && max_it > 0 && !interrupted && report.termination != Termination::converged)
+  // Every step rejected (no iteration was accepted): the "result" would be the input, which
+  // is no result. A run asked for zero iterations, one that starts converged, or an
+  // interrupted one is not this.
+  if (report.iterations.empty() && max_it > 0 && !interrupted && report.termination != Termination::converged)
     throw RunFailure(kExitNoProgress,
                      fmt::format("no step improved the input ({}); nothing was written", report.reason));
+  if (report.best_iteration == 0 && !report.iterations.empty() && report.termination != Termination::converged)
+    std::fprintf(stderr,
+                 "kappa: warning: the result is the input: none of the %zu accepted iterations has a lower energy "
+                 "(measured with the last weights) than the input\n",
+                 report.iterations.size());
   if (interrupted) progress_phase(settings, "interrupted; writing the best iterate");
   const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
 
