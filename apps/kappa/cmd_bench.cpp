@@ -104,6 +104,7 @@ struct BenchResult {
   double peak_mib = 0;
   bool peak_is_own = false;  // VmHWM was reset before the job
   std::string reason;
+  bool not_factorised = false;  // skipped because the factor failed or would not fit
   std::int64_t factor_nnz = 0;  // as the solver reports it (cholmod: supernodal storage)
   int factorizations = 0;       // factorize() calls, retried steps included
   int retries = 0;              // rejected trial steps
@@ -174,6 +175,7 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
     if (!failed.empty()) {
       std::fprintf(stderr, "  %s: symbolic analysis failed: %s\n", name.c_str(), failed.c_str());
       b.skipped = true;
+      b.not_factorised = true;
       b.reason = "not factorised: symbolic analysis failed: " + failed;
       e.estimate_mib = 0;
     }
@@ -208,6 +210,7 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
     }
     if (settings->analyze_only || e.estimate_mib > settings->max_factor_gib * 1024.0) {
       b.skipped = true;
+      b.not_factorised = !settings->analyze_only;
       b.reason = settings->analyze_only
                      ? "analyze only"
                      : fmt::format("not factorised: estimated peak {:.1f} GiB exceeds the limit {:g} GiB",
@@ -483,7 +486,7 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
         results.push_back(bench_job(label, recipe, s.registry, metric, settings.thresholds, settings.verbose, &here));
         // A mesh whose factor does not fit is still run, with the iterative back end.
         const bool over_budget = results.back().skipped && !a->analyze_only &&
-                                 results.back().reason.find("not factorised") != std::string::npos;
+                                 results.back().not_factorised;
         const bool pcg_listed = std::find(a->solvers.begin(), a->solvers.end(), "pcg") != a->solvers.end();
         if (over_budget && solver != "pcg" && !pcg_listed) {
           std::fprintf(stderr, "  %s: %s; running it with solver pcg instead (--solvers pcg skips the analysis)\n",

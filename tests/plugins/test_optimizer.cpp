@@ -201,7 +201,7 @@ TEST_CASE("adaptive damping rejects a step that collapses a face and retries wit
   }
   MESSAGE(run.iterations.size() << " iterations, " << retries << " retries, limit " << limit << ": " << run.reason);
   CHECK(retries > 0);
-  if (!run.converged && run.iterations.size() < 6) CHECK(run.reason.find("degenerating") != std::string::npos);
+  if (!run.converged && run.iterations.size() < 6) CHECK(run.termination == Termination::degenerate);
 
   // Under the plain schedule the same mesh is not protected: a step may collapse a face,
   // and the run stops there.
@@ -209,5 +209,6 @@ TEST_CASE("adaptive damping rejects a step that collapses a face and retries wit
   Job plain = test::job(r);
   const RunReport rp = optimize(*plain.problem, plain.options);
   MESSAGE("schedule: " << rp.iterations.size() << " iterations: " << rp.reason);
-  CHECK(rp.reason.find("degenerating") != std::string::npos);
+  CHECK(rp.termination == Termination::degenerate);
+  CHECK(rp.reason.find("degenerating") != std::string::npos);  // and the words say so
 }
