@@ -58,7 +58,10 @@ LoadedMesh read_mesh(const std::string& path);
 // .off and .stl write neither (see attributes_not_written). .stl is binary STL,
 // polygons split into fan triangles. The file is written to a temporary name in the
 // same folder and renamed, so a failure leaves an existing file untouched. Throws
-// InputError for an unknown extension or unwritable folder.
+// InputError for an unknown extension or unwritable folder, and refuses (InputError,
+// nothing written) non-finite coordinates and infinite field values; NaN in a field
+// marks a value that is undefined there (e.g. a curvature without a fit at a vertex)
+// and is written as such.
 void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
                 const Fields& fields = {}, const VertexAttributes& attributes = {});
 inline void write_mesh(const std::string& path, const Mesh& mesh, const Fields& fields = {}) {

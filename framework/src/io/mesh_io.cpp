@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -230,11 +231,21 @@ std::vector<Vec3> vertex_normals(const Mesh& mesh, const std::vector<Vec3>& posi
 namespace {
 
 void check_write(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
-                 const VertexAttributes& attributes) {
+                 const Fields& fields, const VertexAttributes& attributes) {
   const size_t nv = mesh.num_vertices();
   if (positions.size() != nv)
     throw InputError(fmt::format("{}: {} positions given for a mesh of {} vertices", path,
                                  positions.size(), nv));
+  for (size_t v = 0; v < positions.size(); ++v)
+    if (!positions[v].allFinite())
+      throw InputError(fmt::format("{}: vertex {} has non-finite coordinates ({}, {}, {}); nothing was written", path,
+                                   v, positions[v].x(), positions[v].y(), positions[v].z()));
+  for (const auto* list : {&fields.vertex, &fields.face})
+    for (const auto& f : *list)
+      for (size_t i = 0; i < f.values.size(); ++i)
+        if (std::isinf(f.values[i]))
+          throw InputError(fmt::format("{}: field '{}' is infinite at {} {}; nothing was written", path, f.name,
+                                       list == &fields.vertex ? "vertex" : "face", i));
   if (!attributes.colour.empty() && attributes.colour.size() != nv)
     throw InputError(fmt::format("{}: {} vertex colours given for a mesh of {} vertices", path,
                                  attributes.colour.size(), nv));
@@ -248,7 +259,7 @@ void check_write(const std::string& path, const Mesh& mesh, const std::vector<Ve
 void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
                 const Fields& fields, const VertexAttributes& attributes) {
   const Format format = kind_of(path, true).format;
-  check_write(path, mesh, positions, attributes);
+  check_write(path, mesh, positions, fields, attributes);
   switch (format) {
     case Format::kObj:
       write_file_atomically(path, detail::obj_text(mesh, positions, attributes));
