@@ -6,10 +6,20 @@
 
 #include <CLI/CLI.hpp>
 
+#include <tbb/global_control.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <memory>
 
 int main(int argc, char** argv) {
   using namespace kappa::cli;
+  // KAPPA_THREADS=N bounds the worker threads of this process (TBB); `kappa batch` sets it
+  // for its child processes so parallel jobs do not oversubscribe the cores.
+  std::unique_ptr<tbb::global_control> thread_limit;
+  if (const char* t = std::getenv("KAPPA_THREADS"); t && std::atoi(t) >= 1)
+    thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                         static_cast<size_t>(std::atoi(t)));
   CLI::App app{"kappa: discrete surfaces under curvature constraints (guided projection)", "kappa"};
   app.set_version_flag("--version", std::string("kappa ") + kappa::version());
   app.require_subcommand(1);
