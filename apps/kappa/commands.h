@@ -27,5 +27,6 @@ void add_gen(CLI::App& app, GlobalOptions& g);
 void add_bench(CLI::App& app, GlobalOptions& g);
 void add_curvature(CLI::App& app, GlobalOptions& g);
 void add_render(CLI::App& app, GlobalOptions& g);
+void add_batch(CLI::App& app, GlobalOptions& g);
 
 }  // namespace kappa::cli

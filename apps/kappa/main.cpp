@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   add_bench(app, g);
   add_curvature(app, g);
   add_render(app, g);
+  add_batch(app, g);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
