@@ -222,7 +222,8 @@ std::vector<json> job_lines(const BatchArgs& a) {
         n["class"] = a.class_name;
       }
       json params = global_params;
-      for (const auto& [k, v] : l.value("params", json::object()).items()) params[k] = v;
+      const json line_params = l.value("params", json::object());
+      for (const auto& [k, v] : line_params.items()) params[k] = v;
       if (!params.empty()) n["params"] = params;
       if (l.contains("name")) {
         check_name(l["name"].get<std::string>(), where);
@@ -294,7 +295,8 @@ BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const R
     }
     if (line.contains("mesh")) r["mesh"] = {{"file", line["mesh"]}};
     if (line.contains("class")) r["class"] = line["class"];
-    for (const auto& [k, v] : line.value("params", json::object()).items()) r["params"][k] = v;
+    const json params = line.value("params", json::object());
+    for (const auto& [k, v] : params.items()) r["params"][k] = v;
     // A reference surface (class planar) given as a relative path: relative to the working folder.
     if (r.contains("params") && r["params"].contains("reference") && r["params"]["reference"].is_string())
       r["params"]["reference"] = absolute(r["params"]["reference"].get<std::string>(), ".");
