@@ -365,13 +365,16 @@ void commit(const fs::path& staging, const fs::path& final_dir) {
   fs::remove_all(old, ec);
 }
 
-// The last "kappa: error: ..." line of a child's log, without the prefix.
-std::string error_line(const fs::path& log) {
+// The last "kappa: error: ..." line of a child's log, without the prefix; else its last
+// line (e.g. the dynamic loader's, when a memory limit stops the start).
+std::string error_line(const fs::path& log, bool or_last = true) {
   std::ifstream in(log);
-  std::string line, found;
-  while (std::getline(in, line))
+  std::string line, found, last;
+  while (std::getline(in, line)) {
     if (line.rfind("kappa: error: ", 0) == 0) found = line.substr(14);
-  return found;
+    if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
+  }
+  return found.empty() && or_last ? last : found;
 }
 
 json base_record(const BatchJob& j) {
@@ -450,6 +453,8 @@ pid_t spawn(const ChildSpec& spec, const fs::path& dir) {
       ::setrlimit(RLIMIT_AS, &rl);
     }
     ::execve(argv[0], argv.data(), envp.data());
+    static const char msg[] = "kappa: error: cannot start the job: exec failed (is --max-memory too small?)\n";
+    [[maybe_unused]] const ssize_t n = ::write(1, msg, sizeof msg - 1);
     ::_exit(127);
   }
   return pid;
@@ -482,7 +487,8 @@ json finish_record(const Running& r, int wait_status, const rusage& ru, const Ba
     rec["metrics_before"] = history.contains("initial") ? history["initial"].value("metrics", json::object()) : json::object();
     rec["metrics_after"] = history.contains("best") ? history["best"].value("metrics", json::object()) : json::object();
   }
-  const std::string err = error_line(r.staging / "log.txt");
+  // A killed child's last line is any progress line: then the signal is the reason.
+  const std::string err = error_line(r.staging / "log.txt", WIFEXITED(wait_status));
   std::string status, reason;
   if (r.timed_out) {
     status = "timeout";
