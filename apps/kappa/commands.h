@@ -28,5 +28,6 @@ void add_gen(CLI::App& app, GlobalOptions& g);
 void add_bench(CLI::App& app, GlobalOptions& g);
 void add_curvature(CLI::App& app, GlobalOptions& g);
 void add_render(CLI::App& app, GlobalOptions& g);
+void add_batch(CLI::App& app, GlobalOptions& g);
 
 }  // namespace kappa::cli
