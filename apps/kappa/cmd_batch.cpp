@@ -301,6 +301,8 @@ BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const R
     if (r.contains("params") && r["params"].contains("reference") && r["params"]["reference"].is_string())
       r["params"]["reference"] = absolute(r["params"]["reference"].get<std::string>(), ".");
     if (!a.solver.empty()) r["solver"]["name"] = a.solver;
+    // The job's factorisation budget too (solver "auto" takes pcg rather than exceed it).
+    if (!a.max_memory.empty()) r["solver"]["max_memory"] = a.max_memory;
     if (a.iterations >= 0) r["stop"]["max_iterations"] = a.iterations;
     r["output"] = {{"mesh", "result.obj"}, {"fields", "fields.ply"}, {"history", "history.json"}};
     if (a.report) r["output"]["report"] = "report";

@@ -278,7 +278,7 @@ void write_stl(const std::string& path, const Mesh& mesh, const std::vector<Vec3
                StlEncoding encoding) {
   if (kind_of(path, true).format != Format::kStl)
     throw InputError(fmt::format("{}: write_stl needs a file name ending in .stl", path));
-  check_write(path, mesh, positions, {});
+  check_write(path, mesh, positions, {}, {});
   write_file_atomically(path, detail::stl_bytes(mesh, positions, encoding));
 }
 
