@@ -78,7 +78,7 @@ TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals car
   TempDir d;
   auto r = test::kappa("gen cylinder --radius 1 --height 1 --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.stl", d);
   REQUIRE(r.status == 0);
-  r = test::kappa("optimize c.stl --class minimal -o out.stl", d);
+  r = test::kappa("optimize c.stl --class minimal -o out.stl --quiet", d);
   INFO(r.err);
   REQUIRE(r.status == 0);
   CHECK(r.err.empty());
@@ -93,7 +93,7 @@ TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals car
   a.normals = true;
   write_mesh(d / "col.obj", in.mesh, in.mesh.positions(), {}, a);
   REQUIRE(std::system(("gzip -k '" + (d / "col.obj") + "'").c_str()) == 0);
-  r = test::kappa("optimize col.obj.gz --class minimal", d);  // default output: col.minimal.obj
+  r = test::kappa("optimize col.obj.gz --class minimal --quiet", d);  // default output: col.minimal.obj
   INFO(r.err);
   REQUIRE(r.status == 0);
   CHECK(r.err.empty());
@@ -101,7 +101,7 @@ TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals car
   CHECK(res.attributes.colour == a.colour);
   CHECK(res.attributes.normals);
   // An output that cannot hold them: one notice line, the run succeeds.
-  r = test::kappa("optimize col.obj --class minimal -o out2.stl", d);
+  r = test::kappa("optimize col.obj --class minimal -o out2.stl --quiet", d);
   REQUIRE(r.status == 0);
   CHECK(count_lines(r.err) == 1);
   CHECK(r.err == "kappa: note: out2.stl cannot hold the input's colours, normals; they were dropped\n");
@@ -110,7 +110,7 @@ TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals car
     std::ofstream g(d / "g.obj");
     g << "o part\n" << test::read_text(d / "col.obj");
   }
-  r = test::kappa("optimize g.obj --class minimal -o out3.obj", d);
+  r = test::kappa("optimize g.obj --class minimal -o out3.obj --quiet", d);
   REQUIRE(r.status == 0);
   CHECK(r.err == "kappa: note: not carried from g.obj to the result: groups and objects (g/o)\n");
 }
