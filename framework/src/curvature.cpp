@@ -29,13 +29,6 @@ Vec3 some_tangent(const Vec3& n) {
   return (a - a.dot(n) * n).normalized();
 }
 
-template <class F>
-void for_each_vertex(int nv, F&& f) {
-  tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& r) {
-    for (int v = r.begin(); v != r.end(); ++v) f(v);
-  });
-}
-
 // The vertices within `rings` rings of v (v itself excluded), one-ring first.
 void gather_neighbourhood(const Mesh& mesh, int v, int rings, std::vector<int>& out) {
   out.clear();
@@ -117,40 +110,8 @@ bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int v
   return true;
 }
 
-std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions) {
-  const int nv = mesh.num_vertices();
-  if (static_cast<int>(positions.size()) != nv)
-    throw InputError("curvature_shape_operator: positions and mesh differ in vertex count");
-  GeometryCache g;
-  g.update(mesh, positions.data());
-  std::vector<VertexCurvature> out(nv);
-  for_each_vertex(nv, [&](int v) {
-    VertexCurvature& c = out[v];
-    if (!is_interior(mesh, v)) return;
-    const Vec3 n = g.vertex_normal[v];
-    if (n.squaredNorm() == 0 || !(g.vertex_area[v] > 0)) return;
-    const Eigen::Matrix3d w = shape_operator(mesh, positions.data(), g, v);
-    // W restricted to the tangent plane of n: the 2x2 matrix of P W P in (t1, t2).
-    const Vec3 t1 = some_tangent(n), t2 = n.cross(t1);
-    Eigen::Matrix2d m;
-    m(0, 0) = t1.dot(w * t1);
-    m(1, 1) = t2.dot(w * t2);
-    m(0, 1) = m(1, 0) = t1.dot(w * t2);
-    if (!m.allFinite()) return;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(m);
-    if (es.info() != Eigen::Success) return;
-    // Eigenvalues ascending. W's eigenvector e of the larger eigenvalue lies along the
-    // edges that carry that bending; the principal direction of k1 is across them.
-    const Vec3 e_big = (es.eigenvectors()(0, 1) * t1 + es.eigenvectors()(1, 1) * t2).normalized();
-    c.k1 = es.eigenvalues()(1);
-    c.k2 = es.eigenvalues()(0);
-    c.d1 = n.cross(e_big).normalized();
-    c.d2 = n.cross(c.d1);
-    c.normal = n;
-    c.valid = std::isfinite(c.k1) && std::isfinite(c.k2);
-  });
-  return out;
-}
+// curvature_shape_operator: shape_operator_calibration.cpp (it shares the calibration
+// with the shape_operator term).
 
 std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::vector<Vec3>& positions, int rings) {
   const int nv = mesh.num_vertices();
@@ -244,8 +205,8 @@ const std::vector<std::string>& paraboloid_estimate_quantities() {
   return names;
 }
 
-double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
-                                  double parameter) {
+double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
+                               double parameter) {
   const auto& names = paraboloid_estimate_quantities();
   const auto it = std::find(names.begin(), names.end(), quantity);
   if (it == names.end()) {
@@ -254,7 +215,6 @@ double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& pos
     throw InputError("unknown estimate quantity '" + quantity + "'; valid: " + valid);
   }
   const int q = static_cast<int>(it - names.begin());
-  const auto c = curvature_paraboloid(mesh, positions, 1);
   double sum = 0;
   int count = 0;
   for (const auto& k : c) {
@@ -272,6 +232,12 @@ double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& pos
     ++count;
   }
   return count ? sum / count : kNaN;
+}
+
+double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
+                                  double parameter) {
+  mean_curvature_quantity({}, quantity, parameter);  // unknown quantities fail before the fit
+  return mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), quantity, parameter);
 }
 
 }  // namespace kappa

@@ -151,12 +151,13 @@ class NormalCrossNormal final : public Term {
 // calibration "area" (DESIGN.md 4): A_i W_i - N_i = 0 entry by entry (world xx, yy, zz,
 //   xy, xz, yz).
 // calibration "quadratic" (docs/curvature.md): in the per-iteration frame (t1, t2, n_i)
-//   of the vertex normal, the tangent block (xx, xy, yy) obeys M_i W_t - N_t = 0 with M_i
-//   from shape_operator_quadratic_map (the response of N_i to quadratic surfaces sampled
-//   by the current star), the normal entries (nn, t1 n, t2 n) keep A_i W - N = 0. Exact
-//   on quadratic surfaces whatever the star; equal to "area" on regular stars (M_i = A_i I).
-//   Stars where M_i is unavailable or far from A_i I (singular values outside
-//   [A_i / 4, 4 A_i]) fall back to "area" for that iteration.
+//   of the vertex normal, the tangent block (xx, xy, yy) obeys w W_t - n N_t = 0 with the
+//   rows of shape_operator_calibration (kappa/curvature.h: the response M_i of N_i to
+//   quadratic surfaces sampled by the current star, in least squares regularised towards
+//   the area rows), the normal entries (nn, t1 n, t2 n) keep A_i W - N = 0. Exact on
+//   quadratic surfaces at stars that see them all; equal to "area" on regular stars
+//   (M_i = A_i I). Where the star folds over in the plane of n_i, the frame is tilted until
+//   it does not; stars without such a direction fall back to "area" for that iteration.
 // Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g  with
 // per-iteration constants Cw (6 x 6) and symmetric B_j.
 class ShapeOperator final : public Term {
@@ -306,12 +307,12 @@ class ShapeOperator final : public Term {
       Vec3 q[3];
       tangent_basis(n, q[0], q[1]);
       q[2] = n;
-      Mat3 map;
-      if (!shape_operator_quadratic_map(m, p, v, q[0], q[1], n, map)) continue;
-      // Singular values of the map from the eigenvalues of map^T map (ascending).
-      const Eigen::SelfAdjointEigenSolver<Mat3> es(map.transpose() * map, Eigen::EigenvaluesOnly);
-      const double lo = std::sqrt(std::max(es.eigenvalues()(0), 0.0)), hi = std::sqrt(es.eigenvalues()(2));
-      if (!(lo > 0.25 * area && hi < 4.0 * area)) continue;
+      const ShapeOperatorCalibrationRows cal =
+          shape_operator_calibration(m, p, v, area, q[0], q[1], n, ShapeOperatorCalibration::quadratic);
+      if (cal.area_fallback) continue;
+      q[0] = cal.t1;  // the calibration's frame: tilted where the star folds in the plane of n
+      q[1] = cal.t2;
+      q[2] = cal.normal;
       // Frame entries in the order of kSymRow/kSymCol: (t1 t1, t2 t2, n n, t1 t2, t1 n, t2 n);
       // W'_ab = q_a^T W q_b as coefficients of the world entries.
       Eigen::Matrix<double, 6, 6> frame;
@@ -323,13 +324,18 @@ class ShapeOperator final : public Term {
           frame(j, s) = a == b ? t(a, a) : t(a, b) + t(b, a);
         }
       }
-      // Tangent rows (frame entries 0 = xx, 3 = xy, 1 = yy) use the map's (xx, xy, yy)
-      // order; normal rows (2, 4, 5) the area.
+      // Tangent rows (frame entries 0 = xx, 3 = xy, 1 = yy) are cal.lhs W_t = cal.rhs N_t in
+      // the calibration's (xx, xy, yy) order; normal rows (2, 4, 5) the area.
       constexpr int kTangent[3] = {0, 3, 1};
+      const Mat3 b_frame[3] = {r.b[0], r.b[3], r.b[1]};
       for (int j = 0; j < 6; ++j) r.cw.row(j) = area * frame.row(j);
       for (int a = 0; a < 3; ++a) {
         r.cw.row(kTangent[a]).setZero();
-        for (int c = 0; c < 3; ++c) r.cw.row(kTangent[a]) += map(a, c) * frame.row(kTangent[c]);
+        r.b[kTangent[a]].setZero();
+        for (int c = 0; c < 3; ++c) {
+          r.cw.row(kTangent[a]) += cal.lhs(a, c) * frame.row(kTangent[c]);
+          r.b[kTangent[a]] += cal.rhs(a, c) * b_frame[c];
+        }
       }
       r.quadratic = true;
     }

@@ -68,10 +68,65 @@ Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const Ge
 bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
                                   const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m);
 
-// Principal curvatures from W projected to the tangent plane of the vertex normal
-// (P W P, P = I - n n^T; the 2x2 eigen problem in a tangent basis), directions
-// rotated by 90 degrees. In parallel over vertices (TBB).
-std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions);
+// How the tangent block of W is calibrated against N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T):
+//   area       A_i W = N_i (the factor 1/2 with the barycentric area, above);
+//   quadratic  the star's own response m to quadratic surfaces (shape_operator_quadratic_map),
+//              blended with the area rows where the star cannot see a quadratic (below).
+// The shape_operator term's parameter "calibration" (default "quadratic") chooses the same.
+enum class ShapeOperatorCalibration { area, quadratic };
+
+// Singular values of the star's response below kShapeOperatorWeakStar A_i count as weak:
+// the quadratic calibration blends towards the area rows there (docs/curvature.md).
+inline constexpr double kShapeOperatorWeakStar = 0.1;
+
+// The calibration rows of one vertex, in a frame (r1, r2, r3) (below): with the tangent
+// entries W_t = (W_11, W_12, W_22) of W and N_t of N_i in (r1, r2),
+//     lhs W_t = rhs N_t        (3 rows; the entries with r3 keep A_i W = N_i).
+// area: lhs = A_i I, rhs = I. quadratic: lhs = A_i I, rhs = A_i P with, in the orthonormal
+// coordinates (xx, sqrt(2) xy, yy) where m becomes mo = U diag(s) V^T and tau =
+// kShapeOperatorWeakStar A_i,
+//     P = sum_k v_k (f_k / s_k u_k^T + (1 - f_k) / A_i v_k^T),  f_k = min(1, (s_k / tau)^2)
+// (mapped back to the (xx, xy, yy) entries): mo^-1 where every s_k >= tau (exact on
+// quadratic surfaces), the area value in a direction the star does not see (s_k = 0: a
+// valence-4 star has one such quadratic, a valence-3 star two), continuous in between;
+// m = A_i I gives the area rows.
+// Frame: (t1, t2, n) as given, unless a face of the star has a non-positive projected
+// area on the plane of n (the star folds over there and has no quadratic map); then r3 is
+// the direction that maximises the smallest cosine with the star's unit face normals (the
+// normalised point of least norm in their convex hull), (r1, r2) = tangent_basis(r3),
+// and tilted = true.
+// area_fallback: no such direction was found or the values are not finite: the area rows
+// in the given frame. smallest_singular_value: s_3 / A_i (1 on a regular star; NaN for
+// "area" or a fallback). This is the one implementation of the calibration: the
+// shape_operator term builds its rows from it and curvature_shape_operator() solves them.
+struct ShapeOperatorCalibrationRows {
+  Eigen::Matrix3d lhs, rhs;
+  Vec3 t1, t2, normal;  // the frame (r1, r2, r3) of the rows
+  bool area_fallback = false;
+  bool tilted = false;
+  double smallest_singular_value = NAN;
+};
+ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
+                                                        double area, const Vec3& t1, const Vec3& t2, const Vec3& n,
+                                                        ShapeOperatorCalibration calibration);
+
+// Counts of curvature_shape_operator's calibration: interior vertices, those that used the
+// area rows (area_fallback), those whose star is weak (smallest singular value of the
+// quadratic map below kShapeOperatorWeakStar A_i, where the blend applies) and those whose
+// frame was tilted because the star folds over in the plane of the vertex normal.
+struct ShapeOperatorCalibrationStats {
+  int interior = 0, area_fallback = 0, weak = 0, tilted = 0;
+};
+
+// Principal curvatures of W, the operator the shape_operator term initialises: N_i from
+// the unit face normals, the rows of shape_operator_calibration() given the frame of the
+// area-weighted vertex normal n (tangent_basis), solved for W, and the 2x2 eigen problem
+// of its projection P W P (P = I - n n^T), directions rotated by 90 degrees.
+// In parallel over vertices (TBB). `stats` (optional) receives the counts above.
+std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                                      ShapeOperatorCalibration calibration =
+                                                          ShapeOperatorCalibration::quadratic,
+                                                      ShapeOperatorCalibrationStats* stats = nullptr);
 
 // Osculating paraboloid, thesis 2.2.4. In the frame (x, y tangent, z = the area-weighted
 // vertex normal) centred at v_i, least-squares fit of
@@ -86,6 +141,38 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
 // In parallel over vertices (TBB).
 std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::vector<Vec3>& positions,
                                                   int rings = 1);
+
+// Jet fitting (CGAL's Monge_via_jet_fitting, Cazals and Pouget): at an interior vertex,
+// a bivariate polynomial of total degree `degree` (2, 3 or 4) is fitted in the least-squares
+// sense to the vertex and its neighbourhood in CGAL's PCA frame centred at the vertex, and
+// the principal curvatures are those of the fitted graph at the vertex's position (its
+// Monge form of degree 2), oriented against the area-weighted vertex normal with the sign
+// above (CGAL's sign is the opposite). Neighbourhood: `radius` > 0: the vertices within
+// that Euclidean distance (model units) reached from the vertex through edges between
+// such vertices; else the `rings`-ring (0: jet_default_rings(degree)). Either is widened
+// ring by ring while it has fewer than jet_coefficients(degree) + 3 points. The reported
+// normal is the fitted surface's. In parallel over vertices (TBB). Throws InputError for
+// a degree outside 2..4, rings < 0 or a negative / non-finite radius.
+struct JetOptions {
+  int degree = 4;       // 2, 3 or 4
+  int rings = 0;        // k-ring neighbourhood; 0: jet_default_rings(degree)
+  double radius = 0.0;  // > 0: Euclidean radius (model units) instead of rings
+};
+std::vector<VertexCurvature> curvature_jet(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                           const JetOptions& options = {});
+// (d + 1)(d + 2) / 2, the number of coefficients of a jet of degree d.
+int jet_coefficients(int degree);
+// 2 rings for every degree: on the clean meshes of docs/curvature.md the 2-ring is more
+// accurate than the 3-ring also for degree 4 (noisy meshes want a radius instead).
+int jet_default_rings(int degree);
+
+// Signed mean curvature from the cotangent Laplacian (Meyer, Desbrun, Schroeder, Barr
+// 2003): with the mixed Voronoi cell area A_i,
+//     K_i = 1/(2 A_i) sum_j (cot alpha_ij + cot beta_ij) (v_i - v_j),   H_i = 1/2 K_i . n_i,
+// n_i the area-weighted vertex normal (a sphere with outward normals: H = +1/R). Only H:
+// the principal curvatures are not estimated. NaN for boundary and isolated vertices and
+// for vertices with a non-triangular incident face. In parallel over vertices (TBB).
+std::vector<double> mean_curvature_cotan(const Mesh& mesh, const std::vector<Vec3>& positions);
 
 // Summary of values[v] over the vertices with c[v].valid (and finite values):
 // min, median (mean of the two middle values for an even count), max, mean of |value|.
@@ -111,5 +198,29 @@ double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& pos
                                   double parameter = 0.0);
 // The valid quantity names of paraboloid_target_estimate, in the order above.
 const std::vector<std::string>& paraboloid_estimate_quantities();
+
+// The mean over the valid vertices of `c` of a quantity above (InputError for an unknown
+// one; NaN when no vertex is valid).
+double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
+                               double parameter = 0.0);
+
+// The estimate every run reports (run summary "target estimated by <method>", the
+// history's "paraboloid" entry): the mean of mean_curvature_quantity over the interior
+// vertices by the most accurate estimator that fits the mesh's size, measured by `kappa
+// bench curvature` and docs/curvature.md: CGAL jet fitting of degree 4 on the 2-ring for
+// kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices, the one-ring
+// osculating paraboloid below (where a degree-4 fit on 2-rings of a coarse mesh is not more
+// accurate) and above (where the jet's time is no longer small: about 10 s per 100k
+// vertices on 2 cores, the paraboloid's 0.2 s).
+inline constexpr int kTargetEstimateJetMinVertices = 1000;
+inline constexpr int kTargetEstimateJetMaxVertices = 50000;
+struct TargetEstimate {
+  double value = NAN;
+  std::string method;  // "jet fitting (degree 4, 2-ring)" or "the osculating paraboloid (one-ring)"
+};
+// The method curvature_target_estimate uses on a mesh of `vertices` vertices.
+std::string target_estimate_method(int vertices);
+TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                         const std::string& quantity, double parameter = 0.0);
 
 }  // namespace kappa
