@@ -596,11 +596,15 @@ void add_bench_minimal(CLI::App& bench, GlobalOptions& g) {
 }
 
 
+// bench_curvature.cpp: the curvature estimators on meshes with exact curvature.
+void add_bench_curvature(CLI::App& bench, GlobalOptions& g);
+
 void add_bench(CLI::App& app, GlobalOptions& g) {
   auto* bench = app.add_subcommand("bench", "benchmarks: timed runs of a class (see `kappa bench --help`)");
   bench->require_subcommand(1);
   add_bench_minimal(*bench, g);
   add_bench_planar(*bench, g);
+  add_bench_curvature(*bench, g);
 }
 
 }  // namespace kappa::cli

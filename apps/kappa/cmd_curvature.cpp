@@ -1,6 +1,7 @@
 // kappa curvature MESH: per-vertex principal curvatures and directions, mean and
-// Gaussian curvature by the calibrated shape operator and/or the osculating paraboloid
-// (kappa/curvature.h), as PLY vertex properties and a summary on stdout.
+// Gaussian curvature by the calibrated shape operator, the osculating paraboloid, CGAL's
+// jet fitting, or H alone by the cotangent Laplacian (kappa/curvature.h), as PLY vertex
+// properties and a summary on stdout.
 #include "commands.h"
 
 #include <kappa/curvature.h>
@@ -9,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -43,6 +45,14 @@ void add_fields(Fields& fields, const std::string& prefix, const std::vector<Ver
   fields.add_vertex(prefix + "valid", std::move(valid));
 }
 
+// H only (cotan): the fields H and valid.
+void add_h_fields(Fields& fields, const std::vector<double>& h) {
+  std::vector<double> valid(h.size());
+  for (size_t v = 0; v < h.size(); ++v) valid[v] = std::isfinite(h[v]) ? 1 : 0;
+  fields.add_vertex("H", h);
+  fields.add_vertex("valid", std::move(valid));
+}
+
 void print_summary(const std::string& title, const std::vector<VertexCurvature>& c) {
   const size_t n = c.size();
   std::vector<double> k1(n), k2(n), h(n), k(n);
@@ -62,28 +72,49 @@ void print_summary(const std::string& title, const std::vector<VertexCurvature>&
   }
 }
 
+void print_h_summary(const std::string& title, const std::vector<double>& h) {
+  std::vector<VertexCurvature> valid(h.size());
+  for (size_t v = 0; v < h.size(); ++v) valid[v].valid = std::isfinite(h[v]);
+  const auto q = summarize(h, valid);
+  std::printf("%s (%d of %zu vertices estimated)\n", title.c_str(), q.count, h.size());
+  std::printf("  %-3s %13s %13s %13s %13s\n", "", "min", "median", "max", "mean |.|");
+  std::printf("  %-3s %13.6e %13.6e %13.6e %13.6e\n", "H", q.min, q.median, q.max, q.mean_abs);
+}
+
 }  // namespace
 
 void add_curvature(CLI::App& app, GlobalOptions&) {
   struct Args {
-    std::string mesh, output, method = "both";
-    int rings = 1;
+    std::string mesh, output, method = "both", calibration = "quadratic";
+    int rings = 0, degree = 4;
+    double radius = 0;
   };
   auto a = std::make_shared<Args>();
   auto* c = app.add_subcommand("curvature", "per-vertex principal curvatures, directions, H and K of a mesh");
   c->footer(
-      "Per-vertex principal curvatures k1 >= k2, directions d1 d2, H = (k1+k2)/2 and K = k1 k2\n"
-      "(calibrated discrete shape operator and/or osculating paraboloid; sign: a sphere with outward\n"
-      "normals has H = +1/R; units: 1/model length). Prints min/median/max per method. With -o, writes a\n"
-      "PLY with the vertex properties k1 k2 H K d1x d1y d1z d2x d2y d2z valid; with --method both the\n"
-      "shape-operator values carry these names and the paraboloid ones the prefix 'paraboloid_'.\n"
-      "Boundary and isolated vertices are not estimated: NaN and valid = 0.");
+      "Per-vertex principal curvatures k1 >= k2, directions d1 d2, H = (k1+k2)/2 and K = k1 k2 (sign: a\n"
+      "sphere with outward normals has H = +1/R; units: 1/model length). Methods: shape-operator (the\n"
+      "operator W of the shape_operator term, --calibration quadratic (default) or area), paraboloid\n"
+      "(one-ring osculating paraboloid, --rings 1 or 2), both (these two), jet (CGAL Monge jet fitting,\n"
+      "--degree 2|3|4, neighbourhood --rings N (default 2) or --radius R in model units; noisy meshes\n"
+      "want a radius of a few mean edge lengths), cotan (H alone from the cotangent Laplacian, signed\n"
+      "against the vertex normal). Prints min/median/max per method. With -o, writes a PLY with the\n"
+      "vertex properties k1 k2 H K d1x d1y d1z d2x d2y d2z valid (cotan: H valid); with --method both\n"
+      "the shape-operator values carry these names and the paraboloid ones the prefix 'paraboloid_'.\n"
+      "Boundary and isolated vertices are not estimated: NaN and valid = 0. Accuracy of each method:\n"
+      "docs/curvature.md (kappa bench curvature).");
   c->add_option("mesh", a->mesh, "input mesh (.obj, .off, .ply)")->required();
   c->add_option("-o,--output", a->output, "output PLY with the per-vertex fields")->type_name("FIELDS.ply");
-  c->add_option("--method", a->method, "shape-operator, paraboloid or both (default both)")
-      ->check(CLI::IsMember({"shape-operator", "paraboloid", "both"}));
-  c->add_option("--rings", a->rings, "paraboloid neighbourhood: 1 (one-ring, two-ring at valence < 5) or 2")
-      ->check(CLI::IsMember({1, 2}));
+  c->add_option("--method", a->method, "shape-operator, paraboloid, both (default), jet or cotan")
+      ->check(CLI::IsMember({"shape-operator", "paraboloid", "both", "jet", "cotan"}));
+  c->add_option("--rings", a->rings,
+                "neighbourhood rings: paraboloid 1 (default; two-ring at valence < 5) or 2; jet N >= 1 "
+                "(default 2)");
+  c->add_option("--degree", a->degree, "jet degree: 2, 3 or 4 (default 4)")->check(CLI::IsMember({2, 3, 4}));
+  c->add_option("--radius", a->radius, "jet neighbourhood: the vertices within this distance (model units)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--calibration", a->calibration, "shape operator calibration: quadratic (default) or area")
+      ->check(CLI::IsMember({"quadratic", "area"}));
   c->final_callback([a] {
     if (!a->output.empty()) {
       const auto ext = std::filesystem::path(a->output).extension().string();
@@ -96,16 +127,45 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
     const Mesh& mesh = in.mesh;
     std::printf("kappa: curvature of %s (|V| %d, |E| %d, |F| %d, %d interior vertices)\n", a->mesh.c_str(),
                 mesh.num_vertices(), mesh.num_edges(), mesh.num_faces(), mesh.num_interior_vertices());
+    const bool paraboloid = a->method == "paraboloid" || a->method == "both";
+    if (paraboloid && a->rings != 0 && a->rings != 1 && a->rings != 2)
+      throw InputError(fmt::format("curvature: the paraboloid takes --rings 1 or 2, got {}", a->rings));
+    if (a->radius > 0 && a->method != "jet") throw InputError("curvature: --radius is for --method jet");
+    if (a->rings < 0) throw InputError("curvature: --rings must be >= 1");
     Fields fields;
-    if (a->method != "paraboloid") {
-      const auto so = curvature_shape_operator(mesh, mesh.positions());
-      print_summary("shape operator (calibrated, thesis (4.5))", so);
+    if (a->method == "shape-operator" || a->method == "both") {
+      const auto calibration =
+          a->calibration == "area" ? ShapeOperatorCalibration::area : ShapeOperatorCalibration::quadratic;
+      ShapeOperatorCalibrationStats stats;
+      const auto so = curvature_shape_operator(mesh, mesh.positions(), calibration, &stats);
+      print_summary(fmt::format("shape operator W ({} calibration, thesis (4.5))", a->calibration), so);
+      if (calibration == ShapeOperatorCalibration::quadratic)
+        std::printf("  calibration: %d of %d interior vertices use the area rows (no unfolded frame), %d tilted "
+                    "frames (the star folds in the plane of the vertex normal), %d weak stars (blended)\n",
+                    stats.area_fallback, stats.interior, stats.tilted, stats.weak);
       add_fields(fields, "", so);
     }
-    if (a->method != "shape-operator") {
-      const auto pb = curvature_paraboloid(mesh, mesh.positions(), a->rings);
-      print_summary(fmt::format("osculating paraboloid ({}-ring fit)", a->rings), pb);
+    if (paraboloid) {
+      const int rings = a->rings == 0 ? 1 : a->rings;
+      const auto pb = curvature_paraboloid(mesh, mesh.positions(), rings);
+      print_summary(fmt::format("osculating paraboloid ({}-ring fit)", rings), pb);
       add_fields(fields, a->method == "both" ? "paraboloid_" : "", pb);
+    }
+    if (a->method == "jet") {
+      JetOptions o;
+      o.degree = a->degree;
+      o.rings = a->rings;
+      o.radius = a->radius;
+      const auto jet = curvature_jet(mesh, mesh.positions(), o);
+      const std::string where = o.radius > 0 ? fmt::format("radius {:g}", o.radius)
+                                             : fmt::format("{}-ring", o.rings > 0 ? o.rings : jet_default_rings(o.degree));
+      print_summary(fmt::format("jet fitting (CGAL Monge_via_jet_fitting, degree {}, {})", o.degree, where), jet);
+      add_fields(fields, "", jet);
+    }
+    if (a->method == "cotan") {
+      const auto h = mean_curvature_cotan(mesh, mesh.positions());
+      print_h_summary("mean curvature by the cotangent Laplacian (H only)", h);
+      add_h_fields(fields, h);
     }
     if (!a->output.empty()) {
       write_mesh(a->output, mesh, fields);

@@ -21,7 +21,7 @@ namespace {
 std::string sci(double v) { return fmt::format("{:.3e}", v); }
 
 // The recipe's "estimate" (default quantity "H"): quantity and parameter for
-// paraboloid_target_estimate; "parameter_from" names a term parameter of the recipe.
+// curvature_target_estimate; "parameter_from" names a term parameter of the recipe.
 std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
   const auto e = recipe.value("estimate", nlohmann::json::object());
   const std::string quantity = e.value("quantity", std::string("H"));
@@ -79,8 +79,10 @@ int run_job(Job& job, const RunSettings& settings) {
       std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
   };
   const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
-  const double estimate_initial =
-      paraboloid_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
+  const TargetEstimate estimate_initial_run =
+      curvature_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
+  const double estimate_initial = estimate_initial_run.value;
+  const std::string& estimate_method = estimate_initial_run.method;
   // A report needs the initial state and snapshots of a few iterations.
   std::optional<ReportBuilder> report_builder;
   if (!job.outputs.report.empty()) {
@@ -97,7 +99,8 @@ int run_job(Job& job, const RunSettings& settings) {
   const auto positions = problem.model_positions();
   for (const auto& p : positions)
     if (!p.allFinite()) throw SolverError("the result has non-finite coordinates; nothing was written");
-  const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
+  const double estimate_result =
+      curvature_target_estimate(mesh, positions, estimate_quantity, estimate_parameter).value;
 
   std::vector<std::string> written;
   if (!job.outputs.mesh.empty()) {
@@ -113,7 +116,7 @@ int run_job(Job& job, const RunSettings& settings) {
     h["recipe"] = job.recipe;
     h["mesh_source"] = job.mesh_source;
     h["paraboloid"] = {{"quantity", estimate_quantity}, {"parameter", estimate_parameter},
-                       {"initial", estimate_initial}, {"result", estimate_result}};
+                       {"initial", estimate_initial}, {"result", estimate_result}, {"method", estimate_method}};
     return h;
   };
   if (!job.outputs.history.empty()) {
@@ -129,7 +132,7 @@ int run_job(Job& job, const RunSettings& settings) {
     in.description += (in.description.empty() ? "" : ". ") + std::string("Mesh: ") + job.mesh_source + ".";
     in.history = history();
     in.result_fields = result_fields(problem, job.options, report, input);
-    in.extra_rows.push_back({estimate_quantity + " estimated with osculating paraboloid", estimate_initial,
+    in.extra_rows.push_back({estimate_quantity + " estimated by " + estimate_method, estimate_initial,
                              estimate_result});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
     written.push_back(job.outputs.report + "/");
@@ -148,7 +151,7 @@ int run_job(Job& job, const RunSettings& settings) {
     const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
-  std::printf("  target estimated by the osculating paraboloid: %s initial %s -> result %s\n",
+  std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate_method.c_str(),
               estimate_quantity.c_str(), sci(estimate_initial).c_str(), sci(estimate_result).c_str());
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",

@@ -177,8 +177,9 @@ TEST_CASE("the report's table shows the history's numbers") {
   REQUIRE(te != nullptr);
   CHECK(*std::max_element(te->values.begin(), te->values.end()) ==
         doctest::Approx(h["best"]["max_target"].get<double>()).epsilon(1e-12));
-  // The osculating-paraboloid estimate (thesis 2.2.4) of the target quantity.
-  const std::string est = "extra:" + h["paraboloid"]["quantity"].get<std::string>() + " estimated with osculating paraboloid";
+  // The target quantity's estimate (the history's "paraboloid" entry names its method).
+  const std::string est = "extra:" + h["paraboloid"]["quantity"].get<std::string>() + " estimated by " +
+                          h["paraboloid"]["method"].get<std::string>();
   CHECK(value(est, "initial") == h["paraboloid"]["initial"].get<double>());
   CHECK(value(est, "result") == h["paraboloid"]["result"].get<double>());
   CHECK(value(est, "result") < value(est, "initial"));

@@ -125,7 +125,7 @@ TEST_CASE("kappa curvature: errors") {
   fs::remove_all(dir);
 }
 
-TEST_CASE("every run reports the target estimated by the osculating paraboloid") {
+TEST_CASE("every run reports the target estimate and names its method") {
   const fs::path dir = temp_folder("kappa_curvature_cli_run");
   auto write = [&](const std::string& name, const std::string& text) {
     const std::string p = (dir / name).string();
@@ -142,10 +142,12 @@ TEST_CASE("every run reports the target estimated by the osculating paraboloid")
                    "output": {"history": ")" + history + R"("}})");
   auto r = run_kappa("run \"" + recipe + "\"");
   REQUIRE_MESSAGE(r.code == 0, r.out);
-  const auto at = r.out.find("target estimated by the osculating paraboloid: H initial ");
+  // 220 vertices: below kTargetEstimateJetMinVertices, so the one-ring paraboloid.
+  const std::string line = "target estimated by the osculating paraboloid (one-ring): H initial ";
+  const auto at = r.out.find(line);
   REQUIRE_MESSAGE(at != std::string::npos, r.out);
-  // The input is the unit cylinder: mean |H| = 1/2 up to the paraboloid's error.
-  const double initial = std::stod(r.out.substr(at + std::string("target estimated by the osculating paraboloid: H initial ").size()));
+  // The input is the unit cylinder: mean |H| = 1/2 up to the estimator's error.
+  const double initial = std::stod(r.out.substr(at + line.size()));
   CHECK(initial == doctest::Approx(0.5).epsilon(0.03));
   FILE* f = std::fopen(history.c_str(), "r");
   REQUIRE(f);
@@ -156,6 +158,7 @@ TEST_CASE("every run reports the target estimated by the osculating paraboloid")
   std::fclose(f);
   CHECK(text.find("\"paraboloid\"") != std::string::npos);
   CHECK(text.find("\"quantity\": \"H\"") != std::string::npos);
+  CHECK(text.find("\"method\": \"the osculating paraboloid (one-ring)\"") != std::string::npos);
 
   // Unknown quantities and missing parameters are recipe errors before the run.
   const std::string bad = write("bad.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",
