@@ -12,8 +12,11 @@
 //                        3 rows per face with an interior edge (Gauss-image fairness of
 //                        the face normals; needs "face_normal"; unitless, no area factor).
 // Rows exist for interior vertices (boundary ones too with include_boundary).
+#include <kappa/autodiff.h>
 #include <kappa/kappa.h>
+#include <kappa/linearized_term.h>
 
+#include <array>
 #include <cmath>
 #include <span>
 #include <vector>
@@ -264,7 +267,267 @@ class GaussImage final : public Term {
   std::vector<int> faces_, start_, neighbors_;
 };
 
+// ---------------------------------------------------------------------------------------
+// dirichlet_step (damping): the Dirichlet energy of the linear map from each triangle of
+// the current iterate x0 (the reference, refreshed every iteration) to its image under x,
+//   E = sum_t A0_t / 2 |D_t|^2,   D_t = [x_b - x_a, x_c - x_a] M0_t^-1   (3 x 2),
+// M0_t the triangle's edge matrix in an orthonormal frame of its own plane at x0; six rows
+// sqrt(A0_t / 2) D_t per triangle (polygons: a fan from their first corner), linear in x.
+// E(x0) is the area of x0, its gradient there the area gradient, and E(x) >= area(x) for
+// every x (|D|^2 / 2 >= det): minimising it alone is the Pinkall-Polthier step, which
+// never raises the area. With `majorize` false the rows measure the displacement,
+// sqrt(A0_t / 2) (D_t(x) - D_t(x0)): a step metric that is zero at x0 (Dirichlet
+// energy of the step; rigid translations are free).
+class DirichletStep final : public Term {
+ public:
+  explicit DirichletStep(bool majorize) : majorize_(majorize) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const int a = fv[0], b = fv[k], c = fv[k + 1];
+        triangles_.push_back({a, b, c});
+        for (int col = 0; col < 2; ++col)
+          for (int i = 0; i < 3; ++i) s.add_row({3 * a + i, 3 * b + i, 3 * c + i}, a);
+      }
+    }
+    frames_.assign(triangles_.size(), Frame{});
+  }
+  void initialize(const Context& c, std::span<double>) override { refresh(c); }
+  void refresh(const Context& c) override {
+    const Vec3* p = c.positions();
+    for (size_t t = 0; t < triangles_.size(); ++t) {
+      const auto& tr = triangles_[t];
+      Frame& fr = frames_[t];
+      const Vec3 e1 = p[tr[1]] - p[tr[0]], e2 = p[tr[2]] - p[tr[0]];
+      const double l1 = e1.norm();
+      const Vec3 u = l1 > 0 ? Vec3(e1 / l1) : Vec3::UnitX();
+      const Vec3 w = e2 - e2.dot(u) * u;
+      const double l2 = w.norm();
+      const double area = 0.5 * l1 * l2;
+      if (!(area > 1e-300)) {
+        fr.scale = 0.0;
+        fr.inv.setZero();
+        fr.d0.setZero();
+        continue;
+      }
+      Eigen::Matrix2d m0;
+      m0 << l1, e2.dot(u), 0.0, l2;
+      fr.inv = m0.inverse();
+      fr.scale = std::sqrt(0.5 * area);
+      Eigen::Matrix<double, 3, 2> e;
+      e << e1, e2;
+      fr.d0 = e * fr.inv;
+    }
+  }
+  void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = c.positions();
+    for (int r = begin; r < end; ++r) {
+      const int t = r / 6, col = (r % 6) / 3, i = r % 3;
+      const auto& tr = triangles_[t];
+      const Frame& fr = frames_[t];
+      const double cb = fr.scale * fr.inv(0, col), cc = fr.scale * fr.inv(1, col);
+      double* g = out.gradient(r);
+      g[0] = -(cb + cc);
+      g[1] = cb;
+      g[2] = cc;
+      double v = cb * (p[tr[1]][i] - p[tr[0]][i]) + cc * (p[tr[2]][i] - p[tr[0]][i]);
+      if (!majorize_) v -= fr.scale * fr.d0(i, col);
+      out.residual(r) = v;
+    }
+  }
+
+ private:
+  struct Frame {
+    Eigen::Matrix2d inv = Eigen::Matrix2d::Zero();
+    Eigen::Matrix<double, 3, 2> d0 = Eigen::Matrix<double, 3, 2>::Zero();
+    double scale = 0.0;
+  };
+  bool majorize_;
+  std::vector<std::array<int, 3>> triangles_;
+  std::vector<Frame> frames_;
+};
+
+// ---------------------------------------------------------------------------------------
+// laplace_step (damping): sum over interior edges of w_e |x_i - x_j|^2 with the cotangent
+// weight of the current iterate clamped from below, w_e = max((cot a + cot b) / 4,
+// 1e-2 of the mean), a per-iteration constant; three rows sqrt(w_e) (x_i - x_j) per edge.
+// Its minimiser with the boundary fixed is a harmonic map with positive weights: by the
+// maximum principle it stays inside the boundary's convex hull and, for a planar convex
+// boundary, folds no face (Tutte). With positive cotangent weights it is dirichlet_step.
+class LaplaceStep final : public Term {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int e = 0; e < m.num_edges(); ++e) {
+      const int h = m.edge_halfedge(e);
+      const int a = m.from(h), b = m.to(h);
+      edges_.push_back({a, b, h});
+      for (int i = 0; i < 3; ++i) s.add_row({3 * a + i, 3 * b + i}, a);
+    }
+    weight_.assign(edges_.size(), 0.0);
+  }
+  void initialize(const Context& c, std::span<double>) override { refresh(c); }
+  void refresh(const Context& c) override {
+    const Mesh& m = *c.mesh;
+    const Vec3* p = c.positions();
+    auto cot_opposite = [&](int h) {  // cotangent at the corner opposite halfedge h (triangles)
+      const int f = m.face(h);
+      if (f < 0 || m.face_degree(f) != 3) return 0.0;
+      const Vec3 o = p[m.to(m.next(h))];
+      const Vec3 u = p[m.from(h)] - o, w = p[m.to(h)] - o;
+      const double cr = u.cross(w).norm();
+      return cr > 0 ? u.dot(w) / cr : 0.0;
+    };
+    double sum = 0.0;
+    for (size_t k = 0; k < edges_.size(); ++k) {
+      const int h = edges_[k].halfedge;
+      weight_[k] = 0.25 * (cot_opposite(h) + cot_opposite(Mesh::twin(h)));
+      sum += std::abs(weight_[k]);
+    }
+    const double floor = edges_.empty() ? 0.0 : 1e-2 * sum / static_cast<double>(edges_.size());
+    for (double& w : weight_) w = std::sqrt(std::max(w, floor));
+  }
+  void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
+    const Vec3* p = c.positions();
+    for (int r = begin; r < end; ++r) {
+      const auto& e = edges_[r / 3];
+      const int i = r % 3;
+      const double w = weight_[r / 3];
+      out.residual(r) = w * (p[e.a][i] - p[e.b][i]);
+      double* g = out.gradient(r);
+      g[0] = w;
+      g[1] = -w;
+    }
+  }
+
+ private:
+  struct Edge {
+    int a, b, halfedge;
+  };
+  std::vector<Edge> edges_;
+  std::vector<double> weight_;  // sqrt of the clamped weight
+};
+
+// ---------------------------------------------------------------------------------------
+// conformal_distortion (fairness): per triangle (polygons: a fan from the first corner)
+// the two rows sqrt(A_t) (G00 - G11, 2 G01) / sqrt(det G), G = D^T D the metric of the
+// map D from the input triangle (its own orthonormal frame, area A_t) to the current one.
+// The squared rows are A_t (s1 / s2 + s2 / s1 - 2), s1, s2 the eigenvalues of G (the
+// conformal, "MIPS", distortion): zero exactly when the triangle is similar to its input,
+// invariant under rigid motions and scaling, and unbounded as a triangle collapses to a
+// needle or a cap (a barrier). It keeps triangle shapes through large deformations
+// without resisting a change of size. Rows linearised exactly (kappa/autodiff.h).
+class ConformalDistortion final : public LinearizedTerm {
+ public:
+  // `of_step`: the reference is the current iterate, refreshed every iteration (a step
+  // metric: zero at the iterate, it penalises the shear of a step, not its size or bend).
+  explicit ConformalDistortion(bool of_step) : of_step_(of_step) {}
+  // The step variant's reference moves with every refresh: not one fixed function.
+  bool linearized() const override { return !of_step_; }
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
+        std::array<int, 9> support;
+        for (int j = 0; j < 3; ++j)
+          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
+        add_linearized_group(s, support, 2, t[0]);
+        triangles_.push_back(t);
+      }
+    }
+    reference_.assign(triangles_.size(), Reference{});
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    set_reference(reinterpret_cast<const Vec3*>(x.data()));
+    LinearizedTerm::initialize(c, x);
+  }
+  void prepare(const Context& c) override {
+    if (of_step_) set_reference(c.positions());
+  }
+  void set_reference(const Vec3* p) {
+    for (size_t k = 0; k < triangles_.size(); ++k) {
+      const auto& t = triangles_[k];
+      const Vec3 e1 = p[t[1]] - p[t[0]], e2 = p[t[2]] - p[t[0]];
+      const double l1 = e1.norm();
+      Reference& r = reference_[k];
+      if (!(l1 > 0)) continue;
+      const Vec3 u = e1 / l1;
+      const double a = e2.dot(u), h = (e2 - a * u).norm();
+      if (!(h > 0)) continue;
+      // M = [[l1, a], [0, h]], inverse [[1/l1, -a/(l1 h)], [0, 1/h]].
+      r.inv << 1.0 / l1, -a / (l1 * h), 0.0, 1.0 / h;
+      r.weight = std::sqrt(0.5 * l1 * h);
+    }
+  }
+  void linearize(const Context& c, int g, std::span<double> values, double* jac) const override {
+    const auto& t = triangles_[g];
+    const Reference& r = reference_[g];
+    const Vec3* p = c.positions();
+    using D = Dual<9>;
+    std::array<D, 9> q;
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) q[3 * j + k] = D::variable(3 * j + k, p[t[j]][k]);
+    std::array<D, 3> e1, e2, c0, c1;
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = q[3 + k] - q[k];
+      e2[k] = q[6 + k] - q[k];
+    }
+    for (int k = 0; k < 3; ++k) {
+      c0[k] = e1[k] * r.inv(0, 0) + e2[k] * r.inv(1, 0);
+      c1[k] = e1[k] * r.inv(0, 1) + e2[k] * r.inv(1, 1);
+    }
+    D g00 = c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2];
+    D g11 = c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2];
+    D g01 = c0[0] * c1[0] + c0[1] * c1[1] + c0[2] * c1[2];
+    const D det = g00 * g11 - g01 * g01;
+    if (!(det.v > 0) || r.weight == 0.0) {
+      values[0] = values[1] = 0.0;
+      std::fill(jac, jac + 18, 0.0);
+      return;
+    }
+    const D root = sqrt(det);
+    const D r0 = r.weight * (g00 - g11) / root, r1 = r.weight * 2.0 * g01 / root;
+    values[0] = r0.v;
+    values[1] = r1.v;
+    for (int k = 0; k < 9; ++k) {
+      jac[k] = r0.d[k];
+      jac[9 + k] = r1.d[k];
+    }
+  }
+
+ private:
+  struct Reference {
+    Eigen::Matrix2d inv = Eigen::Matrix2d::Zero();
+    double weight = 0.0;  // sqrt of the input triangle's area
+  };
+  bool of_step_;
+  std::vector<std::array<int, 3>> triangles_;
+  std::vector<Reference> reference_;
+};
+
 void register_fairness(Registry* r) {
+  r->add_term({"conformal_distortion", RowClass::fairness,
+               "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the input "
+               "triangle: the conformal distortion s1/s2 + s2/s1 - 2, a barrier against collapse that keeps shapes, "
+               "not sizes",
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(false); }});
+  r->add_term({"conformal_step", RowClass::damping,
+               "conformal_distortion of the step: the map from the current iterate's triangles (a step metric "
+               "that lets triangles grow, shrink and bend, not shear)",
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(true); }});
+  r->add_term({"laplace_step", RowClass::damping,
+               "sum of max(cotangent weight, 1e-2 mean) |x_i - x_j|^2 over the edges, weights of the current "
+               "iterate: a positive harmonic-map step (no folds for planar convex boundaries)",
+               {}, [](const nlohmann::json&) { return std::make_unique<LaplaceStep>(); }});
+  r->add_term({"dirichlet_step", RowClass::damping,
+               "Dirichlet energy of the map from the current iterate's triangles to the step's (Pinkall-Polthier); "
+               "majorize: of the positions (>= area, equal at the iterate), else of the displacement",
+               {{"majorize", true, "rows of the positions (a majoriser of the area) rather than of the step"}},
+               [](const nlohmann::json& p) { return std::make_unique<DirichletStep>(p.at("majorize").get<bool>()); }});
   const std::vector<ParamSpec> params = {
       {"include_boundary", false, "also fair boundary vertices (their neighbours are along the boundary and inside)"}};
   r->add_term({"fairness_laplacian", RowClass::fairness,

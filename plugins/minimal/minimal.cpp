@@ -12,10 +12,170 @@
 //   mean_curvature_vector (target): 1/2 sum over the corners at k of c_h = 0, 3 rows
 //     per interior vertex k.
 #include <kappa/kappa.h>
+#include <kappa/linearized_term.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
 
 namespace {
 
 using namespace kappa;
+
+// ---------------------------------------------------------------------------------------
+// area (energy, target): the area of every face (half the norm of its Newell vector), one
+// energy element per face with its exact gradient and Hessian, so that the optimizer takes
+// Newton steps on the total area. With "H" != 0 it is the CMC energy
+//   A - 2 H V,
+// V the signed volume enclosed by the surface and the cone from `origin` over its boundary
+// (the boundary's centroid at initialisation; the centroid of the mesh if it is closed):
+// its critical points with the boundary fixed have mean curvature H everywhere (DESIGN
+// sign: H > 0 bends away from the normal, a sphere with outward normals has H = 1/R).
+// H in model units; normalised internally.
+class AreaEnergy final : public Term {
+ public:
+  // `volume` > 0: the enclosed volume is prescribed (model units^3) and H, now the
+  // Lagrange multiplier of that constraint (2H = lambda), starts from `mean_curvature`.
+  AreaEnergy(double mean_curvature, double volume) : mean_curvature_(mean_curvature), volume_(volume) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<int> support;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      support.clear();
+      for (int v : m.face_vertices(f))
+        for (int c = 0; c < 3; ++c) support.push_back(3 * v + c);
+      s.add_element(support, m.face_vertices(f)[0]);
+    }
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    const Mesh& m = *c.mesh;
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    origin_.setZero();
+    int count = 0;
+    for (const auto& loop : m.boundary_loops())
+      for (int v : loop) {
+        origin_ += p[v];
+        ++count;
+      }
+    if (count == 0)
+      for (int v = 0; v < m.num_vertices(); ++v)
+        if (!m.is_isolated_vertex(v)) {
+          origin_ += p[v];
+          ++count;
+        }
+    if (count > 0) origin_ /= count;
+    scale_ = c.length_scale;
+    two_h_ = 2.0 * mean_curvature_ * c.length_scale;
+    if (volume_ > 0) {
+      target_ = volume_ / (scale_ * scale_ * scale_);
+      double area = 0.0;
+      for (int f = 0; f < m.num_faces(); ++f) area += c.geometry->face_area[f];
+      // The penalty of the augmented Lagrangian: (rho / 2) (V - V0)^2 with rho such that a
+      // volume error of 1% costs 1% of the area.
+      rho_ = 2.0 * area / (1e-2 * target_ * target_);
+      refresh_volume(c, p);
+    }
+  }
+  void refresh(const Context& c) override {
+    if (volume_ > 0) refresh_volume(c, c.positions());
+  }
+  void accept(const Context& c) override {
+    if (volume_ > 0) two_h_ -= rho_ * (volume_now_ - target_);  // lambda <- lambda - rho c
+  }
+  bool rank_one(const Context& c, double& weight, std::vector<std::pair<int, double>>& u) const override {
+    if (!(volume_ > 0)) return false;
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    std::vector<Vec3> p;
+    std::vector<double> g;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      p.assign(fv.size(), Vec3::Zero());
+      for (size_t k = 0; k < fv.size(); ++k) p[k] = x[fv[k]];
+      g.resize(3 * fv.size());
+      polygon_cone_volume_derivatives(p, origin_, g.data(), nullptr);
+      for (size_t k = 0; k < fv.size(); ++k)
+        for (int i = 0; i < 3; ++i) u.emplace_back(3 * fv[k] + i, g[3 * k + i]);
+    }
+    weight = rho_;
+    return true;
+  }
+  void evaluate_elements(const Context& c, int begin, int end, const ElementOutput& out) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    std::array<Vec3, 16> small;
+    std::vector<Vec3> large;
+    std::array<double, 48> g_small;
+    std::vector<double> g_large, h_large;
+    std::array<double, 48 * 48> h_small;
+    // Energy A_f - lambda V_f; its derivatives use lambda - rho (V - V0), the derivative of
+    // the augmented Lagrangian's (rho / 2)(V - V0)^2 + lambda V0, whose value element 0 carries.
+    const double lambda = two_h_;
+    const double slope = volume_ > 0 ? lambda - rho_ * (volume_now_ - target_) : lambda;
+    for (int f = begin; f < end; ++f) {
+      const auto fv = m.face_vertices(f);
+      const size_t d = fv.size();
+      std::span<Vec3> p;
+      if (d <= small.size()) {
+        p = std::span<Vec3>(small.data(), d);
+      } else {
+        large.resize(d);
+        p = std::span<Vec3>(large);
+      }
+      for (size_t k = 0; k < d; ++k) p[k] = x[fv[k]];
+      double e = polygon_area_derivatives(p, out.gradient(f), out.hessian(f));
+      if (slope != 0.0 || lambda != 0.0) {
+        const int n = static_cast<int>(3 * d);
+        double* gv = g_small.data();
+        double* hv = h_small.data();
+        if (n > 48) {
+          g_large.resize(n);
+          h_large.resize(n * n);
+          gv = g_large.data();
+          hv = h_large.data();
+        }
+        e -= lambda * polygon_cone_volume_derivatives(p, origin_, gv, hv);
+        double* g = out.gradient(f);
+        double* h = out.hessian(f);
+        for (int i = 0; i < n; ++i) g[i] -= slope * gv[i];
+        for (int i = 0; i < n * n; ++i) h[i] -= slope * hv[i];
+      }
+      if (f == 0 && volume_ > 0) {
+        const double cv = volume_now_ - target_;
+        e += lambda * target_ + 0.5 * rho_ * cv * cv;
+      }
+      out.energy(f) = e;
+    }
+  }
+  void metrics(const Context& c, std::vector<Metric>& out) const override {
+    double area = 0;
+    for (double a : c.geometry->face_area) area += a;
+    const double s2 = c.length_scale * c.length_scale;
+    out.push_back({"area", area * s2});
+    if (volume_ > 0) {
+      out.push_back({"volume", volume_now_ * s2 * c.length_scale});
+      out.push_back({"volume_error", (volume_now_ - target_) / target_});
+      out.push_back({"H_multiplier", 0.5 * two_h_ / c.length_scale});
+    }
+  }
+
+ private:
+  void refresh_volume(const Context& c, const Vec3* x) {
+    const Mesh& m = *c.mesh;
+    std::vector<Vec3> p;
+    double v = 0.0;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      p.assign(fv.size(), Vec3::Zero());
+      for (size_t k = 0; k < fv.size(); ++k) p[k] = x[fv[k]];
+      v += polygon_cone_volume_derivatives(p, origin_, nullptr, nullptr);
+    }
+    volume_now_ = v;
+  }
+  double mean_curvature_, volume_, two_h_ = 0.0;
+  double scale_ = 1.0, target_ = 0.0, rho_ = 0.0, volume_now_ = 0.0;
+  Vec3 origin_ = Vec3::Zero();
+};
 
 struct Corner {
   int halfedge, face, prev, next;
@@ -133,7 +293,180 @@ class MeanCurvatureVector final : public Term {
   std::vector<int> corner_halfedges_, vertex_start_;
 };
 
+// ---------------------------------------------------------------------------------------
+// mean_curvature_energy (target): per interior vertex i the three rows
+//   g_i / (2 sqrt(A_i)),   g_i = d area / d x_i,
+// g_i the area gradient (the integrated mean curvature normal, 2 H n A_i on a smooth
+// surface; the cotangent formula for triangles) and A_i the barycentric vertex area. The
+// sum of squares is sum |H|^2 A_i: the Willmore energy as Surface Evolver's
+// sq_mean_curvature defines it (H = (k1 + k2) / 2 from the area gradient; its tangential
+// part, which vanishes on a well-spaced mesh, counts too and keeps vertices spaced). Rows
+// linearised exactly at every refresh (kappa/linearized_term.h). Scale invariant.
+class MeanCurvatureEnergy final : public LinearizedTerm {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<int> support;
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      if (!is_interior_vertex(m, v)) continue;
+      Star star;
+      star.vertex = v;
+      star.local.push_back(v);
+      for (int f : m.vertex_faces(v)) {
+        star.faces.push_back(f);
+        for (int u : m.face_vertices(f))
+          if (std::find(star.local.begin(), star.local.end(), u) == star.local.end()) star.local.push_back(u);
+      }
+      support.clear();
+      for (int u : star.local)
+        for (int c = 0; c < 3; ++c) support.push_back(3 * u + c);
+      add_linearized_group(s, support, 3, v);
+      stars_.push_back(std::move(star));
+    }
+  }
+  void linearize(const Context& c, int group, std::span<double> values, double* jac) const override {
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    const Star& st = stars_[group];
+    const int n = static_cast<int>(3 * st.local.size());
+    std::vector<double> jg(3 * n, 0.0), darea(n, 0.0), fg, fh;  // d g_i / d x, d A_i / d x
+    Vec3 g = Vec3::Zero();
+    double area = 0.0;
+    std::vector<Vec3> p;
+    std::vector<int> at;  // local index of each face corner
+    for (int f : st.faces) {
+      const auto fv = m.face_vertices(f);
+      const int d = static_cast<int>(fv.size());
+      p.resize(d);
+      at.resize(d);
+      int me = 0;
+      for (int k = 0; k < d; ++k) {
+        p[k] = x[fv[k]];
+        at[k] = static_cast<int>(std::find(st.local.begin(), st.local.end(), fv[k]) - st.local.begin());
+        if (fv[k] == st.vertex) me = k;
+      }
+      fg.resize(3 * d);
+      fh.resize(9 * d * d);
+      const double a = polygon_area_derivatives(p, fg.data(), fh.data());
+      area += a / d;
+      for (int i = 0; i < 3; ++i) g[i] += fg[3 * me + i];
+      for (int k = 0; k < d; ++k)
+        for (int cc = 0; cc < 3; ++cc) {
+          darea[3 * at[k] + cc] += fg[3 * k + cc] / d;
+          for (int i = 0; i < 3; ++i) jg[i * n + 3 * at[k] + cc] += fh[(3 * me + i) * (3 * d) + 3 * k + cc];
+        }
+    }
+    if (!(area > 0)) {
+      std::fill(values.begin(), values.end(), 0.0);
+      std::fill(jac, jac + 3 * n, 0.0);
+      return;
+    }
+    const double s = std::sqrt(area), inv = 0.5 / s, corr = 0.25 / (area * s);
+    for (int i = 0; i < 3; ++i) {
+      values[i] = g[i] * inv;
+      for (int k = 0; k < n; ++k) jac[i * n + k] = jg[i * n + k] * inv - g[i] * darea[k] * corr;
+    }
+  }
+  void metrics(const Context& c, std::vector<Metric>& out) const override {
+    // sum |H|^2 A over the rows' vertices (scale invariant), as the rows measure it.
+    const Mesh& m = *c.mesh;
+    const Vec3* x = c.positions();
+    double sum = 0.0;
+    std::vector<Vec3> p;
+    std::vector<double> fg;
+    for (const Star& st : stars_) {
+      Vec3 g = Vec3::Zero();
+      double area = 0.0;
+      for (int f : st.faces) {
+        const auto fv = m.face_vertices(f);
+        p.assign(fv.size(), Vec3::Zero());
+        int me = 0;
+        for (size_t k = 0; k < fv.size(); ++k) {
+          p[k] = x[fv[k]];
+          if (fv[k] == st.vertex) me = static_cast<int>(k);
+        }
+        fg.resize(3 * fv.size());
+        area += polygon_area_derivatives(p, fg.data(), nullptr) / fv.size();
+        g += Vec3(fg[3 * me], fg[3 * me + 1], fg[3 * me + 2]);
+      }
+      if (area > 0) sum += g.squaredNorm() / (4 * area);
+    }
+    out.push_back({"willmore_energy_h2", sum});
+  }
+
+ private:
+  struct Star {
+    int vertex = -1;
+    std::vector<int> faces, local;  // the faces around the vertex; the support's vertices (vertex first)
+  };
+  std::vector<Star> stars_;
+};
+
 void register_minimal(Registry* r) {
+  r->add_term({"mean_curvature_energy", RowClass::target,
+               "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
+               "Evolver's sq_mean_curvature (rows linearised exactly)",
+               {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
+  // Willmore flows of real meshes collapse triangles (the energy can be lowered by
+  // degenerating the discretisation); the conformal distortion of the input's triangles,
+  // a barrier against collapse, holds them, and fades to 1e-2 so that it does not decide
+  // the shape (docs/surface-classes.md).
+  r->add_class({"willmore",
+                "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
+                "sq_mean_curvature), boundary fixed",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "mean_curvature_energy", "weight": 1},
+                    {"term": "conformal_distortion",
+                     "weight": {"from": 1, "to": 1e-2, "iterations": 60, "ramp": "log"}},
+                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
+                  ],
+                  "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
+                           "max_retries": 12},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
+                  "estimate": {"quantity": "willmore"}
+                })"),
+                {}});
+  r->add_term({"area", RowClass::target,
+               "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
+               "the CMC energy",
+               {{"H", 0.0, "mean curvature of the critical points (model units; 0: minimal surfaces); with volume: "
+                           "the multiplier's start"},
+                {"volume", 0.0, "prescribed enclosed volume (model units^3; 0: none): H becomes its Lagrange "
+                                "multiplier (augmented Lagrangian, rank-one update)"}},
+               [](const nlohmann::json& p) {
+                 const double v = p.at("volume").get<double>();
+                 if (v < 0 || !std::isfinite(v)) throw RecipeError("area: param volume must be >= 0 (0: none)");
+                 return std::make_unique<AreaEnergy>(p.at("H").get<double>(), v);
+               }});
+  r->add_class({"cmc",
+                "constant mean curvature H = c, boundary fixed: Newton steps on A - 2 c V (V the enclosed volume)",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "area", "weight": 1},
+                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
+                  ],
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10, "fold_angle": 120},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"},
+                  "estimate": {"quantity": "H-c", "parameter_from": "H"}
+                })"),
+                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"},
+                 {"volume", 0.0, "prescribed enclosed volume instead (model units^3; 0: none; H then starts the "
+                                 "multiplier)"}}});
+  r->add_class({"minimal", "minimal surface, boundary fixed: Newton steps on the area (Pinkall-Polthier steps first where they pay)",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "area", "weight": 1},
+                    {"term": "dirichlet_step", "weight": 1}
+                  ],
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10},
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"},
+                  "estimate": {"quantity": "H"}
+                })"),
+                {}});
   r->add_term({"normal_cross_edge", RowClass::hard,
                "c_h = n_f x (v_prev - v_next) per corner of an interior vertex (thesis 4.9, 5.1)",
                {},
@@ -142,8 +475,8 @@ void register_minimal(Registry* r) {
                "integrated mean curvature normal 1/2 sum c_h = 0 per interior vertex (thesis 5.1, version H(v))",
                {},
                [](const nlohmann::json&) { return std::make_unique<MeanCurvatureVector>(); }});
-  r->add_class({"minimal",
-                "minimal surface with the boundary fixed: the mean curvature vector vanishes (thesis 5.1)",
+  r->add_class({"minimal-thesis",
+                "minimal surface with the boundary fixed: the mean curvature vector n x e vanishes (thesis 5.1, version H(v))",
                 nlohmann::json::parse(R"({
                   "terms": [
                     {"term": "fixed_boundary"},
