@@ -19,7 +19,9 @@
 #include <kappa/geometry.h>
 #include <kappa/mesh_io.h>
 
+#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <Eigen/Eigenvalues>
 
