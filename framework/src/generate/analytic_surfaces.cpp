@@ -385,7 +385,13 @@ void lloyd_step(const Surface& surface, std::vector<Vec3>& points, const Triangl
     }
   }
   for (size_t i = 0; i < points.size(); ++i)
-    if (!fixed[i] && mass[i] > 0) points[i] = surface.clamp(surface.project(moment[i] / mass[i]), margin);
+    if (!fixed[i] && mass[i] > 0) {
+      // A centroid outside the margin keeps the old point: clamping it would put the
+      // points of neighbouring cells on the same spot (a corner of the saddle's square),
+      // and the Delaunay triangulation rejects coinciding points.
+      const Vec3 c = surface.project(moment[i] / mass[i]);
+      if (surface.clamp(c, margin) == c) points[i] = c;
+    }
 }
 
 double mean_edge(const std::vector<Vec3>& points, const Triangles& triangles) {
@@ -452,7 +458,10 @@ AnalyticMesh analytic_mesh(const AnalyticMeshSpec& spec) {
     out.boundary.assign(points.size(), 1);
     const int interior = std::max(10, spec.vertices - static_cast<int>(points.size()));
     for (int i = 0; i < interior; ++i) {
-      points.push_back(surface->clamp(surface->sample(random), 0.5 * spacing));
+      // Samples outside the margin are drawn again (clamping them could make two coincide).
+      Vec3 q = surface->sample(random);
+      while (surface->clamp(q, 0.5 * spacing) != q) q = surface->sample(random);
+      points.push_back(q);
       out.boundary.push_back(0);
     }
     triangles = triangulate(*surface, points);
