@@ -148,7 +148,7 @@ class NormalCrossNormal final : public Term {
 // ---------------------------------------------------------------------------------------
 // shape_operator (hard): 6 rows per interior vertex linking W_i to
 //   N_i = 1/4 sum_g (c_g e_g^T + e_g c_g^T),  e_g = v_i - v_j       (thesis 4.5, calibrated)
-// calibration "area" (DESIGN.md 4): A_i W_i - N_i = 0 entry by entry (world xx, yy, zz,
+// calibration "area" (docs/curvature.md): A_i W_i - N_i = 0 entry by entry (world xx, yy, zz,
 //   xy, xz, yz).
 // calibration "quadratic" (docs/curvature.md): in the per-iteration frame (t1, t2, n_i)
 //   of the vertex normal, the tangent block (xx, xy, yy) obeys w W_t - n N_t = 0 with the

@@ -13,6 +13,7 @@
 #include <doctest/doctest.h>
 
 #include "test_meshes.h"
+#include "test_plugins.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -304,16 +305,11 @@ TEST_CASE("quadratic calibration: no fallback on a regular grid sheet with a cre
   CHECK(stats.area_fallback == 0);
 }
 
-namespace {
-const std::string kShared = std::string(KAPPA_SHARED_DATA_DIR);
-bool have_shared() { return std::filesystem::is_directory(kShared); }
-}  // namespace
-
 TEST_CASE("shared data: the quadratic calibration falls back at <= 1% of the interior vertices of every mesh" *
-          doctest::skip(!have_shared()) *
+          doctest::skip(!kappa::test::have_shared_data("open")) *
           doctest::description("needs ../shared/data (KAPPA_SHARED_DATA_DIR); skipped where it is absent")) {
   int read = 0;
-  for (const auto& entry : std::filesystem::recursive_directory_iterator(kShared)) {
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(kappa::test::shared_data(""))) {
     const std::string ext = entry.path().extension().string();
     if (ext != ".obj" && ext != ".off" && ext != ".ply") continue;
     kappa::LoadedMesh in;

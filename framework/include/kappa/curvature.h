@@ -1,10 +1,11 @@
 #pragma once
 // Per-vertex curvature estimation: the calibrated discrete shape operator (thesis
-// (4.5), section 2.2.2, with DESIGN.md section 4's calibration and sign) and the
-// osculating paraboloid (thesis section 2.2.4), the independent check. Definitions,
-// calibration derivation and measured accuracy: docs/curvature.md.
+// (4.5), section 2.2.2, with the calibration and sign of docs/curvature.md), the
+// osculating paraboloid (thesis section 2.2.4), CGAL's jet fitting and the cotangent
+// Laplacian's H. Definitions, calibration derivation and measured accuracy:
+// docs/curvature.md.
 //
-// Conventions (DESIGN.md section 4)
+// Conventions (docs/curvature.md, "Conventions")
 // - Sign: curvatures are measured against the vertex normal of the mesh's orientation;
 //   a sphere with outward normals has k1 = k2 = +1/R and H = +1/R (the thesis uses the
 //   opposite sign). Formally the normal curvature in the unit tangent direction t is
@@ -45,7 +46,7 @@ struct VertexCurvature {
 inline constexpr double kShapeOperatorCalibration = 0.5;
 
 // The calibrated discrete (extended, swapped-eigenvalue) shape operator at an interior
-// vertex, thesis (4.5) with DESIGN.md section 4:
+// vertex, thesis (4.5) with the calibration of docs/curvature.md:
 //   W_i = (1/2) (1/A_i) sym( sum over edges e = (i, j) at v_i of  c_e (v_i - v_j)^T ),
 //   c_e = n_s x n_t, n_s the face normal left of the halfedge v_j -> v_i, n_t its twin's,
 // A_i = g.vertex_area[vertex] (barycentric). `g` must be up to date for `positions`.
@@ -209,9 +210,9 @@ double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std:
 // vertices by the most accurate estimator that fits the mesh's size, measured by `kappa
 // bench curvature` and docs/curvature.md: CGAL jet fitting of degree 4 on the 2-ring for
 // kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices, the one-ring
-// osculating paraboloid below (where a degree-4 fit on 2-rings of a coarse mesh is not more
-// accurate) and above (where the jet's time is no longer small: about 10 s per 100k
-// vertices on 2 cores, the paraboloid's 0.2 s).
+// osculating paraboloid below (a choice, not a measurement: the benchmark starts at 2000
+// vertices) and above (where the jet's time is no longer small: 13.8 s per 100k vertices on
+// the 2-core benchmark machine, loaded, against the paraboloid's 0.31 s).
 inline constexpr int kTargetEstimateJetMinVertices = 1000;
 inline constexpr int kTargetEstimateJetMaxVertices = 50000;
 struct TargetEstimate {
