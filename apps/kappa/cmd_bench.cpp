@@ -837,12 +837,16 @@ void add_bench_evolver(CLI::App& bench, GlobalOptions& g) {
 
 }  // namespace
 
+// bench_curvature.cpp: the curvature estimators on meshes with exact curvature.
+void add_bench_curvature(CLI::App& bench, GlobalOptions& g);
+
 void add_bench(CLI::App& app, GlobalOptions& g) {
   auto* bench = app.add_subcommand("bench", "benchmarks: timed runs of a class (see `kappa bench --help`)");
   bench->require_subcommand(1);
   add_bench_minimal(*bench, g);
   add_bench_evolver(*bench, g);
   add_bench_planar(*bench, g);
+  add_bench_curvature(*bench, g);
 }
 
 }  // namespace kappa::cli

@@ -25,7 +25,7 @@ namespace {
 std::string sci(double v) { return fmt::format("{:.3e}", v); }
 
 // The recipe's "estimate" (default quantity "H"): quantity and parameter for
-// paraboloid_target_estimate; "parameter_from" names a term parameter of the recipe.
+// curvature_target_estimate; "parameter_from" names a term parameter of the recipe.
 std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
   const auto e = recipe.value("estimate", nlohmann::json::object());
   const std::string quantity = e.value("quantity", std::string("H"));
@@ -132,8 +132,10 @@ int run_job(Job& job, const RunSettings& settings) {
     std::fflush(stderr);
   };
   const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
-  const double estimate_initial =
-      paraboloid_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
+  const TargetEstimate estimate_initial_run =
+      curvature_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
+  const double estimate_initial = estimate_initial_run.value;
+  const std::string& estimate_method = estimate_initial_run.method;
   // A report needs the initial state and snapshots of a few iterations.
   std::optional<ReportBuilder> report_builder;
   if (!job.outputs.report.empty()) {
@@ -173,7 +175,8 @@ int run_job(Job& job, const RunSettings& settings) {
                  "(measured with the last weights) than the input\n",
                  report.iterations.size());
   if (interrupted) progress_phase(settings, "interrupted; writing the best iterate");
-  const double estimate_result = paraboloid_target_estimate(mesh, positions, estimate_quantity, estimate_parameter);
+  const double estimate_result =
+      curvature_target_estimate(mesh, positions, estimate_quantity, estimate_parameter).value;
 
   // The input's colours, UVs and normals go to the outputs (the connectivity is the
   // input's); what an output's format cannot hold, or the input had beyond them, is
@@ -206,7 +209,7 @@ int run_job(Job& job, const RunSettings& settings) {
     h["recipe"] = job.recipe;
     h["mesh_source"] = job.mesh_source;
     h["paraboloid"] = {{"quantity", estimate_quantity}, {"parameter", estimate_parameter},
-                       {"initial", estimate_initial}, {"result", estimate_result}};
+                       {"initial", estimate_initial}, {"result", estimate_result}, {"method", estimate_method}};
     return h;
   };
   if (!job.outputs.history.empty()) {
@@ -222,7 +225,7 @@ int run_job(Job& job, const RunSettings& settings) {
     in.description += (in.description.empty() ? "" : ". ") + std::string("Mesh: ") + job.mesh_source + ".";
     in.history = history();
     in.result_fields = *fields;
-    in.extra_rows.push_back({estimate_quantity + " estimated with osculating paraboloid", estimate_initial,
+    in.extra_rows.push_back({estimate_quantity + " estimated by " + estimate_method, estimate_initial,
                              estimate_result});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
     written.push_back(job.outputs.report + "/");
@@ -241,7 +244,7 @@ int run_job(Job& job, const RunSettings& settings) {
     const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
-  std::printf("  target estimated by the osculating paraboloid: %s initial %s -> result %s\n",
+  std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate_method.c_str(),
               estimate_quantity.c_str(), sci(estimate_initial).c_str(), sci(estimate_result).c_str());
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
