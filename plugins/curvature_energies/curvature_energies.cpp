@@ -24,7 +24,7 @@ using namespace kappa;
 //   total_curvature           sqrt(A_i) k1, sqrt(A_i) k2               sum (k1^2 + k2^2) A (5.5)
 //   total_absolute_curvature  sqrt(A_i) k_m / sqrt(|k_m'| + delta)     sum (|k1| + |k2|) A (5.6)
 // For the last, k_m' is k_m of the previous iterate (iteratively reweighted least squares,
-// NUMERICS 6): at a fixed point the squared row equals A |k| |k| / (|k| + delta) ~ A |k|,
+// docs/numerics.md, N6): at a fixed point the squared row equals A |k| |k| / (|k| + delta) ~ A |k|,
 // so the solve minimises the L1 energy itself, vertex by vertex, not a global row.
 // metrics() (model units): willmore_energy = sum (k1 - k2)^2 A, total_curvature =
 // sum (k1^2 + k2^2) A (both scale invariant) and total_absolute_curvature =
@@ -109,7 +109,7 @@ class CurvatureEnergy final : public Term {
 // rows
 //   s_e (n_f - n_g),   s_e = sqrt(l_e / (|n_f' - n_g'| + delta))
 // (l_e the edge length and n' the normals of the previous iterate: per-iteration constants,
-// the reweighting of NUMERICS 6) square to l_e |dn|^2 / (|dn'| + delta) ~ l_e |dn| at a
+// the reweighting of docs/numerics.md, N6) square to l_e |dn|^2 / (|dn'| + delta) ~ l_e |dn| at a
 // fixed point: the L1 energy itself (a total variation of the normal field), edge by
 // edge, linear in n. Normalised units; delta is an angle in radians.
 // metrics() (model units): edge_total_absolute_curvature = sum_e l_e theta_e with theta_e
@@ -274,10 +274,10 @@ class ClosenessInitial final : public Term {
 // ---------------------------------------------------------------------------------------
 // Surface classes (thesis 5.5, 5.6): the shape-operator recipe of the shape_operator
 // plugin's classes developable / cgc (hard rows 1, shape-operator and eigen rows 1/2,
-// tangential fairness 1e-2, eps 1e-3; NUMERICS 4, 7) with one of the energies above as
+// tangential fairness 1e-2, eps 1e-3; docs/numerics.md, N4, N7) with one of the energies above as
 // the target, its weight ramping geometrically from 1e-5 to `target_to` over 30 iterations.
 nlohmann::json class_recipe(const std::string& target, double target_to, double fair_to, int max_iterations) {
-  // Tangential fairness 1e-2 (NUMERICS 4): at 1e-3 the kink-and-buckle sheet degenerates;
+  // Tangential fairness 1e-2 (docs/numerics.md, N4): at 1e-3 the kink-and-buckle sheet degenerates;
   // the anisotropic 20 x 11 bulgy cylinder needs 1e-3 instead (docs/surface-classes.md).
   nlohmann::json terms = nlohmann::json::parse(R"([
     {"term": "fixed_boundary"},
@@ -330,7 +330,7 @@ void register_curvature_energies(Registry* r) {
                [](const nlohmann::json&) { return std::make_unique<CurvatureEnergy>(Kind::total, 0.0); }});
   r->add_term({"total_absolute_curvature_energy", RowClass::target,
                "sqrt(A_i) k / sqrt(|k_prev| + delta) per eigenvalue and interior vertex, reweighted each "
-               "iteration: sum (|k1| + |k2|) A (thesis 5.6, NUMERICS 6)",
+               "iteration: sum (|k1| + |k2|) A (thesis 5.6, docs/numerics.md, N6)",
                {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units, unit mean edge length)"}},
                [](const nlohmann::json& p) {
                  const double delta = p.at("delta").get<double>();
@@ -352,7 +352,7 @@ void register_curvature_energies(Registry* r) {
                }});
   r->add_term({"normal_variation_energy", RowClass::target,
                "sqrt(l_e / (|n_f' - n_g'| + delta)) (n_f - n_g) per interior edge, reweighted each iteration: "
-               "sum_e l_e |theta_e|, the total absolute curvature of a polyhedral surface (thesis 5.6, NUMERICS 6)",
+               "sum_e l_e |theta_e|, the total absolute curvature of a polyhedral surface (thesis 5.6, docs/numerics.md, N6)",
                {{"delta", 1e-3, "IRLS regularisation of |n_f - n_g| (radians)"}},
                [](const nlohmann::json& p) {
                  const double delta = p.at("delta").get<double>();
@@ -383,7 +383,7 @@ void register_curvature_energies(Registry* r) {
                  {"tangential", 2.0, "tangential closeness rows relative to the normal rows"}}});
   r->add_class({"total-absolute-curvature-shape-operator",
                 "total absolute curvature sum (|k1| + |k2|) A on the shape-operator eigenvalues by reweighted "
-                "rows, boundary fixed: the thesis's route (5.6, NUMERICS 6); for clean meshes (noisy input "
+                "rows, boundary fixed: the thesis's route (5.6, docs/numerics.md, N6); for clean meshes (noisy input "
                 "leaves its linear range: use total-absolute-curvature)",
                 class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});

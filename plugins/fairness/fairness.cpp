@@ -3,7 +3,7 @@
 //   fairness_laplacian  (linear midpoint):     (1/A_i) (v_i - mean of neighbours) -> 0, 3 rows
 //   fairness_tangential (tangential midpoint): (1/A_i) t . (v_i - mean of neighbours) -> 0
 //                        for t in an orthonormal basis of the tangent plane of the
-//                        per-iteration vertex normal, 2 rows (NUMERICS 4).
+//                        per-iteration vertex normal, 2 rows (docs/numerics.md, N4).
 //   fairness_squared_midpoint: (1/A_i^2) ((v_i - mean)_c)^2 -> 0 per coordinate c (3 rows),
 //                        or (1/A_i^2) |v_i - mean|^2 (1 row) with per_coordinate = false.
 //   fairness_edge_length: (1/A_i) (|v_next - v_i|^2 - |v_prev - v_i|^2) -> 0 per face corner

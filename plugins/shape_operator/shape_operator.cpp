@@ -2,7 +2,7 @@
 // into principal curvatures and directions, curvature targets and the surface classes of
 // thesis chapter 5.1-5.4 built on them. See README.md beside this file.
 //
-// Conventions (DESIGN.md 4, NUMERICS 1-2, 5)
+// Conventions (docs/architecture.md, Conventions, docs/numerics.md, N1-N2, 5)
 // - All unknowns in normalised units (unit mean edge length); curvatures reported in
 //   fields() are converted back to model units (k_model = k / length_scale).
 // - Sign: a sphere with outward normals has H = (k1 + k2) / 2 = +1/R.
@@ -64,7 +64,7 @@ void fix_other_vertices(VariableSetup& s, int block) {
 
 
 // Eigen-decomposition of the 2x2 projection of w onto the tangent plane of the unit n:
-// k[0] >= k[1] and unit tangent eigenvectors a[0], a[1] (thesis 4.1, NUMERICS 2).
+// k[0] >= k[1] and unit tangent eigenvectors a[0], a[1] (thesis 4.1, docs/numerics.md, N2).
 void tangent_eigen(const Mat3& w, const Vec3& n, double k[2], Vec3 a[2]) {
   Vec3 t[2];
   tangent_basis(n, t[0], t[1]);
@@ -81,7 +81,7 @@ void tangent_eigen(const Mat3& w, const Vec3& n, double k[2], Vec3 a[2]) {
 
 // ---------------------------------------------------------------------------------------
 // normal_cross_normal (hard): c_e - n_face(2e) x n_face(2e+1) = 0, 3 rows per used edge
-// (thesis 4.4 and the cross-product constraint of 4.2; one unknown per edge, NUMERICS 1).
+// (thesis 4.4 and the cross-product constraint of 4.2; one unknown per edge, docs/numerics.md, N1).
 class NormalCrossNormal final : public Term {
  public:
   void declare_variables(VariableSetup& s) override {
@@ -353,7 +353,7 @@ class ShapeOperator final : public Term {
 
 // ---------------------------------------------------------------------------------------
 // principal_curvature (hard): M_i a - k a = 0 for (a1, k1) and (a2, k2), 6 rows per
-// interior vertex (thesis 4.7 on the projected operator, NUMERICS 2). Owns the blocks
+// interior vertex (thesis 4.7 on the projected operator, docs/numerics.md, N2). Owns the blocks
 // "principal_curvature" and "principal_direction" and initialises them from the 2x2
 // tangent-plane projection of W (thesis 4.1). fields(): k1, k2, H, K (model units) and
 // the un-swapped principal directions d1 = n x a1, d2 = n x a2 (components d1x ... d2z).
@@ -582,7 +582,7 @@ class ShapeOperatorNormal final : public Term {
 //   gaussian_curvature_target A_i (k1 k2 - K) / kappa_ref            (thesis 5.3, 5.4)
 // H, K in model units (converted with length_scale); kappa_ref = max(median of
 // (|k1| + |k2|) / 2 over the interior vertices of the input, sqrt|K|, 1e-3), normalised
-// (NUMERICS 5), taken at the first initialisation and kept.
+// (docs/numerics.md, N5), taken at the first initialisation and kept.
 class CurvatureTarget final : public Term {
  public:
   enum class Kind { mean, trace, gaussian };
@@ -665,10 +665,10 @@ class CurvatureTarget final : public Term {
 };
 
 // ---------------------------------------------------------------------------------------
-// Surface classes (thesis 5.1-5.4). Default weights follow NUMERICS 7: hard rows 1, the
+// Surface classes (thesis 5.1-5.4). Default weights follow docs/numerics.md, N7: hard rows 1, the
 // shape-operator and eigen rows 1/2; the target ramps geometrically 1e-5 -> 1e-2 over 30
 // iterations; Laplacian fairness 1e-3 -> `fair_to` over 30 iterations; tangential
-// fairness 1e-2 constant (NUMERICS 4); eps held at 1e-3 (NUMERICS 3).
+// fairness 1e-2 constant (docs/numerics.md, N4); eps held at 1e-3 (docs/numerics.md, N3).
 // Classes whose target is a function of W alone (trace) leave out the eigen rows.
 nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fair_to, int max_iterations,
                             const nlohmann::json& estimate = {{"quantity", "H"}}) {
@@ -701,7 +701,7 @@ void register_shape_operator(Registry* r) {
   r->add_term({"shape_operator", RowClass::hard,
                "A_i W_i = 1/2 sym(sum c_g (v_i - v_j)^T), barycentric A_i (thesis 4.5, calibrated; H > 0 on spheres)",
                {{"calibration", "quadratic",
-                 "area: A_i W_i = N_i (thesis 4.5 with DESIGN.md 4); quadratic: the tangent block solved with the "
+                 "area: A_i W_i = N_i (thesis 4.5 with docs/architecture.md, Conventions); quadratic: the tangent block solved with the "
                  "star's response to quadratic surfaces (exact on them for any star, docs/curvature.md)"}},
                [](const nlohmann::json& p) {
                  const std::string c = p.at("calibration").get<std::string>();
@@ -710,7 +710,7 @@ void register_shape_operator(Registry* r) {
                  return std::make_unique<ShapeOperator>(c == "quadratic");
                }});
   r->add_term({"principal_curvature", RowClass::hard,
-               "(P W P + mu n n^T) a = k a for (a1, k1), (a2, k2) (thesis 4.7, NUMERICS 2)", {},
+               "(P W P + mu n n^T) a = k a for (a1, k1), (a2, k2) (thesis 4.7, docs/numerics.md, N2)", {},
                [](const nlohmann::json&) { return std::make_unique<PrincipalCurvature>(); }});
   r->add_term({"principal_direction", RowClass::hard,
                "|a1| = |a2| = 1, a1 . a2 = 0, a . n_i = 0 (thesis 4.2)", {},
@@ -732,7 +732,7 @@ void register_shape_operator(Registry* r) {
                  return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::trace, p.at("H").get<double>());
                }});
   r->add_term({"gaussian_curvature_target", RowClass::target,
-               "A_i (k1 k2 - K) / kappa_ref per interior vertex (thesis 5.3, 5.4; NUMERICS 5)",
+               "A_i (k1 k2 - K) / kappa_ref per interior vertex (thesis 5.3, 5.4; docs/numerics.md, N5)",
                {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}},
                [](const nlohmann::json& p) {
                  return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::gaussian, p.at("K").get<double>());

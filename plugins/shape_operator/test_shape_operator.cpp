@@ -282,7 +282,7 @@ TEST_CASE("cmc: H = 1 on the unit disc gives a spherical cap of radius 1") {
                                      << h[0] << " after " << r.report.iterations.size() << " iterations");
   CHECK(radius == doctest::Approx(1.0).epsilon(0.01));
   CHECK(rms < 0.005);
-  CHECK(h[0] == doctest::Approx(1.0).epsilon(0.05));  // the centre vertex, DESIGN.md sign
+  CHECK(h[0] == doctest::Approx(1.0).epsilon(0.05));  // the centre vertex, docs/architecture.md, Conventions
 }
 
 TEST_CASE("re-initialisation: a 20 x 11 catenoid run ends where the run without it ends") {

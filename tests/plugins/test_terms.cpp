@@ -1,4 +1,4 @@
-// Generic checks for every registered term (DESIGN.md 2): finite-difference gradients
+// Generic checks for every registered term (docs/architecture.md, Parts): finite-difference gradients
 // and exact quadratic rows, on small meshes of several kinds. A new plugin's terms are
 // covered without a new test; a term that needs blocks of other terms gets them
 // automatically (the providers are found by setting each term up alone).

@@ -1,6 +1,6 @@
 #pragma once
 // Basic discrete geometry of a polygon mesh for given positions: face normals (Newell),
-// face areas, barycentric vertex areas (sum of area(f)/deg(f), DESIGN.md section 4),
+// face areas, barycentric vertex areas (sum of area(f)/deg(f), docs/architecture.md, Conventions),
 // area-weighted vertex normals. Free functions over a mesh and a position array.
 #include <kappa/mesh.h>
 

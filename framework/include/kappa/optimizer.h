@@ -1,5 +1,5 @@
 #pragma once
-// The guided projection loop (thesis 4.5, DESIGN.md 1 and 6): weights with schedules,
+// The guided projection loop (thesis 4.5, docs/architecture.md, The method and Safeguards): weights with schedules,
 // regularisation eps, re-initialisation, stopping rules, step safeguards, best iterate,
 // per-iteration history.
 #include <kappa/linear_solver.h>
@@ -36,7 +36,7 @@ struct OptimizerOptions {
   double energy_atol = 1e-24;
   // Converged when max |dx| (normalised units) falls below this.
   double step_tol = 1e-9;
-  Schedule eps = Schedule(1e-3);     // regularisation (normalised units, NUMERICS 3)
+  Schedule eps = Schedule(1e-3);     // regularisation (normalised units, docs/numerics.md, N3)
   // Adaptive damping (Levenberg-Marquardt): eps follows the gain ratio rho = actual /
   // predicted energy decrease of each step (eps / 2 when rho > 0.75, eps * 2 when
   // rho < 0.25) and never falls below the schedule; a step that raises the energy is

@@ -1,5 +1,5 @@
 #pragma once
-// A Problem owns the mesh, the unknowns x, the terms and their rows (DESIGN.md 3):
+// A Problem owns the mesh, the unknowns x, the terms and their rows (docs/architecture.md, Data flow of one run):
 // set-up declares blocks and rows once; each iteration refreshes constants, evaluates
 // all rows in parallel into fixed slots, and assembles J^T W^2 J + eps^2 I and
 // -J^T W^2 r on the fixed pattern.
@@ -39,7 +39,7 @@ enum class VertexMotion { full, normal, full_then_normal };
 
 class Problem {
  public:
-  // `normalize`: scale the vertex positions to unit mean edge length (DESIGN.md 4).
+  // `normalize`: scale the vertex positions to unit mean edge length (docs/architecture.md, Conventions).
   explicit Problem(Mesh mesh, bool normalize = true);
   ~Problem();
   Problem(Problem&&) noexcept;

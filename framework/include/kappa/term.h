@@ -1,5 +1,5 @@
 #pragma once
-// Terms: groups of rows r_i(x) of the guided projection (thesis 4.2-4.5, DESIGN.md 1).
+// Terms: groups of rows r_i(x) of the guided projection (thesis 4.2-4.5, docs/architecture.md, The method).
 //
 // Contract (checked by the generic test suite for every registered term):
 // - declare_variables() creates the blocks the term owns and may fix scalars;
@@ -34,7 +34,7 @@
 
 namespace kappa {
 
-// The three classes of equations (DESIGN.md section 1), and `damping`: rows that shape
+// The three classes of equations (docs/architecture.md, The method), and `damping`: rows that shape
 // the step without being part of the objective (a step metric such as the Dirichlet
 // energy of the step). Their weight is the optimizer's damping parameter times their
 // schedule; their energy is reported apart and never enters the total.

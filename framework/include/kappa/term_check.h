@@ -5,7 +5,7 @@
 // - gradient check: each row's gradient against central finite differences along
 //   random directions (exact for quadratic rows up to rounding);
 // - quadratic check: the third finite difference of r(x + t d) in t vanishes, i.e. the
-//   row is at most quadratic in x (DESIGN.md section 2, "Terms and rows");
+//   row is at most quadratic in x (docs/architecture.md, Parts, "Terms and rows");
 // - for energy elements (Term::evaluate_elements): the gradient against central
 //   differences of the energy and the Hessian against central differences of the
 //   gradient (Newton's model is exact to second order).

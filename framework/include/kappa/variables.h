@@ -1,5 +1,5 @@
 #pragma once
-// The unknown vector x as named blocks (DESIGN.md section 2, "Variables").
+// The unknown vector x as named blocks (docs/architecture.md, Parts, "Variables").
 // A block has an element kind, a dimension, and one entry per element; its scalars are
 // x[offset + element * dimension + component]. Blocks are created by the term that
 // owns (initialises) them and shared with other terms by name. The block "vertex"

@@ -1,4 +1,4 @@
-// The guided projection loop (thesis 4.5; DESIGN.md 1 and 6).
+// The guided projection loop (thesis 4.5; docs/architecture.md, The method and Safeguards).
 #include <kappa/error.h>
 #include <kappa/optimizer.h>
 

@@ -1,4 +1,4 @@
-// Problem set-up and the per-iteration pipeline (DESIGN.md sections 1 and 3).
+// Problem set-up and the per-iteration pipeline (docs/architecture.md, The method and Data flow of one run).
 //
 // Storage: J is kept row by row (one contiguous slot range per row, in the order the term
 // declared its support), which is what terms write into. For assembly each row also has

@@ -1,5 +1,5 @@
 #pragma once
-// A run's report folder (DESIGN.md 5, thesis chapter 5): index.html with the results
+// A run's report folder (docs/architecture.md, Data flow of one run, thesis chapter 5): index.html with the results
 // table (initial vs result), pictures of the initial mesh, a few intermediate iterations
 // and the result coloured by per-vertex target energy, the convergence plot of the
 // energies per class (SVG, and PNG for places that cannot show SVG), the history as CSV

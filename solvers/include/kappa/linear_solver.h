@@ -1,5 +1,5 @@
 #pragma once
-// Sparse symmetric positive definite solvers behind one interface (DESIGN.md solvers/):
+// Sparse symmetric positive definite solvers behind one interface (docs/architecture.md, Parts):
 // analyze() once per run on a fixed pattern, factorize() each iteration with new values
 // on that same pattern, solve() with the factor.
 #include <cstdint>
