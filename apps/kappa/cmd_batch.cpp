@@ -127,11 +127,16 @@ std::string host_name() {
   return h;
 }
 
+// The cores this batch may use: inside a Slurm job its allocation (--cpus-per-task, else the
+// CPUs allocated on this node: an array task without --cpus-per-task has one, and a
+// cluster with task/none does not narrow the affinity mask to it), else the affinity mask.
 int available_cores() {
-  if (const char* c = std::getenv("SLURM_CPUS_PER_TASK"); c && std::atoi(c) > 0) return std::atoi(c);
+  int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   cpu_set_t set;
-  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
-  return std::max(1u, std::thread::hardware_concurrency());
+  if (sched_getaffinity(0, sizeof set, &set) == 0) cores = std::max(1, CPU_COUNT(&set));
+  for (const char* v : {"SLURM_CPUS_PER_TASK", "SLURM_CPUS_ON_NODE"})
+    if (const char* c = std::getenv(v); c && std::atoi(c) > 0) return std::min(cores, std::atoi(c));
+  return cores;
 }
 
 // "512M", "2G", "1.5GiB", "1000000" (bytes) -> bytes.
