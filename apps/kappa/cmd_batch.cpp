@@ -570,11 +570,14 @@ void write_slurm_script(const BatchArgs& a, const GlobalOptions& g, const std::v
   std::printf("kappa batch: wrote %s (%d array tasks over %zu jobs)\n", script.c_str(), n, lines.size());
   if (a.submit) {
     const std::string collect = q(self_executable()) + " batch --collect " + q(out);
+    // --parsable prints "id" or "id;cluster"; the collecting job's id is printed too so
+    // that scripts (tests/slurm/slurm_test.sh) can wait for it.
     const std::string c = fmt::format(
-        "id=$(sbatch --parsable {}) && echo \"kappa batch: submitted array job $id\" && "
-        "sbatch --parsable --dependency=afterany:$id --job-name=kappa-collect --output={}/slurm-collect-%j.out "
-        "--wrap {} > /dev/null && echo \"kappa batch: the summary follows when the array has ended\"",
-        q(script.string()), out, q(collect));
+        "id=$(sbatch --parsable {}) && id=${{id%%;*}} && echo \"kappa batch: submitted array job $id\" && "
+        "cid=$(sbatch --parsable --dependency=afterany:$id --job-name=kappa-collect --output={} --wrap {}) && "
+        "echo \"kappa batch: submitted collecting job ${{cid%%;*}}; {}/batch.json follows when the array has ended\"",
+        q(script.string()), q(out + "/slurm-collect-%j.out"), q(collect), out);
+    std::fflush(stdout);  // the "wrote" line before sbatch's
     const int st = std::system(c.c_str());
     if (st != 0) throw InputError("sbatch failed (is Slurm available?)");
   }
