@@ -41,3 +41,13 @@ if(TARGET kappa)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.cmake)
   set_tests_properties(install PROPERTIES TIMEOUT 600)
 endif()
+
+# Issue 14 item 5: `kappa batch --slurm --submit` on a single-node Slurm started on
+# localhost (scripts/slurm-localhost.sh); skipped where Slurm cannot start (not root,
+# packages absent). `ctest -L slurm` runs it alone.
+if(TARGET kappa)
+  add_test(NAME slurm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:kappa>
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/slurm-test ${CMAKE_COMMAND})
+  set_tests_properties(slurm PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+endif()
