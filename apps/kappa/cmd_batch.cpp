@@ -127,11 +127,16 @@ std::string host_name() {
   return h;
 }
 
+// The cores this batch may use: inside a Slurm job its allocation (--cpus-per-task, else the
+// CPUs allocated on this node: an array task without --cpus-per-task has one, and a
+// cluster with task/none does not narrow the affinity mask to it), else the affinity mask.
 int available_cores() {
-  if (const char* c = std::getenv("SLURM_CPUS_PER_TASK"); c && std::atoi(c) > 0) return std::atoi(c);
+  int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   cpu_set_t set;
-  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
-  return std::max(1u, std::thread::hardware_concurrency());
+  if (sched_getaffinity(0, sizeof set, &set) == 0) cores = std::max(1, CPU_COUNT(&set));
+  for (const char* v : {"SLURM_CPUS_PER_TASK", "SLURM_CPUS_ON_NODE"})
+    if (const char* c = std::getenv(v); c && std::atoi(c) > 0) return std::min(cores, std::atoi(c));
+  return cores;
 }
 
 // "512M", "2G", "1.5GiB", "1000000" (bytes) -> bytes.
@@ -565,11 +570,14 @@ void write_slurm_script(const BatchArgs& a, const GlobalOptions& g, const std::v
   std::printf("kappa batch: wrote %s (%d array tasks over %zu jobs)\n", script.c_str(), n, lines.size());
   if (a.submit) {
     const std::string collect = q(self_executable()) + " batch --collect " + q(out);
+    // --parsable prints "id" or "id;cluster"; the collecting job's id is printed too so
+    // that scripts (tests/slurm/slurm_test.sh) can wait for it.
     const std::string c = fmt::format(
-        "id=$(sbatch --parsable {}) && echo \"kappa batch: submitted array job $id\" && "
-        "sbatch --parsable --dependency=afterany:$id --job-name=kappa-collect --output={}/slurm-collect-%j.out "
-        "--wrap {} > /dev/null && echo \"kappa batch: the summary follows when the array has ended\"",
-        q(script.string()), out, q(collect));
+        "id=$(sbatch --parsable {}) && id=${{id%%;*}} && echo \"kappa batch: submitted array job $id\" && "
+        "cid=$(sbatch --parsable --dependency=afterany:$id --job-name=kappa-collect --output={} --wrap {}) && "
+        "echo \"kappa batch: submitted collecting job ${{cid%%;*}}; {}/batch.json follows when the array has ended\"",
+        q(script.string()), q(out + "/slurm-collect-%j.out"), q(collect), out);
+    std::fflush(stdout);  // the "wrote" line before sbatch's
     const int st = std::system(c.c_str());
     if (st != 0) throw InputError("sbatch failed (is Slurm available?)");
   }
