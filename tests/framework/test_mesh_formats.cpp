@@ -4,6 +4,8 @@
 #include <kappa/mesh_io.h>
 
 #include <doctest/doctest.h>
+
+#include "mesh_files.h"
 #include <zlib.h>
 
 #include <cmath>
@@ -22,54 +24,12 @@ using kappa::Vec3;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int counter = 0;
-    path = fs::temp_directory_path() /
-           ("kappa_test_mesh_formats_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out << bytes;
-}
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-template <class T>
-void put(std::string& out, T value) {
-  char b[sizeof(T)];
-  std::memcpy(b, &value, sizeof(T));
-  out.append(b, sizeof(T));  // the test machine is little-endian, as binary STL
-}
-
-std::string read_error(const std::string& path) {
-  try {
-    kappa::read_mesh(path);
-  } catch (const kappa::InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-bool contains(const std::string& s, const std::string& part) {
-  if (s.find(part) != std::string::npos) return true;
-  MESSAGE("\"" << s << "\" does not contain \"" << part << "\"");
-  return false;
-}
+using TempDir = kappa::test::ScratchFolder;
+using kappa::test::contains;
+using kappa::test::put;
+using kappa::test::read_bytes;
+using kappa::test::read_error;
+using kappa::test::write_bytes;
 
 // gzip of `data` (one member, best compression).
 std::string gzip(const std::string& data) {
