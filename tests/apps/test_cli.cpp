@@ -13,13 +13,7 @@
 using namespace kappa;
 using test::TempDir;
 
-namespace {
-int count_lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
-}  // namespace
+using test::count_lines;
 
 TEST_CASE("kappa --version") {
   TempDir d;

@@ -18,14 +18,9 @@
 
 using namespace kappa;
 using test::TempDir;
+using test::count_lines;
 
 namespace {
-
-int count_lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 // `kappa ARGS...` started in `dir` with stdout and stderr to files; the child's pid.
 pid_t spawn_kappa(const TempDir& dir, const std::vector<std::string>& args) {

@@ -37,6 +37,13 @@ struct TempDir {
   std::string operator/(const std::string& name) const { return (path / name).string(); }
 };
 
+// Lines of a captured output (its newline characters).
+inline int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
 // Runs `kappa ARGS` in `dir` (arguments are passed through the shell: quote them).
 inline CommandResult kappa(const std::string& args, const TempDir& dir) {
   const std::string out = dir / ".stdout", err = dir / ".stderr";
