@@ -476,58 +476,46 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
   std::vector<Star> stars_;
 };
 
+// The recipe of the bending classes: `scale` x (the Willmore energy, its barrier and its
+// step metric), weights multiplying squared. Willmore flows of real meshes collapse
+// triangles (the energy can be lowered by degenerating the discretisation); the conformal
+// distortion of the input's triangles, a barrier against collapse, holds them, and fades
+// to 1e-2 so that it does not decide the shape (docs/numerics.md, F6). Total curvature
+// sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A is scale 2 plus the Gauss-Bonnet part
+// (F7): on closed meshes the same iterates as willmore.
+nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
+  nlohmann::json r = nlohmann::json::parse(R"({
+    "terms": [{"term": "fixed_boundary"}],
+    "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 12},
+    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
+    "estimate": {"quantity": "willmore"}
+  })");
+  r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}});
+  if (gauss_bonnet) r["terms"].push_back({{"term", "gauss_bonnet"}, {"weight", 1}});
+  r["terms"].push_back({{"term", "conformal_distortion"},
+                        {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
+  r["terms"].push_back({{"term", "dirichlet_step"}, {"weight", scale}, {"params", {{"majorize", false}}}});
+  return r;
+}
+
 void register_minimal(Registry* r) {
   r->add_term({"mean_curvature_energy", RowClass::target,
                "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
                "Evolver's sq_mean_curvature (rows linearised exactly)",
                {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
-  // Willmore flows of real meshes collapse triangles (the energy can be lowered by
-  // degenerating the discretisation); the conformal distortion of the input's triangles,
-  // a barrier against collapse, holds them, and fades to 1e-2 so that it does not decide
-  // the shape (docs/surface-classes.md).
-  r->add_class({"willmore",
-                "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
-                "sq_mean_curvature), boundary fixed",
-                nlohmann::json::parse(R"({
-                  "terms": [
-                    {"term": "fixed_boundary"},
-                    {"term": "mean_curvature_energy", "weight": 1},
-                    {"term": "conformal_distortion",
-                     "weight": {"from": 1, "to": 1e-2, "iterations": 60, "ramp": "log"}},
-                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
-                  ],
-                  "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
-                           "max_retries": 12},
-                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
-                  "estimate": {"quantity": "willmore"}
-                })"),
-                {}});
   r->add_term({"gauss_bonnet", RowClass::target,
                "-2 sum K A by the discrete Gauss-Bonnet theorem: -4 pi chi + 2 sum over boundary vertices of (pi - "
                "angle sum) (energy elements, exact Hessian); with 4 x the Willmore energy the total curvature "
                "sum (k1^2 + k2^2) A",
                {}, [](const nlohmann::json&) { return std::make_unique<GaussBonnetEnergy>(); }});
-  // Total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A: the Willmore recipe with
-  // every weight doubled (weights multiply squared) and the Gauss-Bonnet part; on closed
-  // meshes the same iterates as willmore.
+  r->add_class({"willmore",
+                "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
+                "sq_mean_curvature), boundary fixed",
+                bending_recipe(1.0, false), {}});
   r->add_class({"total-curvature",
                 "total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A (H from the area gradient, K the angle "
                 "defect, Gauss-Bonnet), boundary fixed",
-                nlohmann::json::parse(R"({
-                  "terms": [
-                    {"term": "fixed_boundary"},
-                    {"term": "mean_curvature_energy", "weight": 2},
-                    {"term": "gauss_bonnet", "weight": 1},
-                    {"term": "conformal_distortion",
-                     "weight": {"from": 2, "to": 2e-2, "iterations": 60, "ramp": "log"}},
-                    {"term": "dirichlet_step", "weight": 2, "params": {"majorize": false}}
-                  ],
-                  "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120,
-                           "max_retries": 12},
-                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
-                  "estimate": {"quantity": "willmore"}
-                })"),
-                {}});
+                bending_recipe(2.0, true), {}});
   r->add_term({"area", RowClass::target,
                "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
                "the CMC energy",
