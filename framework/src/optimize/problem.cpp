@@ -50,6 +50,57 @@ struct Problem::Impl {
 
 namespace {
 
+// For `count` supports (support[start[i]] .. support[start[i + 1] - 1], x indices), their
+// free entries sorted by free index within each support: out_start (count + 1) into
+// out_free (the free indices) and out_slot (the entry's position q in `support`, or
+// q - start[i] with `local`). Supports are short: insertion sort.
+template <class Slot>
+void sort_free_entries(int count, const std::vector<std::int64_t>& start, const std::vector<int>& support,
+                       const std::vector<int>& free_of, bool local, std::vector<std::int64_t>& out_start,
+                       std::vector<int>& out_free, std::vector<Slot>& out_slot) {
+  out_start.assign(count + 1, 0);
+  for (int i = 0; i < count; ++i) {
+    std::int64_t c = 0;
+    for (auto q = start[i]; q < start[i + 1]; ++q) c += free_of[support[q]] >= 0;
+    out_start[i + 1] = out_start[i] + c;
+  }
+  out_free.resize(out_start.back());
+  out_slot.resize(out_start.back());
+  tbb::parallel_for(0, count, [&](int i) {
+    auto o = out_start[i];
+    for (auto q = start[i]; q < start[i + 1]; ++q)
+      if (free_of[support[q]] >= 0) {
+        out_free[o] = free_of[support[q]];
+        out_slot[o] = static_cast<Slot>(local ? q - start[i] : q);
+        ++o;
+      }
+    for (auto a = out_start[i] + 1; a < out_start[i + 1]; ++a)
+      for (auto b = a; b > out_start[i] && out_free[b - 1] > out_free[b]; --b) {
+        std::swap(out_free[b - 1], out_free[b]);
+        std::swap(out_slot[b - 1], out_slot[b]);
+      }
+  });
+}
+
+// The sorted entries above by free column (counting sort): col_start (n + 1) into
+// col_entry (the entry's index in the sorted arrays) and col_owner (its support).
+void entries_by_column(int n, int count, const std::vector<std::int64_t>& sorted_start,
+                       const std::vector<int>& sorted_free, std::vector<std::int64_t>& col_start,
+                       std::vector<std::int64_t>& col_entry, std::vector<int>& col_owner) {
+  col_start.assign(n + 1, 0);
+  for (auto f : sorted_free) ++col_start[f + 1];
+  for (int j = 0; j < n; ++j) col_start[j + 1] += col_start[j];
+  col_entry.resize(sorted_free.size());
+  col_owner.resize(sorted_free.size());
+  std::vector<std::int64_t> fill(col_start.begin(), col_start.end() - 1);
+  for (int i = 0; i < count; ++i)
+    for (auto e = sorted_start[i]; e < sorted_start[i + 1]; ++e) {
+      const auto o = fill[sorted_free[e]]++;
+      col_entry[o] = e;
+      col_owner[o] = i;
+    }
+}
+
 class VariableSetupImpl final : public VariableSetup {
  public:
   VariableSetupImpl(const Mesh& mesh, Variables& vars, std::string owner)
@@ -262,46 +313,9 @@ void Problem::setup() {
       m.chunks.push_back({static_cast<int>(ti), b, std::min(b + kChunk, t.first_row + t.row_count)});
   }
 
-  // Sorted free entries per row.
-  m.sorted_start.assign(num_rows_ + 1, 0);
-  for (int r = 0; r < num_rows_; ++r) {
-    std::int64_t c = 0;
-    for (auto q = row_start_[r]; q < row_start_[r + 1]; ++q) c += free_of_[support_[q]] >= 0;
-    m.sorted_start[r + 1] = m.sorted_start[r] + c;
-  }
-  m.sorted_free.resize(m.sorted_start.back());
-  m.sorted_slot.resize(m.sorted_start.back());
-  tbb::parallel_for(0, num_rows_, [&](int r) {
-    auto o = m.sorted_start[r];
-    for (auto q = row_start_[r]; q < row_start_[r + 1]; ++q)
-      if (free_of_[support_[q]] >= 0) {
-        m.sorted_free[o] = free_of_[support_[q]];
-        m.sorted_slot[o] = q;
-        ++o;
-      }
-    // Insertion sort by free index: supports are short.
-    for (auto a = m.sorted_start[r] + 1; a < m.sorted_start[r + 1]; ++a)
-      for (auto b = a; b > m.sorted_start[r] && m.sorted_free[b - 1] > m.sorted_free[b]; --b) {
-        std::swap(m.sorted_free[b - 1], m.sorted_free[b]);
-        std::swap(m.sorted_slot[b - 1], m.sorted_slot[b]);
-      }
-  });
-
-  // Columns of J (counting sort by free index).
-  m.col_start.assign(n + 1, 0);
-  for (auto f : m.sorted_free) ++m.col_start[f + 1];
-  for (int j = 0; j < n; ++j) m.col_start[j + 1] += m.col_start[j];
-  m.col_entry.resize(m.sorted_free.size());
-  m.col_row.resize(m.sorted_free.size());
-  {
-    std::vector<std::int64_t> fill(m.col_start.begin(), m.col_start.end() - 1);
-    for (int r = 0; r < num_rows_; ++r)
-      for (auto e = m.sorted_start[r]; e < m.sorted_start[r + 1]; ++e) {
-        const auto o = fill[m.sorted_free[e]]++;
-        m.col_entry[o] = e;
-        m.col_row[o] = r;
-      }
-  }
+  // Sorted free entries per row, and by column (the columns of J).
+  sort_free_entries(num_rows_, row_start_, support_, free_of_, false, m.sorted_start, m.sorted_free, m.sorted_slot);
+  entries_by_column(n, num_rows_, m.sorted_start, m.sorted_free, m.col_start, m.col_entry, m.col_row);
 
   // Energy elements: sorted free entries and columns, as for the rows.
   m.element_rel_start.resize(num_elements_);
@@ -318,42 +332,9 @@ void Problem::setup() {
     for (int b = t.first_element; b < t.first_element + t.element_count; b += kChunk)
       m.element_chunks.push_back({static_cast<int>(ti), b, std::min(b + kChunk, t.first_element + t.element_count)});
   }
-  m.esorted_start.assign(num_elements_ + 1, 0);
-  for (int e = 0; e < num_elements_; ++e) {
-    std::int64_t c = 0;
-    for (auto q = element_start_[e]; q < element_start_[e + 1]; ++q) c += free_of_[element_support_[q]] >= 0;
-    m.esorted_start[e + 1] = m.esorted_start[e] + c;
-  }
-  m.esorted_free.resize(m.esorted_start.back());
-  m.esorted_local.resize(m.esorted_start.back());
-  tbb::parallel_for(0, num_elements_, [&](int e) {
-    auto o = m.esorted_start[e];
-    for (auto q = element_start_[e]; q < element_start_[e + 1]; ++q)
-      if (free_of_[element_support_[q]] >= 0) {
-        m.esorted_free[o] = free_of_[element_support_[q]];
-        m.esorted_local[o] = static_cast<int>(q - element_start_[e]);
-        ++o;
-      }
-    for (auto a = m.esorted_start[e] + 1; a < m.esorted_start[e + 1]; ++a)
-      for (auto b = a; b > m.esorted_start[e] && m.esorted_free[b - 1] > m.esorted_free[b]; --b) {
-        std::swap(m.esorted_free[b - 1], m.esorted_free[b]);
-        std::swap(m.esorted_local[b - 1], m.esorted_local[b]);
-      }
-  });
-  m.ecol_start.assign(n + 1, 0);
-  for (auto f : m.esorted_free) ++m.ecol_start[f + 1];
-  for (int j = 0; j < n; ++j) m.ecol_start[j + 1] += m.ecol_start[j];
-  m.ecol_entry.resize(m.esorted_free.size());
-  m.ecol_element.resize(m.esorted_free.size());
-  {
-    std::vector<std::int64_t> fill(m.ecol_start.begin(), m.ecol_start.end() - 1);
-    for (int e = 0; e < num_elements_; ++e)
-      for (auto q = m.esorted_start[e]; q < m.esorted_start[e + 1]; ++q) {
-        const auto o = fill[m.esorted_free[q]]++;
-        m.ecol_entry[o] = q;
-        m.ecol_element[o] = e;
-      }
-  }
+  sort_free_entries(num_elements_, element_start_, element_support_, free_of_, true, m.esorted_start, m.esorted_free,
+                    m.esorted_local);
+  entries_by_column(n, num_elements_, m.esorted_start, m.esorted_free, m.ecol_start, m.ecol_entry, m.ecol_element);
 
   // Pattern of the lower triangle of H (symbolic product), diagonal always present.
   pattern_ = SparsePattern{};
