@@ -51,3 +51,13 @@ if(TARGET kappa)
                    ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/slurm-test ${CMAKE_COMMAND})
   set_tests_properties(slurm PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
 endif()
+
+# Issue 16 item 2: the command and recipe blocks of README.md and docs/*.md run as
+# written (tests/docs/doc_blocks.py; each block carries a doc-test marker).
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(TARGET kappa AND Python3_Interpreter_FOUND)
+  add_test(NAME docs
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_blocks.py
+                   ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:kappa>)
+  set_tests_properties(docs PROPERTIES TIMEOUT 900)
+endif()

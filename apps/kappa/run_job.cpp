@@ -93,7 +93,9 @@ int run_job(Job& job, const RunSettings& settings) {
   // Refuse early if an output folder does not exist, before spending the time.
   for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history, &job.outputs.report}) {
     if (p->empty()) continue;
-    const auto dir = std::filesystem::path(*p).parent_path();
+    std::filesystem::path path(*p);
+    if (!path.has_filename()) path = path.parent_path();  // "report/" is the folder report
+    const auto dir = path.parent_path();
     std::error_code ec;
     if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
       throw InputError(fmt::format("cannot write '{}': folder '{}' does not exist", *p, dir.string()));
@@ -228,7 +230,7 @@ int run_job(Job& job, const RunSettings& settings) {
     in.extra_rows.push_back({estimate_quantity + " estimated by " + estimate_method, estimate_initial,
                              estimate_result});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
-    written.push_back(job.outputs.report + "/");
+    written.push_back(job.outputs.report.ends_with('/') ? job.outputs.report : job.outputs.report + "/");
   }
 
   const std::string cls = job.recipe.value("class", std::string("custom recipe"));

@@ -165,7 +165,8 @@ std::vector<std::string> ReportBuilder::write(const std::string& folder, const R
   if (!have_initial_ || !have_result_)
     throw InputError("report: capture_initial() and capture_result() must be called before write()");
   std::error_code ec;
-  const fs::path dir(folder);
+  fs::path dir(folder);
+  if (!dir.has_filename()) dir = dir.parent_path();  // "report/" is the folder report
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) throw InputError(fmt::format("report: '{}' exists and is not a folder", folder));
   } else {
