@@ -421,9 +421,13 @@ class LaplaceStep final : public Term {
 // without resisting a change of size. Rows linearised exactly (kappa/autodiff.h).
 class ConformalDistortion final : public LinearizedTerm {
  public:
-  // `of_step`: the reference is the current iterate, refreshed every iteration (a step
-  // metric: zero at the iterate, it penalises the shear of a step, not its size or bend).
-  explicit ConformalDistortion(bool of_step) : of_step_(of_step) {}
+  // The reference triangles: the input's; the current iterate's, refreshed every
+  // iteration (a step metric: zero at the iterate, it penalises the shear of a step, not
+  // its size or bend); or the equilateral triangle (a shape-quality measure that does not
+  // remember the input, zero exactly for equilateral triangles).
+  enum class Reference { input, step, equilateral };
+  explicit ConformalDistortion(Reference reference) : of_step_(reference == Reference::step),
+                                                      equilateral_(reference == Reference::equilateral) {}
   // The step variant's reference moves with every refresh: not one fixed function.
   bool linearized() const override { return !of_step_; }
   void declare_rows(RowSetup& s) override {
@@ -439,7 +443,7 @@ class ConformalDistortion final : public LinearizedTerm {
         triangles_.push_back(t);
       }
     }
-    reference_.assign(triangles_.size(), Reference{});
+    reference_.assign(triangles_.size(), Metric{});
   }
   void initialize(const Context& c, std::span<double> x) override {
     set_reference(reinterpret_cast<const Vec3*>(x.data()));
@@ -452,20 +456,27 @@ class ConformalDistortion final : public LinearizedTerm {
     for (size_t k = 0; k < triangles_.size(); ++k) {
       const auto& t = triangles_[k];
       const Vec3 e1 = p[t[1]] - p[t[0]], e2 = p[t[2]] - p[t[0]];
-      const double l1 = e1.norm();
-      Reference& r = reference_[k];
+      double l1 = e1.norm();
+      Metric& r = reference_[k];
       if (!(l1 > 0)) continue;
       const Vec3 u = e1 / l1;
-      const double a = e2.dot(u), h = (e2 - a * u).norm();
+      double a = e2.dot(u), h = (e2 - a * u).norm();
       if (!(h > 0)) continue;
+      r.weight = std::sqrt(0.5 * l1 * h);
+      // The conformal distortion does not depend on the reference's size: the unit
+      // equilateral triangle serves every face.
+      if (equilateral_) {
+        a = 0.5;
+        h = 0.5 * std::sqrt(3.0);
+        l1 = 1.0;
+      }
       // M = [[l1, a], [0, h]], inverse [[1/l1, -a/(l1 h)], [0, 1/h]].
       r.inv << 1.0 / l1, -a / (l1 * h), 0.0, 1.0 / h;
-      r.weight = std::sqrt(0.5 * l1 * h);
     }
   }
   void linearize(const Context& c, int g, std::span<double> values, double* jac) const override {
     const auto& t = triangles_[g];
-    const Reference& r = reference_[g];
+    const Metric& r = reference_[g];
     const Vec3* p = c.positions();
     using D = Dual<9>;
     std::array<D, 9> q;
@@ -500,13 +511,13 @@ class ConformalDistortion final : public LinearizedTerm {
   }
 
  private:
-  struct Reference {
+  struct Metric {
     Eigen::Matrix2d inv = Eigen::Matrix2d::Zero();
-    double weight = 0.0;  // sqrt of the input triangle's area
+    double weight = 0.0;  // sqrt of the reference triangle's area
   };
-  bool of_step_;
+  bool of_step_, equilateral_;
   std::vector<std::array<int, 3>> triangles_;
-  std::vector<Reference> reference_;
+  std::vector<Metric> reference_;
 };
 
 void register_fairness(Registry* r) {
@@ -514,11 +525,16 @@ void register_fairness(Registry* r) {
                "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the input "
                "triangle: the conformal distortion s1/s2 + s2/s1 - 2, a barrier against collapse that keeps shapes, "
                "not sizes",
-               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(false); }});
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(ConformalDistortion::Reference::input); }});
+  r->add_term({"shape_regularity", RowClass::fairness,
+               "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the "
+               "equilateral triangle: s1/s2 + s2/s1 - 2, zero for equilateral triangles; keeps triangles shaped "
+               "without remembering the input (spikes and slivers cost, any shape change does not)",
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(ConformalDistortion::Reference::equilateral); }});
   r->add_term({"conformal_step", RowClass::damping,
                "conformal_distortion of the step: the map from the current iterate's triangles (a step metric "
                "that lets triangles grow, shrink and bend, not shear)",
-               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(true); }});
+               {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(ConformalDistortion::Reference::step); }});
   r->add_term({"laplace_step", RowClass::damping,
                "sum of max(cotangent weight, 1e-2 mean) |x_i - x_j|^2 over the edges, weights of the current "
                "iterate: a positive harmonic-map step (no folds for planar convex boundaries)",

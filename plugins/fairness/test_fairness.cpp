@@ -94,3 +94,31 @@ TEST_CASE("edge-length fairness equalises the edges of a face") {
   MESSAGE("mean longest/shortest edge per face " << before << " -> " << after);
   CHECK(after < before);
 }
+
+TEST_CASE("shape regularity opens the smallest angles of a jittered planar triangulation") {
+  nlohmann::json r = {{"mesh", {{"generate", "saddle"}, {"a", 0.0}, {"n", 9}, {"quad", false}, {"perturb", 0.04},
+                                {"perturb_mode", "random"}, {"seed", 5}}},
+                      {"terms", {{{"term", "fixed_boundary"}}, {{"term", "shape_regularity"}, {"weight", 1.0}},
+                                 {{"term", "fairness_laplacian"}, {"weight", 1e-3}}}},
+                      {"stop", {{"max_iterations", 40}}}};
+  Job job = test::job(r);
+  auto smallest_angle = [&] {  // degrees, over every corner
+    const auto p = job.problem->model_positions();
+    const Mesh& m = job.problem->mesh();
+    double lo = 180;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 0; k < 3; ++k) {
+        const Vec3 u = p[fv[(k + 1) % 3]] - p[fv[k]], w = p[fv[(k + 2) % 3]] - p[fv[k]];
+        lo = std::min(lo, std::acos(u.dot(w) / (u.norm() * w.norm())) * 180 / M_PI);
+      }
+    }
+    return lo;
+  };
+  const double before = smallest_angle();
+  optimize(*job.problem, job.options);
+  const double after = smallest_angle();
+  MESSAGE("smallest angle " << before << " -> " << after << " degrees");
+  // Measured 18.4 -> 23.2 (the boundary is fixed, so its corners cannot open).
+  CHECK(after > before + 3);
+}
