@@ -6,7 +6,9 @@
 //   name, index, mesh, class, status, reason, exit_status, iterations, time (s),
 //   peak_memory (bytes), metrics_before {..}, metrics_after {..},
 //   outputs {result, fields, history, report, thumbnail, log} (relative to OUTDIR),
-//   key, kappa_version, finished, host, and "run" (ran | skipped) in a run's summary.
+//   key, kappa_version, plugins [{name, version, hash}], memory_estimate (bytes),
+//   start_time and end_time (s since the epoch), finished, host, and "run" (ran | skipped)
+//   in a run's summary.
 // status: converged | not_converged (finished: OUTDIR/<name>/done.json),
 //         failed | timeout | interrupted (OUTDIR/<name>/failed.json), missing (--collect).
 #include <nlohmann/json.hpp>

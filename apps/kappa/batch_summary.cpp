@@ -78,7 +78,7 @@ std::string number(const json& v, const char* format = "{:.3e}") {
 }
 
 const char* kColumns[] = {"name", "status", "reason", "exit_status", "iterations", "time", "peak_memory", "mesh",
-                          "class"};
+                          "class", "memory_estimate"};
 const char* kOutputs[] = {"result", "fields", "history", "report", "thumbnail", "log"};
 
 }  // namespace

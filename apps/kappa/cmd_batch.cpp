@@ -15,6 +15,7 @@
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
+#include <kappa/optimizer.h>
 #include <kappa/recipe.h>
 #include <kappa/version.h>
 
@@ -35,6 +36,7 @@
 #include <thread>
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <sched.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -53,7 +55,7 @@ using Clock = std::chrono::steady_clock;
 
 struct BatchArgs {
   std::vector<std::string> inputs, params;
-  std::string outdir, class_name, solver, shard, collect, max_memory;
+  std::string outdir, class_name, solver, shard, collect, max_memory, memory_budget;
   std::string partition, time_limit, mem, slurm_script;
   int iterations = -1, jobs = 0, array_size = 0;
   double timeout = 0;
@@ -68,8 +70,11 @@ struct BatchJob {
   json recipe;     // the recipe the child runs (mesh absolute, outputs in its folder)
   std::string cls; // class name, if known
   std::string mesh; // the mesh file (absolute), empty if the recipe generates it
-  std::string key;  // hash of the input bytes, the resolved recipe and the kappa version
+  std::string key;  // hash of the input bytes, the resolved recipe, the plugins and the kappa version
+  json plugins;     // the plugins the job uses: [{name, version, hash}] (part of the key)
   std::string error;  // why the job cannot be set up (recorded as failed)
+  bool estimated = false;      // the memory pre-pass has run
+  double memory_estimate = -1; // estimated peak memory, bytes (< 0: unknown)
 };
 
 volatile std::sig_atomic_t g_signals = 0;
@@ -140,7 +145,7 @@ int available_cores() {
 }
 
 // "512M", "2G", "1.5GiB", "1000000" (bytes) -> bytes.
-std::uint64_t parse_memory(const std::string& s) {
+std::uint64_t parse_memory(const std::string& s, const std::string& option = "--max-memory") {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
   std::string unit = lower(std::string(end));
@@ -153,7 +158,7 @@ std::uint64_t parse_memory(const std::string& s) {
   else if (unit == "t") f = 1099511627776.0;
   else if (!unit.empty()) f = -1;
   if (end == s.c_str() || !(v > 0) || f < 0)
-    throw InputError("--max-memory '" + s + "': expected a size such as 512M or 2G");
+    throw InputError(option + " '" + s + "': expected a size such as 512M or 2G");
   return static_cast<std::uint64_t>(v * f);
 }
 
@@ -280,8 +285,35 @@ std::vector<json> job_lines(const BatchArgs& a) {
   return lines;
 }
 
+// The plugins a resolved recipe uses (its class's and its terms'), by name, each with its
+// version and a hash of its library file's bytes (`file_hashes` caches them by path), so
+// that a rebuilt or replaced plugin changes the key of the jobs that use it.
+json plugins_used(const json& resolved, const Session& s, std::map<std::string, std::string>& file_hashes) {
+  std::set<std::string> names;
+  if (resolved.contains("class") && resolved["class"].is_string())
+    if (const auto* c = s.registry.find_class(resolved["class"].get<std::string>())) names.insert(c->plugin);
+  for (const auto& t : resolved.value("terms", json::array()))
+    if (t.contains("term") && t["term"].is_string())
+      if (const auto* info = s.registry.find_term(t["term"].get<std::string>())) names.insert(info->plugin);
+  json out = json::array();
+  for (const auto& name : names)
+    for (const auto& p : s.loader.plugins())
+      if (p.name == name) {
+        std::string& hash = file_hashes[p.path];
+        if (hash.empty()) {
+          Fnv h;
+          h.add(read_bytes(p.path));
+          hash = h.hex();
+        }
+        out.push_back({{"name", p.name}, {"version", p.version}, {"hash", hash}});
+        break;
+      }
+  return out;
+}
+
 // The child's recipe and the key of a line; errors go into job.error.
-BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const Registry& registry) {
+BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const Session& session,
+                        std::map<std::string, std::string>& plugin_hashes) {
   BatchJob j;
   j.index = index;
   j.line = line;
@@ -313,9 +345,11 @@ BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const R
     if (a.report) r["output"]["report"] = "report";
     j.recipe = r;
     j.cls = r.value("class", std::string());
-    const json resolved = resolve_recipe(r, registry);
+    const json resolved = resolve_recipe(r, session.registry);
+    j.plugins = plugins_used(resolved, session, plugin_hashes);
     Fnv h;
     h.add(std::string("kappa ") + version());
+    h.add(j.plugins.dump());
     json hashed = resolved;
     if (r.contains("mesh") && r["mesh"].is_object() && r["mesh"].contains("file")) {
       j.mesh = r["mesh"]["file"].get<std::string>();
@@ -392,6 +426,8 @@ json base_record(const BatchJob& j) {
   r["class"] = j.cls.empty() ? json() : json(j.cls);
   r["key"] = j.key;
   r["kappa_version"] = version();
+  r["plugins"] = j.plugins.is_array() ? j.plugins : json::array();
+  r["memory_estimate"] = j.memory_estimate >= 0 ? json(j.memory_estimate) : json();
   r["host"] = host_name();
   return r;
 }
@@ -399,11 +435,79 @@ json base_record(const BatchJob& j) {
 // ---------------------------------------------------------------------------------
 // Child processes.
 
+// ---------------------------------------------------------------------------------
+// Memory: the estimate that gates a job's start.
+
+constexpr double kMiB = 1024.0 * 1024.0;
+
+// Seconds since the epoch (the records' start_time and end_time).
+double unix_time() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// Resident set of a process, bytes (0 when unknown): the second field of /proc/PID/statm.
+double resident_bytes(pid_t pid) {
+  std::ifstream in(pid > 0 ? fmt::format("/proc/{}/statm", pid) : std::string("/proc/self/statm"));
+  double pages = 0, resident = 0;
+  if (!(in >> pages >> resident)) return 0;
+  return resident * static_cast<double>(::sysconf(_SC_PAGESIZE));
+}
+
+// Bytes malloc has handed out and not taken back (its arenas and its mmap'd blocks).
+double heap_in_use() {
+  const struct mallinfo2 m = ::mallinfo2();
+  return static_cast<double>(m.uordblks) + static_cast<double>(m.hblkhd);
+}
+
+// The estimated peak memory of a job, bytes, from a pre-pass in this process: the job is
+// set up as its run would be (mesh, terms, problem: make_job) and the optimizer runs no
+// iteration, which is its symbolic analysis and the choice of solver against the job's
+// own factorisation budget (solver "auto" takes pcg when the factor would not fit). The
+// estimate is what a kappa process with the plugins loaded holds (`process_bytes`) plus
+// 2.5 times the heap the problem took (the iterations' Hessian, right-hand sides and the
+// trial iterate are of the problem's size) plus the predicted factor of a direct solver
+// (RunReport::factor_estimate_mib). docs/batch.md compares it with measured peaks.
+// Returns -1 when the job cannot be set up (its child then reports why).
+double estimate_peak_memory(const BatchJob& j, const Registry& registry, double process_bytes) {
+  try {
+    const double heap_before = heap_in_use();
+    double problem_bytes = 0, factor_bytes = 0;
+    {
+      Job job = make_job(j.recipe, registry);
+      job.options.max_iterations = 0;
+      const RunReport report = optimize(*job.problem, job.options);
+      problem_bytes = std::max(0.0, heap_in_use() - heap_before);
+      const bool direct = report.solver_name == "cholmod" || report.solver_name == "ldlt";
+      if (direct) factor_bytes = report.factor_estimate_mib * kMiB;
+    }
+    ::malloc_trim(0);  // the pre-pass's memory goes back to the system
+    return process_bytes + 2.5 * problem_bytes + factor_bytes;
+  } catch (const std::exception&) {
+    return -1;
+  }
+}
+
+// The memory the running jobs may take together, bytes: --memory-budget, else --max-memory,
+// else inside a Slurm job its allocation (SLURM_MEM_PER_NODE, or SLURM_MEM_PER_CPU times
+// the CPUs, MiB), else the memory available when the batch starts; 0 for "off" (no gate).
+double memory_budget(const BatchArgs& a, int cores) {
+  if (a.memory_budget == "off") return 0;
+  if (!a.memory_budget.empty()) return static_cast<double>(parse_memory(a.memory_budget, "--memory-budget"));
+  if (!a.max_memory.empty()) return static_cast<double>(parse_memory(a.max_memory));
+  double budget = available_memory_mib() * kMiB;
+  if (const char* m = std::getenv("SLURM_MEM_PER_NODE"); m && std::atof(m) > 0)
+    budget = std::min(budget, std::atof(m) * kMiB);
+  else if (const char* c = std::getenv("SLURM_MEM_PER_CPU"); c && std::atof(c) > 0)
+    budget = std::min(budget, std::atof(c) * cores * kMiB);
+  return budget;
+}
+
 struct Running {
   BatchJob* job = nullptr;
   pid_t pid = -1;
   fs::path staging;
   Clock::time_point start;
+  double start_time = 0;  // unix_time() at the start
   bool timed_out = false, interrupted = false, killed = false;
   Clock::time_point stop_sent;
 };
@@ -481,6 +585,8 @@ json finish_record(const Running& r, int wait_status, const rusage& ru, const Ba
   }
   rec["exit_status"] = code;
   rec["time"] = seconds;
+  rec["start_time"] = r.start_time;
+  rec["end_time"] = unix_time();
   rec["peak_memory"] = static_cast<double>(ru.ru_maxrss) * 1024.0;
   std::error_code ec;
   json history;
@@ -560,6 +666,7 @@ void write_slurm_script(const BatchArgs& a, const GlobalOptions& g, const std::v
   if (!a.solver.empty()) cmd += " --solver " + q(a.solver);
   if (a.timeout > 0) cmd += fmt::format(" --timeout {:g}", a.timeout);
   if (!a.max_memory.empty()) cmd += " --max-memory " + q(a.max_memory);
+  if (!a.memory_budget.empty()) cmd += " --memory-budget " + q(a.memory_budget);
   if (a.jobs > 0) cmd += fmt::format(" --jobs {}", a.jobs);
   s += "# The share comes from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT.\n";
   s += cmd + "\n";
@@ -639,6 +746,7 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   if (a.inputs.empty()) throw InputError("give a manifest or meshes");
   if (a.timeout < 0) throw InputError("--timeout must be >= 0");
   const std::uint64_t max_memory = a.max_memory.empty() ? 0 : parse_memory(a.max_memory);
+  if (!a.memory_budget.empty() && a.memory_budget != "off") parse_memory(a.memory_budget, "--memory-budget");
   const std::vector<json> lines = job_lines(a);
   const fs::path outdir = a.outdir;
   std::error_code ec;
@@ -653,8 +761,10 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   Session s;
   s.load(g.plugin_dirs);
   std::vector<BatchJob> jobs;
+  std::map<std::string, std::string> plugin_hashes;
   for (size_t i = 0; i < lines.size(); ++i)
-    if (static_cast<int>(i % shards) == shard) jobs.push_back(make_batch_job(lines[i], static_cast<int>(i), a, s.registry));
+    if (static_cast<int>(i % shards) == shard)
+      jobs.push_back(make_batch_job(lines[i], static_cast<int>(i), a, s, plugin_hashes));
 
   // Leftovers of an earlier run of these jobs (killed before its commit) go.
   std::set<std::string> mine;
@@ -687,9 +797,13 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   const int cores = available_cores();
   const int n_jobs = std::max(1, a.jobs > 0 ? a.jobs : cores);
   ChildSpec spec{self_executable(), g.plugin_dirs, std::max(1, cores / n_jobs), max_memory};
-  std::printf("kappa batch: %zu jobs%s, %d finished before, %zu to run, %d at a time (%d threads each)\n", jobs.size(),
+  const double budget = memory_budget(a, cores);
+  // A kappa process with the plugins loaded, as this one is now: the base of every estimate.
+  const double process_bytes = resident_bytes(0);
+  std::printf("kappa batch: %zu jobs%s, %d finished before, %zu to run, %d at a time (%d threads each)%s\n", jobs.size(),
               shards > 1 ? fmt::format(" (share {}/{})", shard, shards).c_str() : "", skipped, todo.size(), n_jobs,
-              spec.threads);
+              spec.threads,
+              budget > 0 ? fmt::format(", within {:.0f} MiB by their estimated peaks", budget / kMiB).c_str() : "");
   std::fflush(stdout);
 
   struct sigaction sa {};
@@ -724,18 +838,41 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   size_t next = 0;
   int forwarded = 0;
   const auto grace = std::chrono::seconds(10);
+  auto estimate = [&](BatchJob& j) {
+    if (budget > 0 && !j.estimated && j.error.empty()) j.memory_estimate = estimate_peak_memory(j, s.registry, process_bytes);
+    j.estimated = true;
+  };
+  // What the running jobs hold or may still take: each its estimate, or its resident set if larger.
+  auto reserved = [&] {
+    double sum = 0;
+    for (const auto& r : running) sum += std::max(r.job->memory_estimate, resident_bytes(r.pid));
+    return sum;
+  };
   while (next < todo.size() || !running.empty()) {
     const bool stopping = g_signals > 0;
     while (!stopping && running.size() < static_cast<size_t>(n_jobs) && next < todo.size()) {
-      BatchJob& j = *todo[next++];
+      BatchJob& j = *todo[next];
+      estimate(j);
+      std::string refused = j.error;
+      json refused_status = 2;
+      if (refused.empty() && budget > 0 && j.memory_estimate > budget) {
+        refused = fmt::format("its estimated peak memory, {:.0f} MiB, is over the batch's memory budget of {:.0f} MiB "
+                              "(--memory-budget, --max-memory); not started",
+                              j.memory_estimate / kMiB, budget / kMiB);
+        refused_status = json();
+      }
+      // Jobs start in manifest order, each when its estimate fits beside the running ones.
+      if (refused.empty() && budget > 0 && !running.empty() && reserved() + std::max(0.0, j.memory_estimate) > budget)
+        break;
+      ++next;
       const fs::path staging = outdir / ".staging" / fmt::format("{}@{}.{}", j.name, host, ::getpid());
       fs::remove_all(staging, ec);
       fs::create_directories(staging, ec);
-      if (!j.error.empty()) {
+      if (!refused.empty()) {
         json rec = base_record(j);
         rec["status"] = "failed";
-        rec["reason"] = j.error;
-        rec["exit_status"] = 2;
+        rec["reason"] = refused;
+        rec["exit_status"] = refused_status;
         rec["outputs"] = json::object();
         rec["finished"] = now_iso();
         record_done(j, rec, staging);
@@ -746,9 +883,12 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
       r.job = &j;
       r.staging = staging;
       r.start = Clock::now();
+      r.start_time = unix_time();
       r.pid = spawn(spec, staging);
       running.push_back(r);
     }
+    // The next job's pre-pass runs while the started ones run.
+    if (!stopping && next < todo.size()) estimate(*todo[next]);
     // Signals: the first asks the jobs to stop with their best iterates, a second kills them.
     if (g_signals > forwarded) {
       for (auto& r : running) {
@@ -829,7 +969,13 @@ void add_batch(CLI::App& app, GlobalOptions& g) {
   c->add_flag("--report", a->report, "write each job's report folder");
   c->add_option("--jobs", a->jobs, "jobs at a time (default: the cores)");
   c->add_option("--timeout", a->timeout, "seconds a job may run before it is stopped (0: no limit)");
-  c->add_option("--max-memory", a->max_memory, "address-space limit of each job, e.g. 2G")->type_name("SIZE");
+  c->add_option("--max-memory", a->max_memory,
+                 "address-space limit of each job, e.g. 2G, and the default --memory-budget")
+      ->type_name("SIZE");
+  c->add_option("--memory-budget", a->memory_budget,
+                "memory the running jobs may take together by their estimated peaks (default: --max-memory, else "
+                "the available memory; off: no gate)")
+      ->type_name("SIZE|off");
   c->add_flag("--force", a->force, "redo finished jobs too");
   c->add_option("--shard", a->shard, "run the I-th of N shares of the jobs (default in a Slurm array: its task)")
       ->type_name("I/N");

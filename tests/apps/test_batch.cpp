@@ -10,6 +10,7 @@
 #include <chrono>
 #include <csignal>
 #include <map>
+#include <set>
 #include <thread>
 
 #include <sys/wait.h>
@@ -293,4 +294,85 @@ TEST_CASE("batch shares: --shard I/N and a Slurm array's variables, --collect, -
   r = test::kappa("batch --collect sl", d);
   CHECK(r.status == 1);
   CHECK(read_json(d.path / "sl/batch.json")["counts"]["missing"] == 5);
+}
+
+TEST_CASE("batch memory gate: jobs start only while their estimated peaks fit the budget; a job over it fails") {
+  TempDir d;
+  make_meshes(d, "meshes", 3);
+  // Unbounded: every job gets an estimate and the start and end of its run.
+  auto r = test::kappa("batch --class minimal -o out meshes --jobs 3 --memory-budget 100G", d);
+  INFO(r.out, r.err);
+  REQUIRE(r.status == 0);
+  double largest = 0;
+  for (const auto& [n, row] : rows_by_name(d.path / "out/batch.json")) {
+    CHECK(row["memory_estimate"].get<double>() > 1e6);
+    CHECK(row["end_time"].get<double>() > row["start_time"].get<double>());
+    largest = std::max(largest, row["memory_estimate"].get<double>());
+  }
+  CHECK(test::read_text(d / "out/batch.csv").find(",memory_estimate,") != std::string::npos);
+
+  // A budget that holds one job but not two: three slots, yet one job at a time.
+  r = test::kappa(fmt::format("batch --class minimal -o out meshes --jobs 3 --force --memory-budget {:.0f}", 1.5 * largest), d);
+  REQUIRE(r.status == 0);
+  std::vector<std::pair<double, double>> spans;
+  for (const auto& [n, row] : rows_by_name(d.path / "out/batch.json")) {
+    CHECK(row["status"] == "converged");
+    spans.emplace_back(row["start_time"].get<double>(), row["end_time"].get<double>());
+  }
+  std::sort(spans.begin(), spans.end());
+  REQUIRE(spans.size() == 3);
+  for (size_t k = 1; k < spans.size(); ++k) CHECK(spans[k].first >= spans[k - 1].second);
+
+  // A budget below every job's estimate: each is recorded as failed, with the reason, unstarted.
+  r = test::kappa("batch --class minimal -o small meshes --jobs 3 --memory-budget 1M", d);
+  CHECK(r.status == 1);
+  for (const auto& [n, row] : rows_by_name(d.path / "small/batch.json")) {
+    CHECK(row["status"] == "failed");
+    CHECK(row["reason"].get<std::string>().find("over the batch's memory budget of 1 MiB") != std::string::npos);
+    CHECK(row["exit_status"].is_null());
+    CHECK(!fs::exists(d.path / "small" / n / "result.obj"));
+    CHECK(fs::exists(d.path / "small" / n / "failed.json"));
+  }
+  // Bad budgets are one line and exit 2; --max-memory is the default budget.
+  r = test::kappa("batch --class minimal -o bad meshes --memory-budget lots", d);
+  CHECK(r.status == 2);
+  CHECK(r.err.find("--memory-budget 'lots'") != std::string::npos);
+  CHECK(!fs::exists(d.path / "bad"));
+  r = test::kappa("batch --class minimal -o off meshes --memory-budget off --jobs 3", d);
+  CHECK(r.status == 0);
+  for (const auto& [n, row] : rows_by_name(d.path / "off/batch.json")) CHECK(row["memory_estimate"].is_null());
+}
+
+TEST_CASE("batch resume key: a changed plugin library redoes the jobs that use it, and only those") {
+  TempDir d;
+  make_meshes(d, "meshes", 2);
+  const fs::path plugins = fs::path(KAPPA_EXECUTABLE).parent_path().parent_path() / "lib/kappa/plugins";
+  REQUIRE(fs::is_directory(plugins));
+  fs::copy(plugins, d.path / "plugins");
+  const std::string cmd = "--plugin-dir plugins batch --class minimal -o out meshes";
+  auto r = test::kappa(cmd, d);
+  INFO(r.out, r.err);
+  REQUIRE(r.status == 0);
+  const auto rec = read_json(d.path / "out/c0/done.json");
+  std::set<std::string> used;
+  for (const auto& p : rec["plugins"]) {
+    used.insert(p["name"].get<std::string>());
+    CHECK(p["hash"].get<std::string>().size() == 16);
+    CHECK(!p["version"].get<std::string>().empty());
+  }
+  CHECK(used.count("minimal") == 1);
+  CHECK(used.count("planar") == 0);
+  auto append_byte = [&](const char* file) {
+    std::ofstream f(d.path / "plugins" / file, std::ios::binary | std::ios::app);
+    f << '\0';
+  };
+  append_byte("libkappa_planar.so");  // a plugin these jobs do not use
+  r = test::kappa(cmd, d);
+  CHECK(r.status == 0);
+  CHECK(r.out.find("2 finished before, 0 to run") != std::string::npos);
+  append_byte("libkappa_minimal.so");  // rebuilt: another library file
+  r = test::kappa(cmd, d);
+  CHECK(r.status == 0);
+  CHECK(r.out.find("0 finished before, 2 to run") != std::string::npos);
+  CHECK(read_json(d.path / "out/c0/done.json")["key"] != rec["key"]);
 }

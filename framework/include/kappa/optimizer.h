@@ -151,6 +151,10 @@ struct RunReport {
 
 using IterationCallback = std::function<void(const IterationRecord&, const Problem&)>;
 
+// MemAvailable of /proc/meminfo, MiB (0 when unknown): the default memory budget of a run
+// (80% of it) and of `kappa batch` (docs/batch.md).
+double available_memory_mib();
+
 // Runs the loop on a problem that is set up. On return x holds the best iterate.
 RunReport optimize(Problem& problem, const OptimizerOptions& options,
                    const IterationCallback& on_iteration = {});
