@@ -376,3 +376,30 @@ TEST_CASE("batch resume key: a changed plugin library redoes the jobs that use i
   CHECK(r.out.find("0 finished before, 2 to run") != std::string::npos);
   CHECK(read_json(d.path / "out/c0/done.json")["key"] != rec["key"]);
 }
+
+TEST_CASE("batch memory budget: --max-memory, else a Slurm job's allocation; --slurm passes --memory-budget on") {
+  TempDir d;
+  make_meshes(d, "meshes", 1);
+  auto refused = [&](const std::string& out) {
+    const auto rec = read_json(d.path / out / "c0/failed.json");
+    return rec["reason"].get<std::string>().find("over the batch's memory budget of 1 MiB") != std::string::npos;
+  };
+  auto r = test::kappa("batch --class minimal -o max meshes --max-memory 1M", d);
+  INFO(r.out, r.err);
+  CHECK(r.status == 1);
+  CHECK(refused("max"));
+  setenv("SLURM_MEM_PER_NODE", "1", 1);
+  r = test::kappa("batch --class minimal -o node meshes", d);
+  unsetenv("SLURM_MEM_PER_NODE");
+  CHECK(r.status == 1);
+  CHECK(refused("node"));
+  setenv("SLURM_MEM_PER_CPU", "1", 1);
+  r = test::kappa("batch --class minimal -o cpu meshes --jobs 1", d);
+  unsetenv("SLURM_MEM_PER_CPU");
+  CHECK(r.status == 1);
+  CHECK(read_json(d.path / "cpu/c0/failed.json")["reason"].get<std::string>().find("over the batch's memory budget") !=
+        std::string::npos);
+  r = test::kappa("batch --class minimal -o sl meshes --slurm --memory-budget 3G", d);
+  CHECK(r.status == 0);
+  CHECK(test::read_text(d / "sl/batch.sbatch").find("--memory-budget '3G'") != std::string::npos);
+}
