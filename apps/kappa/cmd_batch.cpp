@@ -433,9 +433,6 @@ json base_record(const BatchJob& j) {
 }
 
 // ---------------------------------------------------------------------------------
-// Child processes.
-
-// ---------------------------------------------------------------------------------
 // Memory: the estimate that gates a job's start.
 
 constexpr double kMiB = 1024.0 * 1024.0;
@@ -501,6 +498,9 @@ double memory_budget(const BatchArgs& a, int cores) {
     budget = std::min(budget, std::atof(c) * cores * kMiB);
   return budget;
 }
+
+// ---------------------------------------------------------------------------------
+// Child processes.
 
 struct Running {
   BatchJob* job = nullptr;
