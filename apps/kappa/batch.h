@@ -19,6 +19,15 @@
 
 namespace kappa::cli::batch {
 
+// The mesh files taken from a folder: .obj, .off, .ply (any case).
+bool is_mesh_file(const std::filesystem::path& p);
+
+// This executable (/proc/self/exe), which runs the jobs and is named in the Slurm script.
+std::string self_executable();
+
+// `s` in single quotes for a POSIX shell.
+std::string shell_quote(const std::string& s);
+
 // True for the statuses of a finished job (its record is done.json).
 bool is_finished(const std::string& status);
 

@@ -49,7 +49,33 @@ using nlohmann::json;
 
 namespace kappa::cli {
 
+namespace batch {
+
+bool is_mesh_file(const fs::path& p) {
+  std::string e = p.extension().string();
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e == ".obj" || e == ".off" || e == ".ply";
+}
+
+std::string self_executable() {
+  std::vector<char> buf(4096);
+  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  if (n <= 0) throw InputError("cannot find the kappa executable (/proc/self/exe)");
+  return std::string(buf.data(), static_cast<size_t>(n));
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string r = "'";
+  for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return r + "'";
+}
+
+}  // namespace batch
+
 namespace {
+
+using batch::is_mesh_file;
+using batch::self_executable;
 
 using Clock = std::chrono::steady_clock;
 
@@ -105,11 +131,6 @@ struct Fnv {
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-bool is_mesh_file(const fs::path& p) {
-  const auto e = lower(p.extension().string());
-  return e == ".obj" || e == ".off" || e == ".ply";
 }
 
 std::string absolute(const fs::path& p, const fs::path& base) {
@@ -519,13 +540,6 @@ struct ChildSpec {
   std::uint64_t max_memory = 0;
 };
 
-std::string self_executable() {
-  std::vector<char> buf(4096);
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw InputError("cannot find the kappa executable (/proc/self/exe)");
-  return std::string(buf.data(), static_cast<size_t>(n));
-}
-
 pid_t spawn(const ChildSpec& spec, const fs::path& dir) {
   // Everything the child needs is prepared before fork: after it only system calls.
   std::vector<std::string> args = {spec.exe};
@@ -645,11 +659,7 @@ void write_slurm_script(const BatchArgs& a, const GlobalOptions& g, const std::v
   write_file_atomically((outdir / "batch-jobs.json").string(), json{{"jobs", names}}.dump(1) + "\n");
   const int n = a.array_size > 0 ? std::min<int>(a.array_size, static_cast<int>(lines.size())) : static_cast<int>(lines.size());
   const std::string out = fs::absolute(outdir).lexically_normal().string();
-  auto q = [](const std::string& s) {
-    std::string r = "'";
-    for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return r + "'";
-  };
+  auto* q = &batch::shell_quote;
   std::string s = "#!/bin/bash\n# Written by `kappa batch --slurm` (docs/batch.md): one array task per share of the jobs.\n";
   s += "#SBATCH --job-name=kappa-batch\n";
   s += fmt::format("#SBATCH --array=0-{}\n", n - 1);

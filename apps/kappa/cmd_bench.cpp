@@ -839,6 +839,8 @@ void add_bench_evolver(CLI::App& bench, GlobalOptions& g) {
 
 // bench_curvature.cpp: the curvature estimators on meshes with exact curvature.
 void add_bench_curvature(CLI::App& bench, GlobalOptions& g);
+// bench_batch.cpp: kappa batch over folders of test meshes, jobs per hour and overhead.
+void add_bench_batch(CLI::App& bench, GlobalOptions& g);
 
 void add_bench(CLI::App& app, GlobalOptions& g) {
   auto* bench = app.add_subcommand("bench", "benchmarks: timed runs of a class (see `kappa bench --help`)");
@@ -847,6 +849,7 @@ void add_bench(CLI::App& app, GlobalOptions& g) {
   add_bench_evolver(*bench, g);
   add_bench_planar(*bench, g);
   add_bench_curvature(*bench, g);
+  add_bench_batch(*bench, g);
 }
 
 }  // namespace kappa::cli

@@ -403,3 +403,37 @@ TEST_CASE("batch memory budget: --max-memory, else a Slurm job's allocation; --s
   CHECK(r.status == 0);
   CHECK(test::read_text(d / "sl/batch.sbatch").find("--memory-budget '3G'") != std::string::npos);
 }
+
+TEST_CASE("kappa bench batch: jobs per hour per --jobs over quad/, open/, features/; the overhead; bad input") {
+  TempDir d;
+  const std::string small = "gen cylinder --radius 1 --height 1 --segments 8 --rings 5 --perturb 0.02";
+  for (const auto& [dir, extra] : {std::pair{"quad", " --quad"}, std::pair{"open", ""}, std::pair{"features", ""}}) {
+    fs::create_directories(d.path / "data" / dir);
+    REQUIRE(test::kappa(fmt::format("{}{} -o data/{}/m.obj", small, extra, dir), d).status == 0);
+  }
+  REQUIRE(test::kappa("gen cylinder --radius 1 --height 1 --segments 30 --rings 10 -o data/open/big.obj", d).status == 0);
+  auto r = test::kappa("bench batch --data data --out b --iterations 1 --jobs 1,2 --max-vertices 200 --overhead-jobs 2 "
+                       "--json r.json", d);
+  INFO(r.out, r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("3 jobs (quad/: planar, open/: minimal, features/: denoise)") != std::string::npos);
+  CHECK(r.out.find("skipped (over 200 vertices): open/big.obj (300 vertices)") != std::string::npos);
+  CHECK(r.out.find("--jobs 1: 3 jobs in ") != std::string::npos);
+  CHECK(r.out.find("--jobs 2: 3 jobs in ") != std::string::npos);
+  CHECK(r.out.find("overhead (memory gate off): 2 one-iteration jobs") != std::string::npos);
+  const json res = read_json(d.path / "r.json");
+  REQUIRE(res["runs"].size() == 2);
+  for (const auto& run : res["runs"]) CHECK(run["jobs_per_hour"].get<double>() > 0);
+  CHECK(res["overhead_gate_on"]["per_job"].get<double>() > res["overhead_gate_on"]["optimisation"].get<double>());
+  const auto rows = rows_by_name(d.path / "b/jobs2/batch.json");
+  CHECK(rows.at("quad-m")["class"] == "planar");
+  CHECK(rows.at("features-m")["class"] == "denoise");
+
+  r = test::kappa("bench batch --data nothere", d);
+  CHECK(r.status == 2);
+  CHECK(r.err.find("--data 'nothere': not a folder") != std::string::npos);
+  fs::create_directories(d.path / "empty");
+  r = test::kappa("bench batch --data empty --out e", d);
+  CHECK(r.status == 2);
+  CHECK(!fs::exists(d.path / "e"));
+}
