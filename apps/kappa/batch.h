@@ -6,7 +6,9 @@
 //   name, index, mesh, class, status, reason, exit_status, iterations, time (s),
 //   peak_memory (bytes), metrics_before {..}, metrics_after {..},
 //   outputs {result, fields, history, report, thumbnail, log} (relative to OUTDIR),
-//   key, kappa_version, finished, host, and "run" (ran | skipped) in a run's summary.
+//   key, kappa_version, plugins [{name, version, hash}], memory_estimate (bytes),
+//   start_time and end_time (s since the epoch), finished, host, and "run" (ran | skipped)
+//   in a run's summary.
 // status: converged | not_converged (finished: OUTDIR/<name>/done.json),
 //         failed | timeout | interrupted (OUTDIR/<name>/failed.json), missing (--collect).
 #include <nlohmann/json.hpp>
@@ -16,6 +18,15 @@
 #include <vector>
 
 namespace kappa::cli::batch {
+
+// The mesh files taken from a folder: .obj, .off, .ply (any case).
+bool is_mesh_file(const std::filesystem::path& p);
+
+// This executable (/proc/self/exe), which runs the jobs and is named in the Slurm script.
+std::string self_executable();
+
+// `s` in single quotes for a POSIX shell.
+std::string shell_quote(const std::string& s);
 
 // True for the statuses of a finished job (its record is done.json).
 bool is_finished(const std::string& status);
