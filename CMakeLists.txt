@@ -27,6 +27,10 @@ set(KAPPA_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/kappa/plugins)
 set(KAPPA_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${KAPPA_PLUGIN_SUBDIR})
 file(RELATIVE_PATH KAPPA_PLUGIN_RELATIVE_TO_BIN
      ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${KAPPA_PLUGIN_OUTPUT_DIR})
+# The same folder seen from lib/, where libkappa.so is: how a program that is not in bin/
+# (the Python module) finds the plugins (PluginLoader::search_path).
+file(RELATIVE_PATH KAPPA_PLUGIN_RELATIVE_TO_LIB
+     ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR} ${KAPPA_PLUGIN_OUTPUT_DIR})
 # Installed, bin/kappa finds lib/libkappa.so through an $ORIGIN-relative RPATH and the
 # plugins through KAPPA_PLUGIN_RELATIVE_TO_BIN, so a prefix can be moved or put anywhere
 # (README: cmake --install build/release --prefix ~/.local). The libraries in lib/

@@ -12,6 +12,7 @@ target_link_libraries(kappa_framework
   PRIVATE CGAL::CGAL TBB::tbb tinyobjloader::tinyobjloader_double ZLIB::ZLIB ${CMAKE_DL_LIBS})
 target_compile_definitions(kappa_framework PRIVATE
   KAPPA_VERSION="${PROJECT_VERSION}"
-  KAPPA_PLUGIN_RELATIVE_TO_BIN="${KAPPA_PLUGIN_RELATIVE_TO_BIN}")
+  KAPPA_PLUGIN_RELATIVE_TO_BIN="${KAPPA_PLUGIN_RELATIVE_TO_BIN}"
+  KAPPA_PLUGIN_RELATIVE_TO_LIB="${KAPPA_PLUGIN_RELATIVE_TO_LIB}")
 install(TARGETS kappa_framework LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/kappa DESTINATION include)

@@ -2,23 +2,7 @@
 
 #include <kappa/error.h>
 
-#include <filesystem>
-#include <system_error>
-
 namespace kappa::cli {
-
-void Session::load(const std::vector<std::string>& plugin_dirs) {
-  for (const auto& d : plugin_dirs) {
-    std::error_code ec;
-    if (!std::filesystem::is_directory(d, ec)) throw PluginError("--plugin-dir '" + d + "' is not a folder");
-  }
-  const auto path = PluginLoader::search_path(plugin_dirs);
-  if (loader.load_all(path, registry) == 0) {
-    std::string s;
-    for (const auto& p : path) s += (s.empty() ? "" : ", ") + p;
-    throw PluginError("no kappa plugins found (searched: " + s + "); set KAPPA_PLUGIN_PATH or --plugin-dir");
-  }
-}
 
 std::pair<std::string, nlohmann::json> parse_param(const std::string& s) {
   const auto eq = s.find('=');

@@ -12,13 +12,8 @@
 
 namespace kappa::cli {
 
-// Plugins loaded for one command. The loader outlives the registry (declared first),
-// so factories and terms from plugin code are gone before the libraries are closed.
-struct Session {
-  PluginLoader loader;
-  Registry registry;
-  void load(const std::vector<std::string>& plugin_dirs);
-};
+// Plugins loaded for one command (kappa/plugin.h).
+using Session = PluginSet;
 
 // "KEY=VALUE" -> (KEY, VALUE parsed as JSON if it is valid JSON, else as a string).
 std::pair<std::string, nlohmann::json> parse_param(const std::string& s);

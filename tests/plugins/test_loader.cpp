@@ -4,6 +4,7 @@
 #include <kappa/error.h>
 #include <kappa/plugin.h>
 
+#include <filesystem>
 #include <string>
 
 using namespace kappa;
@@ -53,7 +54,7 @@ TEST_CASE("the same plugin loaded twice, and duplicate names, are rejected") {
       doctest::Contains("registered twice"), PluginError);
 }
 
-TEST_CASE("the search path: --plugin-dir, then KAPPA_PLUGIN_PATH, then beside the executable") {
+TEST_CASE("the search path: --plugin-dir, then KAPPA_PLUGIN_PATH, then beside the library (and the executable)") {
   setenv("KAPPA_PLUGIN_PATH", "/a:/b", 1);
   const auto p = PluginLoader::search_path({"/first"});
   unsetenv("KAPPA_PLUGIN_PATH");
@@ -62,4 +63,7 @@ TEST_CASE("the search path: --plugin-dir, then KAPPA_PLUGIN_PATH, then beside th
   CHECK(p[1] == "/a");
   CHECK(p[2] == "/b");
   CHECK(p[3].find("lib/kappa/plugins") != std::string::npos);
+  // Beside libkappa.so (here the executable's folder gives the same one, listed once).
+  const auto beside_library = std::filesystem::weakly_canonical(KAPPA_FRAMEWORK_LIBRARY).parent_path() / "kappa/plugins";
+  CHECK(p[3] == beside_library.lexically_normal().string());
 }

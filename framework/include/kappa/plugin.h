@@ -54,12 +54,26 @@ class PluginLoader {
   const std::vector<LoadedPlugin>& plugins() const { return plugins_; }
 
   // --plugin-dir entries, then KAPPA_PLUGIN_PATH (colon separated), then the plugin
-  // folder relative to the running executable (build tree and install tree alike).
+  // folder relative to the kappa library itself (lib/kappa/plugins beside lib/libkappa.so,
+  // build tree and install tree alike, whatever program loaded it: bin/kappa or the
+  // Python module), then the one relative to the running executable if that differs.
   static std::vector<std::string> search_path(const std::vector<std::string>& plugin_dirs);
 
  private:
   std::vector<void*> handles_;
   std::vector<LoadedPlugin> plugins_;
+};
+
+// The plugins of one program run (a CLI command, a Python call). The loader outlives the
+// registry (declared first), so factories and terms from plugin code are gone before the
+// libraries are closed.
+struct PluginSet {
+  PluginLoader loader;
+  Registry registry;
+  // Loads every plugin of search_path(plugin_dirs). Throws PluginError for an entry of
+  // plugin_dirs that is not a folder and when no plugin is found; `option` names where
+  // plugin_dirs came from in those messages ("--plugin-dir", "plugin_dirs").
+  void load(const std::vector<std::string>& plugin_dirs, const std::string& option = "--plugin-dir");
 };
 
 }  // namespace kappa

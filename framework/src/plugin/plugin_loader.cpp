@@ -97,10 +97,33 @@ std::vector<std::string> PluginLoader::search_path(const std::vector<std::string
       start = end + 1;
     }
   }
+  // The library's own file, found through the address of this function.
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&PluginLoader::search_path), &info) && info.dli_fname) {
+    std::error_code ec;
+    const fs::path lib = fs::weakly_canonical(info.dli_fname, ec);
+    if (!ec) path.push_back((lib.parent_path() / KAPPA_PLUGIN_RELATIVE_TO_LIB).lexically_normal().string());
+  }
   std::error_code ec;
   fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) path.push_back((exe.parent_path() / KAPPA_PLUGIN_RELATIVE_TO_BIN).lexically_normal().string());
+  if (!ec) {
+    const std::string beside_exe = (exe.parent_path() / KAPPA_PLUGIN_RELATIVE_TO_BIN).lexically_normal().string();
+    if (std::find(path.begin(), path.end(), beside_exe) == path.end()) path.push_back(beside_exe);
+  }
   return path;
+}
+
+void PluginSet::load(const std::vector<std::string>& plugin_dirs, const std::string& option) {
+  for (const auto& d : plugin_dirs) {
+    std::error_code ec;
+    if (!fs::is_directory(d, ec)) throw PluginError(option + " '" + d + "' is not a folder");
+  }
+  const auto path = PluginLoader::search_path(plugin_dirs);
+  if (loader.load_all(path, registry) == 0) {
+    std::string s;
+    for (const auto& p : path) s += (s.empty() ? "" : ", ") + p;
+    throw PluginError("no kappa plugins found (searched: " + s + "); set KAPPA_PLUGIN_PATH or " + option);
+  }
 }
 
 }  // namespace kappa
