@@ -24,49 +24,9 @@ namespace {
 
 std::string sci(double v) { return fmt::format("{:.3e}", v); }
 
-// The recipe's "estimate" (default quantity "H"): quantity and parameter for
-// curvature_target_estimate; "parameter_from" names a term parameter of the recipe.
-std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
-  const auto e = recipe.value("estimate", nlohmann::json::object());
-  const std::string quantity = e.value("quantity", std::string("H"));
-  double parameter = e.value("parameter", 0.0);
-  if (e.contains("parameter_from") && !e.contains("parameter")) {
-    const auto key = e["parameter_from"].get<std::string>();
-    bool found = false;
-    for (const auto& t : recipe.value("terms", nlohmann::json::array()))
-      if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) {
-        parameter = t["params"][key].get<double>();
-        found = true;
-        break;
-      }
-    if (!found) throw RecipeError("'estimate.parameter_from': no term of this recipe has a number parameter '" + key + "'");
-  }
-  return {quantity, parameter};
-}
-
 bool stderr_is_terminal() {
   static const bool tty = isatty(fileno(stderr));
   return tty;
-}
-
-// The first non-finite value of the result, described; "" when everything is finite.
-std::string first_non_finite(const std::vector<Vec3>& positions, const RunReport& report, const Fields* fields) {
-  for (size_t v = 0; v < positions.size(); ++v)
-    if (!positions[v].allFinite()) return fmt::format("coordinates of vertex {}", v);
-  const Energies& e = report.best;
-  for (const auto& [name, value] : {std::pair{"total", e.total}, std::pair{"hard", e.hard},
-                                    std::pair{"fairness", e.fairness}, std::pair{"target", e.target}})
-    if (!std::isfinite(value)) return fmt::format("the {} energy ({})", name, value);
-  for (const auto& m : report.best_metrics)
-    if (!std::isfinite(m.value)) return fmt::format("the metric {} ({})", m.name, m.value);
-  if (fields)
-    for (const auto* list : {&fields->vertex, &fields->face})
-      for (const auto& f : *list)
-        for (size_t i = 0; i < f.values.size(); ++i)
-          if (!std::isfinite(f.values[i]))
-            return fmt::format("the field {} at {} {} ({})", f.name, list == &fields->vertex ? "vertex" : "face", i,
-                               f.values[i]);
-  return "";
 }
 
 }  // namespace
@@ -84,7 +44,6 @@ int run_job(Job& job, const RunSettings& settings) {
   using Clock = std::chrono::steady_clock;
   Problem& problem = *job.problem;
   const Mesh& mesh = problem.mesh();
-  const std::vector<Vec3> input = mesh.positions();
   for (const auto& w : job.warnings) std::fprintf(stderr, "kappa: warning: %s\n", w.c_str());
   if (mesh.num_faces() == 0)
     throw RunFailure(kExitEmptyMesh, fmt::format("{}: the mesh has no faces (an empty file, or not a mesh); "
@@ -133,11 +92,6 @@ int run_job(Job& job, const RunSettings& settings) {
       std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
     std::fflush(stderr);
   };
-  const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
-  const TargetEstimate estimate_initial_run =
-      curvature_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
-  const double estimate_initial = estimate_initial_run.value;
-  const std::string& estimate_method = estimate_initial_run.method;
   // A report needs the initial state and snapshots of a few iterations.
   std::optional<ReportBuilder> report_builder;
   if (!job.outputs.report.empty()) {
@@ -152,33 +106,25 @@ int run_job(Job& job, const RunSettings& settings) {
     progress(r, p);
     if (report_builder) report_builder->on_iteration(r, p);
   };
-  RunReport report = optimize(problem, job.options, on_iteration);
+  const JobRun run = execute_job(job, !job.outputs.fields.empty() || report_builder.has_value(), on_iteration);
+  const RunReport& report = run.report;
+  const auto& positions = run.positions;
+  const std::optional<Fields>& fields = run.fields;
+  const RunEstimate& estimate = run.estimate;
   if (live) std::fprintf(stderr, "\r\033[K");
   const bool interrupted = report.termination == Termination::interrupted;
-
-  const auto positions = problem.model_positions();
-  std::optional<Fields> fields;
-  if (!job.outputs.fields.empty() || report_builder) fields = result_fields(problem, job.options, report, input);
-  if (const std::string bad = first_non_finite(positions, report, fields ? &*fields : nullptr); !bad.empty())
-    throw RunFailure(kExitNonFinite, fmt::format("the result is not finite ({}; {}); nothing was written", bad,
-                                                 report.reason));
-  if (report.termination == Termination::solver_failure)
-    throw RunFailure(kExitSolverFailure, fmt::format("{} (iteration {}); nothing was written", report.reason,
-                                                     report.iterations.size() + 1));
-  // Every step rejected (no iteration was accepted): the "result" would be the input, which
-  // is no result. A run asked for zero iterations, one that starts converged, or an
-  // interrupted one is not this.
-  if (report.iterations.empty() && max_it > 0 && !interrupted && report.termination != Termination::converged)
-    throw RunFailure(kExitNoProgress,
-                     fmt::format("no step improved the input ({}); nothing was written", report.reason));
+  switch (run.defect) {
+    case RunDefect::none: break;
+    case RunDefect::non_finite: throw RunFailure(kExitNonFinite, run.defect_message + "; nothing was written");
+    case RunDefect::solver_failure: throw RunFailure(kExitSolverFailure, run.defect_message + "; nothing was written");
+    case RunDefect::no_progress: throw RunFailure(kExitNoProgress, run.defect_message + "; nothing was written");
+  }
   if (report.best_iteration == 0 && !report.iterations.empty() && report.termination != Termination::converged)
     std::fprintf(stderr,
                  "kappa: warning: the result is the input: none of the %zu accepted iterations has a lower energy "
                  "(measured with the last weights) than the input\n",
                  report.iterations.size());
   if (interrupted) progress_phase(settings, "interrupted; writing the best iterate");
-  const double estimate_result =
-      curvature_target_estimate(mesh, positions, estimate_quantity, estimate_parameter).value;
 
   // The input's colours, UVs and normals go to the outputs (the connectivity is the
   // input's); what an output's format cannot hold, or the input had beyond them, is
@@ -206,14 +152,7 @@ int run_job(Job& job, const RunSettings& settings) {
     for (const auto& x : attributes.dropped) d += (d.empty() ? "" : "; ") + x;
     std::fprintf(stderr, "kappa: note: not carried from %s to the result: %s\n", job.mesh_source.c_str(), d.c_str());
   }
-  auto history = [&] {
-    auto h = history_json(report, mesh);
-    h["recipe"] = job.recipe;
-    h["mesh_source"] = job.mesh_source;
-    h["paraboloid"] = {{"quantity", estimate_quantity}, {"parameter", estimate_parameter},
-                       {"initial", estimate_initial}, {"result", estimate_result}, {"method", estimate_method}};
-    return h;
-  };
+  auto history = [&] { return job_history_json(job, run); };
   if (!job.outputs.history.empty()) {
     write_file_atomically(job.outputs.history, history().dump(1) + "\n");
     written.push_back(job.outputs.history);
@@ -227,8 +166,8 @@ int run_job(Job& job, const RunSettings& settings) {
     in.description += (in.description.empty() ? "" : ". ") + std::string("Mesh: ") + job.mesh_source + ".";
     in.history = history();
     in.result_fields = *fields;
-    in.extra_rows.push_back({estimate_quantity + " estimated by " + estimate_method, estimate_initial,
-                             estimate_result});
+    in.extra_rows.push_back({estimate.quantity + " estimated by " + estimate.method, estimate.initial,
+                             estimate.result});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
     written.push_back(job.outputs.report.ends_with('/') ? job.outputs.report : job.outputs.report + "/");
   }
@@ -246,8 +185,8 @@ int run_job(Job& job, const RunSettings& settings) {
     const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
-  std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate_method.c_str(),
-              estimate_quantity.c_str(), sci(estimate_initial).c_str(), sci(estimate_result).c_str());
+  std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate.method.c_str(),
+              estimate.quantity.c_str(), sci(estimate.initial).c_str(), sci(estimate.result).c_str());
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,

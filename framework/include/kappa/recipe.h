@@ -11,8 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +51,9 @@ nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& regi
 
 // Resolves, loads the mesh, instantiates the terms, sets the problem up.
 Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
+// The same on a mesh given by the caller (the Python module's arrays): the recipe's
+// "mesh" is not read (it may be absent; it is set to `mesh_source` then), no attributes.
+Job make_job(const nlohmann::json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source);
 
 // Per-vertex fields of the current state of a job's problem: energies per class,
 // displacement from the input (model units).
@@ -60,5 +65,43 @@ Fields result_fields(const Problem& problem, const OptimizerOptions& options, co
 // time {evaluate, assemble, factorize, solve, total}}], plus more).
 nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
 std::string history_csv(const RunReport& report);
+
+// The target estimate every run reports (run summary "target estimated by <method>", the
+// history's "paraboloid"): curvature_target_estimate of the recipe's "estimate" quantity
+// (default "H") with its parameter (or the number term parameter "parameter_from" names).
+struct RunEstimate {
+  std::string quantity = "H";
+  double parameter = 0.0;
+  double initial = NAN, result = NAN;  // of the input and of the result (model units)
+  std::string method;                  // the estimator used (target_estimate_method)
+};
+
+// Why a finished run has no result to give (the CLI's exit statuses 6, 5 and 7), in the
+// order they are checked: a non-finite coordinate, energy, metric or field; the linear
+// solver failed; no step was accepted (every one rejected) although iterations were asked
+// for and the run was neither interrupted nor converged at the start.
+enum class RunDefect { none, non_finite, solver_failure, no_progress };
+
+// One optimisation of a job (execute_job).
+struct JobRun {
+  RunReport report;
+  std::vector<Vec3> input;      // the mesh's positions before the run
+  std::vector<Vec3> positions;  // model positions of the best iterate
+  std::optional<Fields> fields; // result_fields, when asked for
+  RunEstimate estimate;
+  RunDefect defect = RunDefect::none;
+  std::string defect_message;   // one line naming the defect, "" for none
+};
+
+// Optimises the job's problem (optimize() with job.options and `on_iteration`), then
+// computes the fields (if with_fields or always when they exist), the estimate of the
+// result and the defect check above. The problem is left at the best iterate. Throws
+// RecipeError for a bad "estimate.parameter_from".
+JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
+
+// The history of a run (`kappa optimize --history`): history_json plus the resolved
+// "recipe", "mesh_source" and the estimate as "paraboloid" {quantity, parameter, initial,
+// result, method}.
+nlohmann::json job_history_json(const Job& job, const JobRun& run);
 
 }  // namespace kappa

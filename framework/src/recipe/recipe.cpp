@@ -301,11 +301,10 @@ json resolve_recipe(const json& in, const Registry& registry) {
   return out;
 }
 
-Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
-  Job job;
-  job.recipe = resolve_recipe(recipe, registry);
+namespace {
+// The terms, problem and options of a job whose recipe is resolved and whose mesh is loaded.
+void set_up_job(Job& job, const Registry& registry, Mesh mesh) {
   const json& r = job.recipe;
-  Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
   job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
                                  : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
@@ -360,6 +359,24 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   job.outputs.fields = out.value("fields", "");
   job.outputs.history = out.value("history", "");
   job.outputs.report = out.value("report", "");
+}
+}  // namespace
+
+Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
+  Job job;
+  job.recipe = resolve_recipe(recipe, registry);
+  Mesh mesh = load_recipe_mesh(job.recipe["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
+  set_up_job(job, registry, std::move(mesh));
+  return job;
+}
+
+Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source) {
+  Job job;
+  json r = recipe;
+  if (r.is_object() && !r.contains("mesh")) r["mesh"] = mesh_source;
+  job.recipe = resolve_recipe(r, registry);
+  job.mesh_source = mesh_source;
+  set_up_job(job, registry, std::move(mesh));
   return job;
 }
 
