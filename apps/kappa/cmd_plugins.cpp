@@ -18,16 +18,8 @@ void add_plugins(CLI::App& app, GlobalOptions& g) {
     if (*json_out) {
       nlohmann::json j;
       for (const auto& p : s.loader.plugins()) j["plugins"].push_back({{"name", p.name}, {"version", p.version}, {"path", p.path}});
-      for (const auto& [n, t] : s.registry.terms()) {
-        nlohmann::json params = nlohmann::json::object();
-        for (const auto& ps : t.params) params[ps.name] = {{"default", ps.default_value}, {"help", ps.help}};
-        j["terms"][n] = {{"class", to_string(t.row_class)}, {"summary", t.summary}, {"plugin", t.plugin}, {"params", params}};
-      }
-      for (const auto& [n, c] : s.registry.classes()) {
-        nlohmann::json params = nlohmann::json::object();
-        for (const auto& ps : c.params) params[ps.name] = {{"default", ps.default_value}, {"help", ps.help}};
-        j["classes"][n] = {{"summary", c.summary}, {"plugin", c.plugin}, {"recipe", c.recipe}, {"params", params}};
-      }
+      j["terms"] = s.registry.terms_json();
+      j["classes"] = s.registry.classes_json();
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }

@@ -57,6 +57,12 @@ class Registry {
   static nlohmann::json resolve_params(const std::vector<ParamSpec>& specs,
                                        const nlohmann::json& given, const std::string& where);
 
+  // The registry as `kappa plugins --json` lists it:
+  //   terms   {name: {class, summary, plugin, params {name: {default, help}}}}
+  //   classes {name: {summary, plugin, recipe, params {name: {default, help}}}}
+  nlohmann::json terms_json() const;
+  nlohmann::json classes_json() const;
+
   // Set by the loader while a plugin registers.
   void set_current_plugin(std::string name) { current_plugin_ = std::move(name); }
 

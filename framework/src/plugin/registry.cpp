@@ -95,4 +95,26 @@ nlohmann::json Registry::resolve_params(const std::vector<ParamSpec>& specs,
   return out;
 }
 
+namespace {
+nlohmann::json params_json(const std::vector<ParamSpec>& specs) {
+  nlohmann::json params = nlohmann::json::object();
+  for (const auto& ps : specs) params[ps.name] = {{"default", ps.default_value}, {"help", ps.help}};
+  return params;
+}
+}  // namespace
+
+nlohmann::json Registry::terms_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [n, t] : terms_)
+    j[n] = {{"class", to_string(t.row_class)}, {"summary", t.summary}, {"plugin", t.plugin}, {"params", params_json(t.params)}};
+  return j;
+}
+
+nlohmann::json Registry::classes_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [n, c] : classes_)
+    j[n] = {{"summary", c.summary}, {"plugin", c.plugin}, {"recipe", c.recipe}, {"params", params_json(c.params)}};
+  return j;
+}
+
 }  // namespace kappa
