@@ -19,41 +19,6 @@ namespace kappa::cli {
 
 namespace {
 
-// Adds k1 k2 H K d1x d1y d1z d2x d2y d2z valid under `prefix`; invalid (boundary,
-// isolated) vertices get NaN and valid = 0.
-void add_fields(Fields& fields, const std::string& prefix, const std::vector<VertexCurvature>& c) {
-  const size_t n = c.size();
-  std::vector<double> k1(n), k2(n), h(n), k(n), valid(n);
-  std::vector<std::vector<double>> d(6, std::vector<double>(n));
-  for (size_t v = 0; v < n; ++v) {
-    const bool ok = c[v].valid;
-    k1[v] = ok ? c[v].k1 : NAN;
-    k2[v] = ok ? c[v].k2 : NAN;
-    h[v] = ok ? c[v].H() : NAN;
-    k[v] = ok ? c[v].K() : NAN;
-    valid[v] = ok ? 1 : 0;
-    for (int a = 0; a < 3; ++a) {
-      d[a][v] = ok ? c[v].d1[a] : NAN;
-      d[3 + a][v] = ok ? c[v].d2[a] : NAN;
-    }
-  }
-  fields.add_vertex(prefix + "k1", std::move(k1));
-  fields.add_vertex(prefix + "k2", std::move(k2));
-  fields.add_vertex(prefix + "H", std::move(h));
-  fields.add_vertex(prefix + "K", std::move(k));
-  const char* names[6] = {"d1x", "d1y", "d1z", "d2x", "d2y", "d2z"};
-  for (int a = 0; a < 6; ++a) fields.add_vertex(prefix + names[a], std::move(d[a]));
-  fields.add_vertex(prefix + "valid", std::move(valid));
-}
-
-// H only (cotan): the fields H and valid.
-void add_h_fields(Fields& fields, const std::vector<double>& h) {
-  std::vector<double> valid(h.size());
-  for (size_t v = 0; v < h.size(); ++v) valid[v] = std::isfinite(h[v]) ? 1 : 0;
-  fields.add_vertex("H", h);
-  fields.add_vertex("valid", std::move(valid));
-}
-
 void print_summary(const std::string& title, const std::vector<VertexCurvature>& c) {
   const size_t n = c.size();
   std::vector<double> k1(n), k2(n), h(n), k(n);
@@ -128,45 +93,25 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
     const Mesh& mesh = in.mesh;
     std::printf("kappa: curvature of %s (|V| %d, |E| %d, |F| %d, %d interior vertices)\n", a->mesh.c_str(),
                 mesh.num_vertices(), mesh.num_edges(), mesh.num_faces(), mesh.num_interior_vertices());
-    const bool paraboloid = a->method == "paraboloid" || a->method == "both";
-    if (paraboloid && a->rings != 0 && a->rings != 1 && a->rings != 2)
-      throw InputError(fmt::format("curvature: the paraboloid takes --rings 1 or 2, got {}", a->rings));
-    if (a->radius > 0 && a->method != "jet") throw InputError("curvature: --radius is for --method jet");
-    if (a->rings < 0) throw InputError("curvature: --rings must be >= 1");
+    CurvatureRequest request;
+    request.method = a->method;
+    request.calibration = a->calibration;
+    request.rings = a->rings;
+    request.degree = a->degree;
+    request.radius = a->radius;
     Fields fields;
-    if (a->method == "shape-operator" || a->method == "both") {
-      const auto calibration =
-          a->calibration == "area" ? ShapeOperatorCalibration::area : ShapeOperatorCalibration::quadratic;
-      ShapeOperatorCalibrationStats stats;
-      const auto so = curvature_shape_operator(mesh, mesh.positions(), calibration, &stats);
-      print_summary(fmt::format("shape operator W ({} calibration, thesis (4.5))", a->calibration), so);
-      if (calibration == ShapeOperatorCalibration::quadratic)
+    for (const auto& e : estimate_curvatures(mesh, mesh.positions(), request, fields)) {
+      if (request.method == "cotan") {
+        print_h_summary(e.title, e.mean_curvature_only);
+        continue;
+      }
+      print_summary(e.title, e.curvatures);
+      if (e.has_calibration_stats) {
+        const auto& stats = e.calibration_stats;
         std::printf("  calibration: %d of %d interior vertices use the area rows (no unfolded frame), %d tilted "
                     "frames (the star folds in the plane of the vertex normal), %d weak stars (blended)\n",
                     stats.area_fallback, stats.interior, stats.tilted, stats.weak);
-      add_fields(fields, "", so);
-    }
-    if (paraboloid) {
-      const int rings = a->rings == 0 ? 1 : a->rings;
-      const auto pb = curvature_paraboloid(mesh, mesh.positions(), rings);
-      print_summary(fmt::format("osculating paraboloid ({}-ring fit)", rings), pb);
-      add_fields(fields, a->method == "both" ? "paraboloid_" : "", pb);
-    }
-    if (a->method == "jet") {
-      JetOptions o;
-      o.degree = a->degree;
-      o.rings = a->rings;
-      o.radius = a->radius;
-      const auto jet = curvature_jet(mesh, mesh.positions(), o);
-      const std::string where = o.radius > 0 ? fmt::format("radius {:g}", o.radius)
-                                             : fmt::format("{}-ring", o.rings > 0 ? o.rings : jet_default_rings(o.degree));
-      print_summary(fmt::format("jet fitting (CGAL Monge_via_jet_fitting, degree {}, {})", o.degree, where), jet);
-      add_fields(fields, "", jet);
-    }
-    if (a->method == "cotan") {
-      const auto h = mean_curvature_cotan(mesh, mesh.positions());
-      print_h_summary("mean curvature by the cotangent Laplacian (H only)", h);
-      add_h_fields(fields, h);
+      }
     }
     if (!a->output.empty()) {
       write_mesh(a->output, mesh, fields);

@@ -16,6 +16,7 @@
 //   vertex with (d1, d2, normal) right-handed. For the shape operator they are the
 //   eigenvectors of W rotated back by 90 degrees in the tangent plane (W's eigenvector
 //   along an edge carries the bending across it, "swapped eigenvalues").
+#include <kappa/fields.h>
 #include <kappa/geometry.h>
 #include <kappa/mesh.h>
 
@@ -223,5 +224,37 @@ struct TargetEstimate {
 std::string target_estimate_method(int vertices);
 TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
                                          const std::string& quantity, double parameter = 0.0);
+
+// The estimates `kappa curvature` offers, by name, as per-vertex fields (the CLI and the
+// Python module's kappa.curvature):
+//   "shape-operator" curvature_shape_operator with `calibration` ("quadratic" or "area");
+//   "paraboloid"     curvature_paraboloid with `rings` (0 or 1: one-ring, 2: two-ring);
+//   "both"           these two; the paraboloid's fields carry the prefix "paraboloid_";
+//   "jet"            curvature_jet with `degree`, `rings` (0: default) or `radius`;
+//   "cotan"          mean_curvature_cotan (H only).
+// Fields: k1 k2 H K d1x d1y d1z d2x d2y d2z valid (cotan: H valid); boundary and isolated
+// vertices (and failed fits) have NaN and valid = 0.
+struct CurvatureRequest {
+  std::string method = "both";
+  std::string calibration = "quadratic";
+  int rings = 0;
+  int degree = 4;
+  double radius = 0.0;
+};
+// One estimator's result: a title for summaries, the curvatures (empty for "cotan"), H
+// alone for "cotan", and the calibration counts of the shape operator.
+struct CurvatureEstimate {
+  std::string title;
+  std::vector<VertexCurvature> curvatures;
+  std::vector<double> mean_curvature_only;
+  bool has_calibration_stats = false;  // the quadratic shape operator
+  ShapeOperatorCalibrationStats calibration_stats;
+};
+// Runs the estimators of `request` in the order above and adds their fields to `fields`.
+// Throws InputError naming the problem for an unknown method or calibration, paraboloid
+// rings other than 0, 1, 2, negative rings, a radius with a method other than jet, or a
+// jet degree outside 2..4.
+std::vector<CurvatureEstimate> estimate_curvatures(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                                   const CurvatureRequest& request, Fields& fields);
 
 }  // namespace kappa
