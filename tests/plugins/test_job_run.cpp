@@ -1,0 +1,82 @@
+// execute_job and job_history_json (kappa/recipe.h): one run shared by the CLI and the
+// Python module; make_job on a mesh given by the caller; estimate_curvatures by name.
+#include <doctest/doctest.h>
+
+#include <kappa/curvature.h>
+#include <kappa/generate.h>
+
+#include "test_plugins.h"
+
+using namespace kappa;
+using nlohmann::json;
+
+namespace {
+const json kCylinder = {{"generate", "cylinder"}, {"segments", 12}, {"rings", 5}};
+}
+
+TEST_CASE("make_job on a given mesh runs as the recipe's own mesh does") {
+  Job from_recipe = test::job({{"mesh", kCylinder}, {"class", "minimal"}});
+  GeneratedMesh g = generate(shape_spec_from_json(kCylinder));
+  Job given = make_job({{"class", "minimal"}}, test::plugins().registry, Mesh::build(std::move(g.soup)), "arrays");
+  CHECK(given.recipe["mesh"] == "arrays");
+  CHECK(given.mesh_source == "arrays");
+  const JobRun a = execute_job(from_recipe, true);
+  const JobRun b = execute_job(given, false);
+  REQUIRE(a.defect == RunDefect::none);
+  CHECK(a.defect_message.empty());
+  CHECK(a.report.converged);
+  CHECK(a.fields.has_value());
+  CHECK_FALSE(b.fields.has_value());
+  REQUIRE(a.positions.size() == b.positions.size());
+  for (size_t v = 0; v < a.positions.size(); ++v) CHECK((a.positions[v] - b.positions[v]).norm() == 0.0);
+  // The estimate: |H| of the paraboloid, far lower on the result than on the cylinder (H = 1/2).
+  CHECK(a.estimate.quantity == "H");
+  CHECK(a.estimate.initial == doctest::Approx(0.5).epsilon(0.05));
+  CHECK(a.estimate.result < 0.2 * a.estimate.initial);
+  const json h = job_history_json(from_recipe, a);
+  CHECK(h["paraboloid"]["result"] == a.estimate.result);
+  CHECK(h["paraboloid"]["method"] == a.estimate.method);
+  CHECK(h["recipe"]["class"] == "minimal");
+  CHECK(h["iterations"].size() == a.report.iterations.size());
+  CHECK(job_history_json(given, b)["mesh_source"] == "arrays");
+}
+
+TEST_CASE("execute_job names a run that accepted no step") {
+  // Under scheduled damping a reject_factor of zero rejects every step (as the CLI's exit 7
+  // test in tests/apps/test_cli_run_status.cpp): the result would be the input.
+  json mesh = kCylinder;
+  mesh["perturb"] = 0.05;
+  Job job = test::job({{"mesh", mesh},
+                       {"class", "minimal"},
+                       {"solver", {{"damping", "schedule"}}},
+                       {"stop", {{"reject_factor", 0}, {"max_retries", 1}}}});
+  const JobRun run = execute_job(job, false);
+  CHECK(run.defect == RunDefect::no_progress);
+  CHECK(run.defect_message.find("no step improved the input") == 0);
+}
+
+TEST_CASE("estimate_curvatures: the methods of kappa curvature by name, as fields") {
+  GeneratedMesh g = generate(shape_spec_from_json({{"generate", "sphere"}, {"radius", 2.0}}));
+  const Mesh mesh = Mesh::build(std::move(g.soup));
+  Fields fields;
+  const auto both = estimate_curvatures(mesh, mesh.positions(), {}, fields);
+  REQUIRE(both.size() == 2);
+  CHECK(both[0].has_calibration_stats);
+  REQUIRE(fields.find_vertex("H") != nullptr);
+  REQUIRE(fields.find_vertex("paraboloid_H") != nullptr);
+  CHECK(fields.find_vertex("H")->values[0] == doctest::Approx(0.5).epsilon(0.02));
+  CHECK(fields.find_vertex("paraboloid_K")->values[0] == doctest::Approx(0.25).epsilon(0.05));
+  Fields cotan;
+  CurvatureRequest r;
+  r.method = "cotan";
+  const auto h = estimate_curvatures(mesh, mesh.positions(), r, cotan);
+  CHECK(h[0].curvatures.empty());
+  CHECK(cotan.vertex.size() == 2);
+  r.method = "nope";
+  CHECK_THROWS_WITH_AS(estimate_curvatures(mesh, mesh.positions(), r, cotan),
+                       doctest::Contains("unknown method 'nope'"), InputError);
+  r.method = "shape-operator";
+  r.radius = 1.0;
+  CHECK_THROWS_WITH_AS(estimate_curvatures(mesh, mesh.positions(), r, cotan),
+                       doctest::Contains("--radius is for --method jet"), InputError);
+}
