@@ -7,6 +7,7 @@ packages=(
   libeigen3-dev libcgal-dev libsuitesparse-dev libmetis-dev libopenblas-dev
   libtbb-dev libfmt-dev doctest-dev libtinyobjloader-dev
   libcli11-dev nlohmann-json3-dev libstb-dev zlib1g-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -61,3 +61,15 @@ if(TARGET kappa AND Python3_Interpreter_FOUND)
                    ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:kappa>)
   set_tests_properties(docs PROPERTIES TIMEOUT 900)
 endif()
+
+# Issue 15 item 7: the Python module's pytest suite (python/tests), against the build tree
+# and the CLI's results; skipped (exit 77) where the module or pytest / numpy are missing.
+if(TARGET kappa)
+  if(NOT KAPPA_PYTHON_EXECUTABLE)
+    set(KAPPA_PYTHON_EXECUTABLE python3)
+  endif()
+  add_test(NAME python
+           COMMAND bash ${PROJECT_SOURCE_DIR}/python/tests/run_tests.sh "${KAPPA_PYTHON_MODULE_DIR}"
+                   ${KAPPA_PYTHON_EXECUTABLE} $<TARGET_FILE:kappa> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
