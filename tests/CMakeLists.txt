@@ -38,6 +38,8 @@ if(TARGET kappa)
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
                    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DCXX=${CMAKE_CXX_COMPILER}
                    -DEIGEN_INCLUDE=${KAPPA_EIGEN_INCLUDE}
+                   "-DPYTHON=$<$<TARGET_EXISTS:kappa_python>:${KAPPA_PYTHON_EXECUTABLE}>"
+                   "-DPYTHON_DIR=$<$<TARGET_EXISTS:kappa_python>:${KAPPA_PYTHON_INSTALL_DIR}>"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.cmake)
   set_tests_properties(install PROPERTIES TIMEOUT 600)
 endif()

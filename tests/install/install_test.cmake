@@ -2,7 +2,8 @@
 # that has nothing to do with the build or the source: the binary must find libkappa
 # and its plugins on its own (RPATH and KAPPA_PLUGIN_RELATIVE_TO_BIN, see the top
 # CMakeLists.txt), and the installed headers must be enough for a plugin.
-# Variables: BUILD_DIR, WORK_DIR, CXX, EIGEN_INCLUDE, SOURCE_DIR.
+# Variables: BUILD_DIR, WORK_DIR, CXX, EIGEN_INCLUDE, SOURCE_DIR; PYTHON and PYTHON_DIR (the
+# interpreter and the module's folder below the prefix) where the Python module was built.
 cmake_minimum_required(VERSION 3.25)
 
 # check(MESSAGE CONDITION...): fails the test with MESSAGE unless if(CONDITION) holds.
@@ -56,6 +57,25 @@ endforeach()
 string(REGEX MATCH "max relative radial error against the catenoid[^:]*: ([0-9.]+)%" m "${out}")
 check("`kappa demo` printed no catenoid error:\n${out}" m)
 check("the installed demo's catenoid error is ${CMAKE_MATCH_1}%:\n${out}" CMAKE_MATCH_1 LESS 2)
+
+# The installed Python module (where it was built: PYTHON, PYTHON_DIR) imports from the
+# prefix with no build-tree help and finds libkappa and the plugins on its own.
+if(PYTHON AND PYTHON_DIR)
+  set(module_dir "${prefix}/${PYTHON_DIR}")
+  file(GLOB modules "${module_dir}/kappa*.so")
+  check("the Python module is not installed in ${module_dir}" modules)
+  if(READELF)
+    execute_process(COMMAND "${READELF}" -d ${modules} OUTPUT_VARIABLE dyn)
+    string(FIND "${dyn}" "${BUILD_DIR}" at)
+    check("the installed Python module has a RUNPATH into the build tree:\n${dyn}" at EQUAL -1)
+  endif()
+  execute_process(COMMAND ${run} "PYTHONPATH=${module_dir}" "${PYTHON}" -c
+                          "import kappa; assert 'minimal' in kappa.classes(); print(kappa.__file__)"
+                  WORKING_DIRECTORY "${elsewhere}" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  check("the installed Python module does not import or find its plugins (${rc}): ${out}${err}" rc EQUAL 0)
+  string(FIND "${out}" "${module_dir}" at)
+  check("python imported kappa from elsewhere than the prefix: ${out}" at EQUAL 0)
+endif()
 
 # The installed headers alone (with Eigen, nlohmann/json, fmt from the system) compile.
 file(GLOB headers RELATIVE "${prefix}/include" "${prefix}/include/kappa/*.h")
