@@ -28,7 +28,7 @@ TEST_CASE("make_job on a given mesh runs as the recipe's own mesh does") {
   CHECK(a.fields.has_value());
   CHECK_FALSE(b.fields.has_value());
   REQUIRE(a.positions.size() == b.positions.size());
-  for (size_t v = 0; v < a.positions.size(); ++v) CHECK((a.positions[v] - b.positions[v]).norm() == 0.0);
+  for (size_t v = 0; v < a.positions.size(); ++v) CHECK((a.positions[v] - b.positions[v]).norm() <= 1e-12);
   // The estimate: |H| of the paraboloid, far lower on the result than on the cylinder (H = 1/2).
   CHECK(a.estimate.quantity == "H");
   CHECK(a.estimate.initial == doctest::Approx(0.5).epsilon(0.05));
