@@ -38,6 +38,8 @@ if(TARGET kappa)
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
                    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DCXX=${CMAKE_CXX_COMPILER}
                    -DEIGEN_INCLUDE=${KAPPA_EIGEN_INCLUDE}
+                   "-DPYTHON=$<$<TARGET_EXISTS:kappa_python>:${KAPPA_PYTHON_EXECUTABLE}>"
+                   "-DPYTHON_DIR=$<$<TARGET_EXISTS:kappa_python>:${KAPPA_PYTHON_INSTALL_DIR}>"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.cmake)
   set_tests_properties(install PROPERTIES TIMEOUT 600)
 endif()
@@ -60,4 +62,16 @@ if(TARGET kappa AND Python3_Interpreter_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/doc_blocks.py
                    ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:kappa>)
   set_tests_properties(docs PROPERTIES TIMEOUT 900)
+endif()
+
+# Issue 15 item 7: the Python module's pytest suite (python/tests), against the build tree
+# and the CLI's results; skipped (exit 77) where the module or pytest / numpy are missing.
+if(TARGET kappa)
+  if(NOT KAPPA_PYTHON_EXECUTABLE)
+    set(KAPPA_PYTHON_EXECUTABLE python3)
+  endif()
+  add_test(NAME python
+           COMMAND bash ${PROJECT_SOURCE_DIR}/python/tests/run_tests.sh "${KAPPA_PYTHON_MODULE_DIR}"
+                   ${KAPPA_PYTHON_EXECUTABLE} $<TARGET_FILE:kappa> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
