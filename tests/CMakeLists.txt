@@ -18,16 +18,27 @@ if(TARGET kappa_test_apps AND TARGET kappa)
   target_include_directories(kappa_test_apps PRIVATE ${STB_INCLUDE_DIR})
 endif()
 
-# A deliberately incompatible plugin for the loader tests (not in the plugin folder).
-add_library(kappa_test_bad_abi_plugin MODULE support/bad_abi_plugin.cpp)
-target_link_libraries(kappa_test_bad_abi_plugin PRIVATE kappa::framework)
-set_target_properties(kappa_test_bad_abi_plugin PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test-plugins)
-if(TARGET kappa_test_plugins)
-  add_dependencies(kappa_test_plugins kappa_test_bad_abi_plugin)
-  target_compile_definitions(kappa_test_plugins PRIVATE
-    KAPPA_TEST_BAD_PLUGIN="$<TARGET_FILE:kappa_test_bad_abi_plugin>"
-    KAPPA_FRAMEWORK_LIBRARY="$<TARGET_FILE:kappa_framework>")
-endif()
+# Bad and test-only plugins (tests/plugins/fixtures), each alone in its own folder of
+# test-plugins so that `kappa --plugin-dir` can load one of them: a wrong ABI version,
+# a throwing register function, a duplicate name, no entry point, a wrong gradient.
+set(KAPPA_FIXTURE_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
+add_custom_target(kappa_fixture_plugins)
+foreach(fixture bad_abi throws duplicate no_entry wrong_gradient)
+  add_library(kappa_fixture_${fixture} MODULE plugins/fixtures/${fixture}.cpp)
+  target_link_libraries(kappa_fixture_${fixture} PRIVATE kappa::framework)
+  set_target_properties(kappa_fixture_${fixture} PROPERTIES
+    OUTPUT_NAME kappa_fixture_${fixture} PREFIX "lib"
+    LIBRARY_OUTPUT_DIRECTORY ${KAPPA_FIXTURE_PLUGIN_DIR}/${fixture})
+  add_dependencies(kappa_fixture_plugins kappa_fixture_${fixture})
+endforeach()
+foreach(suite plugins apps)
+  if(TARGET kappa_test_${suite})
+    add_dependencies(kappa_test_${suite} kappa_fixture_plugins)
+    target_compile_definitions(kappa_test_${suite} PRIVATE
+      KAPPA_FIXTURE_PLUGIN_DIR="${KAPPA_FIXTURE_PLUGIN_DIR}"
+      KAPPA_FRAMEWORK_LIBRARY="$<TARGET_FILE:kappa_framework>")
+  endif()
+endforeach()
 
 # `cmake --install` to a temporary prefix, then the installed kappa runs its demo from
 # an unrelated folder (tests/install/install_test.cmake).

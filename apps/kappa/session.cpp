@@ -7,13 +7,14 @@
 
 namespace kappa::cli {
 
-void Session::load(const std::vector<std::string>& plugin_dirs) {
+void Session::load(const std::vector<std::string>& plugin_dirs, const std::string& first) {
   for (const auto& d : plugin_dirs) {
     std::error_code ec;
     if (!std::filesystem::is_directory(d, ec)) throw PluginError("--plugin-dir '" + d + "' is not a folder");
   }
   const auto path = PluginLoader::search_path(plugin_dirs);
-  if (loader.load_all(path, registry) == 0) {
+  if (!first.empty()) loader.load(first, registry);
+  if (loader.load_all(path, registry) == 0 && first.empty()) {
     std::string s;
     for (const auto& p : path) s += (s.empty() ? "" : ", ") + p;
     throw PluginError("no kappa plugins found (searched: " + s + "); set KAPPA_PLUGIN_PATH or --plugin-dir");

@@ -17,7 +17,9 @@ namespace kappa::cli {
 struct Session {
   PluginLoader loader;
   Registry registry;
-  void load(const std::vector<std::string>& plugin_dirs);
+  // Loads `first` (a plugin file, if not empty), then the plugins of the search path
+  // (a file of the same name as `first` is skipped).
+  void load(const std::vector<std::string>& plugin_dirs, const std::string& first = "");
 };
 
 // "KEY=VALUE" -> (KEY, VALUE parsed as JSON if it is valid JSON, else as a string).

@@ -21,6 +21,7 @@
 #include <kappa/mesh_io.h>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -16,6 +16,8 @@
 #include <kappa/kappa.h>
 #include <kappa/linearized_term.h>
 
+#include <nlohmann/json.hpp>
+
 #include <array>
 #include <cmath>
 #include <span>

@@ -15,6 +15,8 @@
 #include <kappa/autodiff.h>
 #include <kappa/linearized_term.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <array>
 #include <cmath>

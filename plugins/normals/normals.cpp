@@ -12,6 +12,7 @@
 // face plane, so shrinking a face no longer lowers it (planarisation needs this).
 #include <kappa/kappa.h>
 
+#include <nlohmann/json.hpp>
 #include <Eigen/Eigenvalues>
 #include <tbb/parallel_for.h>
 

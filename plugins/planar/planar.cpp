@@ -14,6 +14,7 @@
 #include <kappa/kappa.h>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <string>

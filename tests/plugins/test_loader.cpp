@@ -1,4 +1,5 @@
-// Plugin loading: ABI check before anything is called, errors naming the file.
+// Plugin loading: ABI check before anything is called, errors naming the file, and
+// registration all or nothing (the fixtures are in tests/plugins/fixtures).
 #include <doctest/doctest.h>
 
 #include <kappa/error.h>
@@ -19,6 +20,18 @@ std::string load_error(const std::string& path) {
   }
   return "";
 }
+
+std::string fixture(const std::string& name) {
+  return std::string(KAPPA_FIXTURE_PLUGIN_DIR) + "/" + name + "/libkappa_fixture_" + name + ".so";
+}
+
+class Nothing final : public Term {
+ public:
+  void declare_rows(RowSetup&) override {}
+};
+TermInfo nothing_term(const std::string& name) {
+  return {name, RowClass::hard, "", {}, [](const nlohmann::json&) { return std::make_unique<Nothing>(); }};
+}
 }  // namespace
 
 TEST_CASE("a missing plugin file is named, with dlerror's text") {
@@ -34,7 +47,7 @@ TEST_CASE("a library without the entry point is not a plugin") {
 }
 
 TEST_CASE("a plugin of another ABI version is refused before it is called") {
-  const auto e = load_error(KAPPA_TEST_BAD_PLUGIN);  // its register function aborts
+  const auto e = load_error(fixture("bad_abi"));  // its register function aborts
   CHECK(e.find("ABI 42") != std::string::npos);
   CHECK(e.find("rebuild") != std::string::npos);
 }
@@ -62,4 +75,57 @@ TEST_CASE("the search path: --plugin-dir, then KAPPA_PLUGIN_PATH, then beside th
   CHECK(p[1] == "/a");
   CHECK(p[2] == "/b");
   CHECK(p[3].find("lib/kappa/plugins") != std::string::npos);
+}
+
+TEST_CASE("a plugin that throws after registering a term leaves nothing behind") {
+  // Before registration was staged, the registry kept the first term's factory after the
+  // library was closed, and destroying it crashed (exit 139 of `kappa plugins`).
+  PluginLoader loader;
+  Registry registry;
+  registry.add_term(nothing_term("before"));
+  CHECK_THROWS_WITH_AS(loader.load(fixture("throws"), registry),
+                       doctest::Contains("libkappa_fixture_throws.so' failed to register: the second term cannot be built"),
+                       PluginError);
+  CHECK(registry.find_term("fixture_throws_first") == nullptr);
+  CHECK(registry.term_names() == std::vector<std::string>{"before"});
+  CHECK(loader.plugins().empty());
+}
+
+TEST_CASE("a plugin that registers a taken name is refused even if it catches the error") {
+  PluginLoader loader;
+  Registry registry;
+  CHECK_THROWS_WITH_AS(loader.load(fixture("duplicate"), registry),
+                       doctest::Contains("term 'fixture_duplicate' is registered twice"), PluginError);
+  CHECK(registry.terms().empty());
+  CHECK(loader.plugins().empty());
+}
+
+TEST_CASE("a plugin without the entry point is named") {
+  const auto e = load_error(fixture("no_entry"));
+  CHECK(e.find("libkappa_fixture_no_entry.so' is not a kappa plugin") != std::string::npos);
+}
+
+TEST_CASE("staged registration: commit moves entries in, a taken name discards them all") {
+  Registry registry;
+  registry.begin_plugin("first");
+  registry.add_term(nothing_term("a"));
+  CHECK(registry.find_term("a") == nullptr);  // staged, not yet visible
+  registry.commit_plugin();
+  REQUIRE(registry.find_term("a") != nullptr);
+  CHECK(registry.find_term("a")->plugin == "first");
+
+  registry.begin_plugin("second");
+  registry.add_term(nothing_term("b"));
+  registry.add_class({"c", "", {}, {}});
+  CHECK_THROWS_WITH_AS(registry.add_term(nothing_term("a")),
+                       doctest::Contains("term 'a' is registered twice (by plugin 'first' and by plugin 'second')"),
+                       PluginError);
+  CHECK_THROWS_WITH_AS(registry.commit_plugin(), doctest::Contains("term 'a' is registered twice"), PluginError);
+  CHECK(registry.term_names() == std::vector<std::string>{"a"});
+  CHECK(registry.classes().empty());
+
+  registry.begin_plugin("third");
+  registry.add_term(nothing_term("b"));
+  registry.discard_plugin();
+  CHECK(registry.find_term("b") == nullptr);
 }

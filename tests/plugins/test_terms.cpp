@@ -9,57 +9,11 @@
 #include "test_meshes.h"
 #include "test_plugins.h"
 
-#include <map>
-
 using namespace kappa;
 
 namespace {
 
 Mesh build(const PolygonSoup& s) { return Mesh::build(s, "test mesh"); }
-
-// Which term creates each block, found by setting every term up alone on `mesh`.
-std::map<std::string, std::string> block_providers(const Mesh& mesh) {
-  std::map<std::string, std::string> providers;
-  const auto& reg = test::plugins().registry;
-  for (const auto& [name, info] : reg.terms()) {
-    Problem p(mesh);
-    p.add_term(name, info.row_class, info.create(Registry::resolve_params(info.params, {}, name)));
-    try {
-      p.setup();
-    } catch (const Error&) {
-    }
-    for (const auto& b : p.variables().blocks())
-      if (b.owner == name) providers.emplace(b.name, name);
-  }
-  return providers;
-}
-
-// A problem with `term` and whatever it needs, or null if the term rejects the mesh.
-std::unique_ptr<Problem> problem_for(const std::string& term, const Mesh& mesh,
-                                     const std::map<std::string, std::string>& providers, std::string& why) {
-  const auto& reg = test::plugins().registry;
-  std::vector<std::string> names{term};
-  for (int attempt = 0; attempt < 16; ++attempt) {
-    auto p = std::make_unique<Problem>(mesh);
-    for (const auto& n : names) {
-      const TermInfo* info = reg.find_term(n);
-      p->add_term(n, info->row_class, info->create(Registry::resolve_params(info->params, {}, n)));
-    }
-    try {
-      p->setup();
-      return p;
-    } catch (const MissingBlockError& e) {
-      auto it = providers.find(e.block);
-      REQUIRE_MESSAGE(it != providers.end(), "no term creates block " << e.block);
-      names.insert(names.begin(), it->second);
-    } catch (const InputError& e) {
-      why = e.what();
-      return nullptr;
-    }
-  }
-  FAIL("dependencies of " << term << " do not resolve");
-  return nullptr;
-}
 
 }  // namespace
 
@@ -68,10 +22,10 @@ TEST_CASE("every registered term has exact gradients and at most quadratic rows"
   REQUIRE(reg.terms().size() >= 6);
   for (const auto& m : test::small_meshes()) {
     const Mesh mesh = build(m.soup);
-    const auto providers = block_providers(mesh);
+    const TermCheckSetup setup(reg, mesh);
     for (const auto& [name, info] : reg.terms()) {
       std::string why;
-      auto p = problem_for(name, mesh, providers, why);
+      auto p = setup.problem_for(name, why);
       if (!p) {
         MESSAGE("term " << name << " does not apply to " << m.name << ": " << why);
         continue;
@@ -79,11 +33,7 @@ TEST_CASE("every registered term has exact gradients and at most quadratic rows"
       for (const auto& r : check_terms(*p)) {
         CAPTURE(m.name);
         CAPTURE(r.term);
-        CHECK(r.gradient_error < 1e-6);
-        CHECK(r.quadratic_error < 1e-9);
-        CHECK(r.element_gradient_error < 1e-6);
-        CHECK(r.element_hessian_error < 1e-6);
-        CHECK(r.linearization_error < 1e-5);
+        CHECK(term_check_failures(r) == "");
       }
     }
   }

@@ -45,11 +45,14 @@ class PluginLoader {
   PluginLoader(const PluginLoader&) = delete;
   PluginLoader& operator=(const PluginLoader&) = delete;
 
-  // Loads one library and registers it; throws PluginError naming the file and quoting
-  // dlerror(), or naming the ABI mismatch.
+  // Loads one library and registers it, all or nothing (Registry::begin_plugin); throws
+  // PluginError naming the file and quoting dlerror(), or naming the ABI mismatch, the
+  // register function's exception or the duplicate name. After a throw the library is
+  // closed and the registry is as it was.
   const LoadedPlugin& load(const std::string& path, Registry& registry);
-  // Loads every lib*.so in the folders of the search path (first occurrence of a
-  // plugin file name wins). Returns the number loaded.
+  // Loads every libkappa_*.so in the folders of the search path (first occurrence of a
+  // plugin file name wins, also over a file loaded before by load()). Returns the number
+  // loaded.
   int load_all(const std::vector<std::string>& search_path, Registry& registry);
   const std::vector<LoadedPlugin>& plugins() const { return plugins_; }
 
@@ -58,6 +61,7 @@ class PluginLoader {
   static std::vector<std::string> search_path(const std::vector<std::string>& plugin_dirs);
 
  private:
+  bool loaded_file_name(const std::string& file_name) const;
   std::vector<void*> handles_;
   std::vector<LoadedPlugin> plugins_;
 };

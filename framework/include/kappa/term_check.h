@@ -12,6 +12,8 @@
 #include <kappa/problem.h>
 
 #include <cstdint>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,5 +43,36 @@ struct TermCheckResult {
 
 // Leaves x as it was. Calls refresh() once at the perturbed state.
 std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOptions& options = {});
+
+// The bounds of the generic suite (tests/plugins/test_terms.cpp) and of
+// `kappa plugins --check`: a term passes if every error is below its bound.
+struct TermCheckTolerances {
+  double gradient = 1e-6;
+  double quadratic = 1e-9;
+  double element_gradient = 1e-6;
+  double element_hessian = 1e-6;
+  double linearization = 1e-5;
+};
+// The failed measures of `r` ("gradient 0.1 > 1e-06; ..."), empty if it passes.
+std::string term_check_failures(const TermCheckResult& r, const TermCheckTolerances& tolerances = {});
+
+class Registry;
+
+// Problems for checking registered terms one at a time on one mesh: the term with the
+// registered terms that create the blocks it requires (found once, by setting every
+// registered term up alone on the mesh).
+class TermCheckSetup {
+ public:
+  TermCheckSetup(const Registry& registry, const Mesh& mesh);
+  // The set-up problem of `term` (default parameters) and its providers, or null with
+  // `why` if a term rejects the mesh (InputError). Throws RecipeError if a required
+  // block has no provider.
+  std::unique_ptr<Problem> problem_for(const std::string& term, std::string& why) const;
+
+ private:
+  const Registry& registry_;
+  const Mesh& mesh_;
+  std::map<std::string, std::string> providers_;  // block name -> term that creates it
+};
 
 }  // namespace kappa

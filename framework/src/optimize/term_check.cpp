@@ -1,5 +1,11 @@
 #include <kappa/term_check.h>
 
+#include <kappa/error.h>
+#include <kappa/registry.h>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -148,6 +154,61 @@ std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOption
   problem.refresh(0);
   problem.evaluate(0);
   return results;
+}
+
+}  // namespace kappa
+
+namespace kappa {
+
+std::string term_check_failures(const TermCheckResult& r, const TermCheckTolerances& t) {
+  std::string s;
+  const auto bound = [&s](const char* what, double error, double limit) {
+    if (!(error < limit)) s += fmt::format("{}{} error {:.3g} >= {:.0e}", s.empty() ? "" : "; ", what, error, limit);
+  };
+  bound("gradient", r.gradient_error, t.gradient);
+  bound("quadratic", r.quadratic_error, t.quadratic);
+  bound("element gradient", r.element_gradient_error, t.element_gradient);
+  bound("element Hessian", r.element_hessian_error, t.element_hessian);
+  bound("linearization", r.linearization_error, t.linearization);
+  return s;
+}
+
+TermCheckSetup::TermCheckSetup(const Registry& registry, const Mesh& mesh) : registry_(registry), mesh_(mesh) {
+  for (const auto& [name, info] : registry.terms()) {
+    Problem p(mesh);
+    p.add_term(name, info.row_class, info.create(Registry::resolve_params(info.params, {}, name)));
+    try {
+      p.setup();
+    } catch (const Error&) {
+    }
+    for (const auto& b : p.variables().blocks())
+      if (b.owner == name) providers_.emplace(b.name, name);
+  }
+}
+
+std::unique_ptr<Problem> TermCheckSetup::problem_for(const std::string& term, std::string& why) const {
+  std::vector<std::string> names{term};
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    auto p = std::make_unique<Problem>(mesh_);
+    for (const auto& n : names) {
+      const TermInfo* info = registry_.find_term(n);
+      if (!info) throw RecipeError(fmt::format("unknown term '{}'", n));
+      p->add_term(n, info->row_class, info->create(Registry::resolve_params(info->params, {}, n)));
+    }
+    try {
+      p->setup();
+      return p;
+    } catch (const MissingBlockError& e) {
+      auto it = providers_.find(e.block);
+      if (it == providers_.end())
+        throw RecipeError(fmt::format("term '{}' needs block '{}', which no registered term creates", term, e.block));
+      names.insert(names.begin(), it->second);
+    } catch (const InputError& e) {
+      why = e.what();
+      return nullptr;
+    }
+  }
+  throw RecipeError(fmt::format("the blocks term '{}' needs do not resolve", term));
 }
 
 }  // namespace kappa

@@ -49,18 +49,34 @@ const LoadedPlugin& PluginLoader::load(const std::string& path, Registry& regist
   for (const auto& p : plugins_)
     if (p.name == d->name)
       throw PluginError(fmt::format("plugin '{}' from '{}' is already loaded from '{}'", d->name, path, p.path));
-  registry.set_current_plugin(d->name);
+  // All or nothing: the staged entries (whose factories are code of this library) are
+  // committed only if the register function returns and every name is free, and are
+  // destroyed before `guard` closes the library. The plugin's own exception is destroyed
+  // at the end of its handler, also before the library is closed.
+  registry.begin_plugin(d->name);
   try {
     d->register_plugin(&registry);
   } catch (const std::exception& e) {
-    registry.set_current_plugin("");
+    registry.discard_plugin();
+    throw PluginError(fmt::format("plugin '{}' failed to register: {}", path, e.what()));
+  } catch (...) {
+    registry.discard_plugin();
+    throw PluginError(fmt::format("plugin '{}' failed to register: it threw a non-standard exception", path));
+  }
+  try {
+    registry.commit_plugin();
+  } catch (const PluginError& e) {
     throw PluginError(fmt::format("plugin '{}' failed to register: {}", path, e.what()));
   }
-  registry.set_current_plugin("");
   guard.h = nullptr;
   handles_.push_back(handle);
   plugins_.push_back({d->name, d->version ? d->version : "", path});
   return plugins_.back();
+}
+
+bool PluginLoader::loaded_file_name(const std::string& file_name) const {
+  return std::any_of(plugins_.begin(), plugins_.end(),
+                     [&](const LoadedPlugin& p) { return fs::path(p.path).filename() == file_name; });
 }
 
 int PluginLoader::load_all(const std::vector<std::string>& search_path, Registry& registry) {
@@ -77,7 +93,7 @@ int PluginLoader::load_all(const std::vector<std::string>& search_path, Registry
     }
     std::sort(files.begin(), files.end());
     for (const auto& f : files) {
-      if (!seen.insert(f.filename().string()).second) continue;
+      if (!seen.insert(f.filename().string()).second || loaded_file_name(f.filename().string())) continue;
       load(f.string(), registry);
       ++count;
     }

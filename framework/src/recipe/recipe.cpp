@@ -98,10 +98,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
 
   json base = json::object();
   if (in.contains("class")) {
-    const auto name = in["class"].get<std::string>();
-    const SurfaceClassInfo* c = registry.find_class(name);
-    if (!c) throw RecipeError(fmt::format("unknown class '{}'; valid: {}", name, join(registry.class_names())));
-    base = c->recipe;
+    base = registry.class_recipe(in["class"].get<std::string>());
   }
   json out = json::object();
   out["mesh"] = in["mesh"];
