@@ -10,6 +10,8 @@
 // linear in k for fixed per-iteration constants.
 #include <kappa/kappa.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -271,32 +273,6 @@ class ClosenessInitial final : public Term {
   std::vector<Vec3> frame_;
 };
 
-// ---------------------------------------------------------------------------------------
-// Surface classes (thesis 5.5, 5.6): the shape-operator recipe of the shape_operator
-// plugin's classes developable / cgc (hard rows 1, shape-operator and eigen rows 1/2,
-// tangential fairness 1e-2, eps 1e-3; docs/numerics.md, N4, N7) with one of the energies above as
-// the target, its weight ramping geometrically from 1e-5 to `target_to` over 30 iterations.
-nlohmann::json class_recipe(const std::string& target, double target_to, double fair_to, int max_iterations) {
-  // Tangential fairness 1e-2 (docs/numerics.md, N4): at 1e-3 the kink-and-buckle sheet degenerates;
-  // the anisotropic 20 x 11 bulgy cylinder needs 1e-3 instead (docs/surface-classes.md).
-  nlohmann::json terms = nlohmann::json::parse(R"([
-    {"term": "fixed_boundary"},
-    {"term": "face_normals", "weight": 1},
-    {"term": "normal_cross_normal", "weight": 1},
-    {"term": "shape_operator", "weight": 0.5},
-    {"term": "principal_curvature", "weight": 0.5},
-    {"term": "principal_direction", "weight": 1}
-  ])");
-  terms.push_back({{"term", target},
-                   {"weight", {{"from", 1e-5}, {"to", target_to}, {"iterations", 30}, {"ramp", "log"}}}});
-  terms.push_back({{"term", "fairness_laplacian"},
-                   {"weight", {{"from", 1e-3}, {"to", fair_to}, {"iterations", 30}, {"ramp", "log"}}}});
-  terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
-  return {{"terms", terms},
-          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
-          {"solver", {{"eps", 1e-3}}}};
-}
-
 // Total absolute curvature of the polyhedral surface (normal_variation_energy on the face
 // normals) against closeness to the input: the one term list of the classes
 // total-absolute-curvature and denoise (README.md, "Classes"). `closeness_weight` (a number
@@ -360,10 +336,25 @@ void register_curvature_energies(Registry* r) {
                  return std::make_unique<NormalVariationEnergy>(delta);
                }});
 
+  // Surface classes (thesis 5.5, 5.6) on the shape-operator recipe: built on the
+  // shape_operator plugin's developable-thesis (docs/recipes.md, "Classes built on
+  // classes"), one of the energies above replacing its target (the weight ramp 1e-5 ->
+  // 1e-2 over 30 iterations kept), and no paraboloid estimate.
   r->add_class({"willmore-thesis", "the thesis's Willmore energy sum (k1 - k2)^2 A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
-                class_recipe("willmore_energy", 1e-2, 1e-5, 80), {}});
+                nlohmann::json::parse(R"({
+                  "base": "developable-thesis",
+                  "replace": {"gaussian_curvature_target": {"term": "willmore_energy"}},
+                  "stop": {"max_iterations": 80},
+                  "estimate": null
+                })"),
+                {}});
   r->add_class({"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
-                class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
+                nlohmann::json::parse(R"({
+                  "base": "willmore-thesis",
+                  "replace": {"willmore_energy": {"term": "total_curvature_energy"}},
+                  "stop": {"max_iterations": 60}
+                })"),
+                {}});
   // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
   // total_absolute_curvature_energy is the class total-absolute-curvature-shape-operator
   // (the thesis's route), not the default: on noisy meshes its eigen rows leave their
@@ -385,7 +376,10 @@ void register_curvature_energies(Registry* r) {
                 "total absolute curvature sum (|k1| + |k2|) A on the shape-operator eigenvalues by reweighted "
                 "rows, boundary fixed: the thesis's route (5.6, docs/numerics.md, N6); for clean meshes (noisy input "
                 "leaves its linear range: use total-absolute-curvature)",
-                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
+                nlohmann::json::parse(R"({
+                  "base": "total-curvature-thesis",
+                  "replace": {"total_curvature_energy": {"term": "total_absolute_curvature_energy"}}
+                })"),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
   r->add_class({"denoise",
                 "denoising: total-absolute-curvature's terms with closeness 1 (normal and tangential), the "

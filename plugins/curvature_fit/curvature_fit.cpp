@@ -19,6 +19,8 @@
 #include <kappa/linearized_term.h>
 #include <kappa/paraboloid_fit.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -225,35 +227,6 @@ Kind parse_kind(const std::string& k) {
   throw RecipeError("curvature_fit_energy: kind must be total, umbilic, gaussian, mean or absolute, not '" + k + "'");
 }
 
-// The recipe every class of this plugin shares: the boundary fixed, the energy as the
-// target, the Dirichlet energy and the conformal distortion of the step as its metric
-// (damping; neither biases the result), Levenberg-Marquardt, normal motion.
-// The recipe every class of this plugin shares: the boundary fixed, the energy as the
-// target, the Dirichlet energy of the step as its metric (damping; it does not bias the
-// result), Levenberg-Marquardt. Shape energies (total, umbilic) of closed or strongly
-// curved meshes collapse triangles without the conformal distortion barrier, which fades
-// to 1e-2 (as for willmore); zero-residual targets (developable, cgc) take normal steps.
-nlohmann::json class_recipe(const nlohmann::json& params, int max_iterations, const nlohmann::json& estimate,
-                            bool shape_energy) {
-  nlohmann::json r = nlohmann::json::parse(R"({
-    "terms": [
-      {"term": "fixed_boundary"},
-      {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}}
-    ],
-    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"}
-  })");
-  r["terms"].push_back({{"term", "curvature_fit_energy"}, {"weight", 1}, {"params", params}});
-  if (shape_energy) {
-    r["terms"].push_back({{"term", "conformal_distortion"},
-                          {"weight", {{"from", 1}, {"to", 1e-2}, {"iterations", 60}, {"ramp", "log"}}}});
-    r["solver"]["motion"] = "full";
-  }
-  r["stop"] = {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-10}, {"fold_angle", 120},
-               {"max_retries", 12}};
-  r["estimate"] = estimate;
-  return r;
-}
-
 void register_curvature_fit(Registry* r) {
   r->add_term({"curvature_fit_energy", RowClass::target,
                "curvature energy of the osculating-paraboloid shape operator per interior vertex (kind: total "
@@ -270,15 +243,49 @@ void register_curvature_fit(Registry* r) {
                  if (!(delta > 0)) throw RecipeError("curvature_fit_energy: param delta must be > 0");
                  return std::make_unique<CurvatureFitEnergy>(kind, target, delta);
                }});
+  // Surface classes, built on developable (docs/recipes.md, "Classes built on classes"):
+  // the boundary fixed, the energy as the target, the Dirichlet energy of the step as its
+  // metric (damping; it does not bias the result), Levenberg-Marquardt. Shape energies
+  // (total, umbilic) of closed or strongly curved meshes collapse triangles without the
+  // conformal distortion barrier, which fades to 1e-2 (as for willmore); zero-residual
+  // targets (developable, cgc) take normal steps.
   r->add_class({"developable", "developable surface K = 0 on the fitted shape operator, boundary fixed",
-                class_recipe({{"kind", "gaussian"}, {"K", 0.0}}, 100, {{"quantity", "K"}}, false), {}});
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "dirichlet_step", "weight": 1, "params": {"majorize": false}},
+                    {"term": "curvature_fit_energy", "weight": 1, "params": {"kind": "gaussian", "K": 0.0}}
+                  ],
+                  "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"},
+                  "stop": {"max_iterations": 100, "energy_rtol": 1e-10, "step_tol": 1e-10, "fold_angle": 120,
+                           "max_retries": 12},
+                  "estimate": {"quantity": "K"}
+                })"),
+                {}});
   r->add_class({"cgc", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
-                class_recipe({{"kind", "gaussian"}}, 100, {{"quantity", "K-c"}, {"parameter_from", "K"}}, false),
+                nlohmann::json::parse(R"({
+                  "base": "developable",
+                  "estimate": {"quantity": "K-c", "parameter_from": "K"}
+                })"),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
   r->add_class({"total-curvature-fit", "total curvature sum (k1^2 + k2^2) A on the fitted shape operator",
-                class_recipe({{"kind", "total"}}, 300, {{"quantity", "willmore"}}, true), {}});
+                nlohmann::json::parse(R"({
+                  "base": "developable",
+                  "terms": [
+                    {"term": "curvature_fit_energy", "params": {"kind": "total"}},
+                    {"term": "conformal_distortion", "weight": {"from": 1, "to": 1e-2, "iterations": 60, "ramp": "log"}}
+                  ],
+                  "solver": {"motion": "full"},
+                  "stop": {"max_iterations": 300},
+                  "estimate": {"quantity": "willmore"}
+                })"),
+                {}});
   r->add_class({"willmore-umbilic", "sum (k1 - k2)^2 A (the thesis's Willmore energy) on the fitted shape operator",
-                class_recipe({{"kind", "umbilic"}}, 300, {{"quantity", "willmore"}}, true), {}});
+                nlohmann::json::parse(R"({
+                  "base": "total-curvature-fit",
+                  "terms": [{"term": "curvature_fit_energy", "params": {"kind": "umbilic"}}]
+                })"),
+                {}});
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include <kappa/curvature.h>
 #include <kappa/kappa.h>
 
+#include <nlohmann/json.hpp>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 
@@ -664,36 +665,6 @@ class CurvatureTarget final : public Term {
   std::vector<double> area_;
 };
 
-// ---------------------------------------------------------------------------------------
-// Surface classes (thesis 5.1-5.4). Default weights follow docs/numerics.md, N7: hard rows 1, the
-// shape-operator and eigen rows 1/2; the target ramps geometrically 1e-5 -> 1e-2 over 30
-// iterations; Laplacian fairness 1e-3 -> `fair_to` over 30 iterations; tangential
-// fairness 1e-2 constant (docs/numerics.md, N4); eps held at 1e-3 (docs/numerics.md, N3).
-// Classes whose target is a function of W alone (trace) leave out the eigen rows.
-nlohmann::json class_recipe(const nlohmann::json& target, bool eigen, double fair_to, int max_iterations,
-                            const nlohmann::json& estimate = {{"quantity", "H"}}) {
-  nlohmann::json terms = nlohmann::json::parse(R"([
-    {"term": "fixed_boundary"},
-    {"term": "face_normals", "weight": 1},
-    {"term": "normal_cross_normal", "weight": 1},
-    {"term": "shape_operator", "weight": 0.5}
-  ])");
-  if (eigen) {
-    terms.push_back({{"term", "principal_curvature"}, {"weight", 0.5}});
-    terms.push_back({{"term", "principal_direction"}, {"weight", 1}});
-  }
-  nlohmann::json t = target;
-  t["weight"] = {{"from", 1e-5}, {"to", 1e-2}, {"iterations", 30}, {"ramp", "log"}};
-  terms.push_back(t);
-  terms.push_back({{"term", "fairness_laplacian"},
-                   {"weight", {{"from", 1e-3}, {"to", fair_to}, {"iterations", 30}, {"ramp", "log"}}}});
-  terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
-  return {{"terms", terms},
-          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
-          {"solver", {{"eps", 1e-3}}},
-          {"estimate", estimate}};
-}
-
 void register_shape_operator(Registry* r) {
   r->add_term({"normal_cross_normal", RowClass::hard,
                "c_e = n_left x n_right per interior edge (thesis 4.4, one unknown per edge)", {},
@@ -738,23 +709,66 @@ void register_shape_operator(Registry* r) {
                  return std::make_unique<CurvatureTarget>(CurvatureTarget::Kind::gaussian, p.at("K").get<double>());
                }});
 
+  // Surface classes (thesis 5.1-5.4), each built on one before it (docs/recipes.md,
+  // "Classes built on classes"); the curvature_energies plugin builds on them too.
+  // developable-thesis holds the shape-operator recipe. Weights follow docs/numerics.md,
+  // N7: hard rows 1, the shape-operator and eigen rows 1/2; the target ramps geometrically
+  // 1e-5 -> 1e-2 over 30 iterations; Laplacian fairness 1e-3 -> 1e-5 over 30 iterations;
+  // tangential fairness 1e-2 constant (docs/numerics.md, N4); eps held at 1e-3
+  // (docs/numerics.md, N3). Classes whose target is a function of W alone (trace) drop
+  // the eigen rows.
+  r->add_class({"developable-thesis", "developable surface, boundary fixed: k1 k2 = 0 on the shape-operator eigenvalues (thesis 5.3)",
+                nlohmann::json::parse(R"({
+                  "terms": [
+                    {"term": "fixed_boundary"},
+                    {"term": "face_normals", "weight": 1},
+                    {"term": "normal_cross_normal", "weight": 1},
+                    {"term": "shape_operator", "weight": 0.5},
+                    {"term": "principal_curvature", "weight": 0.5},
+                    {"term": "principal_direction", "weight": 1},
+                    {"term": "gaussian_curvature_target", "params": {"K": 0.0},
+                     "weight": {"from": 1e-5, "to": 1e-2, "iterations": 30, "ramp": "log"}},
+                    {"term": "fairness_laplacian", "weight": {"from": 1e-3, "to": 1e-5, "iterations": 30, "ramp": "log"}},
+                    {"term": "fairness_tangential", "weight": 1e-2}
+                  ],
+                  "stop": {"max_iterations": 70, "energy_rtol": 1e-10, "step_tol": 1e-9},
+                  "solver": {"eps": 1e-3},
+                  "estimate": {"quantity": "K"}
+                })"),
+                {}});
+  r->add_class({"cgc-thesis", "constant Gaussian curvature k1 k2 = K on the shape-operator eigenvalues, boundary fixed (thesis 5.4)",
+                nlohmann::json::parse(R"({
+                  "base": "developable-thesis",
+                  "reweight": {"fairness_laplacian": {"from": 1e-3, "to": 1e-4, "iterations": 30, "ramp": "log"}},
+                  "stop": {"max_iterations": 80},
+                  "estimate": {"quantity": "K-c", "parameter_from": "K"}
+                })"),
+                {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
   r->add_class({"minimal-curvature",
                 "minimal surface, boundary fixed: (k1 + k2) A_i = 0 per interior vertex (thesis 5.1, version k1 + k2)",
-                class_recipe({{"term", "mean_curvature_target"}, {"params", {{"H", 0.0}}}}, true, 1e-5, 60),
+                nlohmann::json::parse(R"({
+                  "base": "developable-thesis",
+                  "replace": {"gaussian_curvature_target": {"term": "mean_curvature_target", "params": {"H": 0.0}}},
+                  "stop": {"max_iterations": 60},
+                  "estimate": {"quantity": "H"}
+                })"),
                 {}});
   r->add_class({"minimal-trace",
                 "minimal surface, boundary fixed: A_i trace W_i = 0 per interior vertex (thesis 5.1, version trace(W))",
-                class_recipe({{"term", "trace_target"}, {"params", {{"H", 0.0}}}}, false, 1e-5, 60), {}});
-  r->add_class({"cmc-thesis", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
-                class_recipe({{"term", "trace_target"}}, false, 1e-4, 120, {{"quantity", "H-c"}, {"parameter_from", "H"}}),
-                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
-  r->add_class({"developable-thesis", "developable surface, boundary fixed: k1 k2 = 0 on the shape-operator eigenvalues (thesis 5.3)",
-                class_recipe({{"term", "gaussian_curvature_target"}, {"params", {{"K", 0.0}}}}, true, 1e-5, 70,
-                             {{"quantity", "K"}}),
+                nlohmann::json::parse(R"({
+                  "base": "minimal-curvature",
+                  "drop": ["principal_curvature", "principal_direction"],
+                  "replace": {"mean_curvature_target": {"term": "trace_target", "params": {"H": 0.0}}}
+                })"),
                 {}});
-  r->add_class({"cgc-thesis", "constant Gaussian curvature k1 k2 = K on the shape-operator eigenvalues, boundary fixed (thesis 5.4)",
-                class_recipe({{"term", "gaussian_curvature_target"}}, true, 1e-4, 80, {{"quantity", "K-c"}, {"parameter_from", "K"}}),
-                {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});
+  r->add_class({"cmc-thesis", "constant mean curvature H = c, boundary fixed: A_i (trace W_i - 2c) = 0 (thesis 5.2)",
+                nlohmann::json::parse(R"({
+                  "base": "minimal-trace",
+                  "reweight": {"fairness_laplacian": {"from": 1e-3, "to": 1e-4, "iterations": 30, "ramp": "log"}},
+                  "stop": {"max_iterations": 120},
+                  "estimate": {"quantity": "H-c", "parameter_from": "H"}
+                })"),
+                {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"}}});
 }
 
 }  // namespace
