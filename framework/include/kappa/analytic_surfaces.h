@@ -36,6 +36,7 @@
 // Noise: after triangulating, every non-boundary vertex moves along its exact normal by
 // noise * h * g, h the mean edge length, g standard normal (Box-Muller on the same
 // engine); the exact curvatures stay those of the unperturbed point.
+#include <kappa/export.h>
 #include <kappa/mesh.h>
 
 #include <cstdint>
@@ -44,7 +45,7 @@
 
 namespace kappa {
 
-struct AnalyticMeshSpec {
+struct KAPPA_API AnalyticMeshSpec {
   std::string surface = "sphere";    // sphere, ellipsoid, torus, saddle, cylinder
   std::string sampling = "random";   // regular, random, cvt
   int vertices = 2000;               // about this many vertices (exact for random / cvt closed surfaces)
@@ -53,7 +54,7 @@ struct AnalyticMeshSpec {
   std::uint64_t seed = 1;
 };
 
-struct AnalyticMesh {
+struct KAPPA_API AnalyticMesh {
   PolygonSoup soup;
   std::vector<unsigned char> boundary;  // per vertex, 1 on the boundary
   std::vector<Vec3> normal;             // exact unit normal at each vertex (before noise)
@@ -62,11 +63,11 @@ struct AnalyticMesh {
 };
 
 // The surface and sampling names, in the order above.
-const std::vector<std::string>& analytic_surface_names();
-const std::vector<std::string>& analytic_sampling_names();
+KAPPA_API const std::vector<std::string>& analytic_surface_names();
+KAPPA_API const std::vector<std::string>& analytic_sampling_names();
 
 // Builds the mesh of `spec`. Throws InputError for an unknown surface or sampling,
 // vertices < 50 or > 2e7, relax < -1, noise < 0 or non-finite.
-AnalyticMesh analytic_mesh(const AnalyticMeshSpec& spec);
+KAPPA_API AnalyticMesh analytic_mesh(const AnalyticMeshSpec& spec);
 
 }  // namespace kappa

@@ -2,6 +2,7 @@
 // Closest points on a polygon mesh (thesis 4.2.1, method 4: closeness to a reference
 // surface). A CGAL AABB tree over the faces, polygons split into triangle fans; the
 // CGAL headers stay in closest_point.cpp. Queries on a built tree are thread safe.
+#include <kappa/export.h>
 #include <kappa/mesh.h>
 
 #include <memory>
@@ -10,14 +11,14 @@
 
 namespace kappa {
 
-struct ClosestPoint {
+struct KAPPA_API ClosestPoint {
   Vec3 point = Vec3::Zero();   // closest point on the surface
   Vec3 normal = Vec3::UnitZ(); // unit; vertex normals interpolated over the fan triangle
   int face = -1;               // face of the mesh the triangle belongs to
   double distance = 0;
 };
 
-class ClosestPointTree {
+class KAPPA_API ClosestPointTree {
  public:
   // `positions` of the vertices of `mesh` (any units; queries use the same units).
   ClosestPointTree(const Mesh& mesh, const std::vector<Vec3>& positions);

@@ -1,17 +1,18 @@
 #pragma once
 // Named per-vertex and per-face scalar fields, carried into PLY output as properties.
+#include <kappa/export.h>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace kappa {
 
-struct Field {
+struct KAPPA_API Field {
   std::string name;
   std::vector<double> values;
 };
 
-struct Fields {
+struct KAPPA_API Fields {
   std::vector<Field> vertex;  // each of size num_vertices
   std::vector<Field> face;    // each of size num_faces
 

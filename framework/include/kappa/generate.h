@@ -104,6 +104,7 @@
 //
 // Errors: kappa::InputError naming the bad shape / parameter / option and listing the
 // valid ones.
+#include <kappa/export.h>
 #include <kappa/mesh.h>
 
 #include <cstdint>
@@ -114,13 +115,13 @@
 
 namespace kappa {
 
-struct GeneratedMesh {
+struct KAPPA_API GeneratedMesh {
   PolygonSoup soup;
   std::vector<unsigned char> boundary;  // per vertex, 1 on the boundary
   std::string description;              // one line: shape, parameters, counts, perturbation
 };
 
-struct ShapeSpec {
+struct KAPPA_API ShapeSpec {
   std::string shape;                      // see generator_shapes()
   std::map<std::string, double> params;   // by name; missing ones take the defaults
   bool quad = false;                      // quads instead of triangles (if supported)
@@ -129,18 +130,18 @@ struct ShapeSpec {
   std::uint64_t seed = 1;                 // seeds perturbation and disc jitter
 };
 
-struct ShapeInfo {
+struct KAPPA_API ShapeInfo {
   std::string name, summary;
   std::vector<std::pair<std::string, double>> params;  // name, default
   bool supports_quad;
 };
 
 // All shapes, in a fixed order (for `kappa gen --list` and error messages).
-const std::vector<ShapeInfo>& generator_shapes();
+KAPPA_API const std::vector<ShapeInfo>& generator_shapes();
 
 // Builds the mesh of `spec`. Throws InputError for an unknown shape, unknown
 // parameter, non-finite or out-of-range value, non-integer count, quad where not
 // supported, negative perturb or unknown perturb_mode.
-GeneratedMesh generate(const ShapeSpec& spec);
+KAPPA_API GeneratedMesh generate(const ShapeSpec& spec);
 
 }  // namespace kappa

@@ -2,6 +2,7 @@
 // Basic discrete geometry of a polygon mesh for given positions: face normals (Newell),
 // face areas, barycentric vertex areas (sum of area(f)/deg(f), docs/architecture.md, Conventions),
 // area-weighted vertex normals. Free functions over a mesh and a position array.
+#include <kappa/export.h>
 #include <kappa/mesh.h>
 
 #include <array>
@@ -10,14 +11,14 @@
 namespace kappa {
 
 // Newell's vector of face f: twice the vector area; its norm is 2 * area for planar faces.
-Vec3 face_vector_area2(const Mesh& mesh, const Vec3* positions, int f);
-double mean_edge_length(const Mesh& mesh, const Vec3* positions);
-double bounding_box_diagonal(const std::vector<Vec3>& positions);
+KAPPA_API Vec3 face_vector_area2(const Mesh& mesh, const Vec3* positions, int f);
+KAPPA_API double mean_edge_length(const Mesh& mesh, const Vec3* positions);
+KAPPA_API double bounding_box_diagonal(const std::vector<Vec3>& positions);
 // Orthonormal t1, t2 orthogonal to the unit vector n (a fixed, deterministic choice).
-void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2);
+KAPPA_API void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2);
 // Interior vertices (not on the boundary, not isolated): the ones that carry curvature.
-bool is_interior_vertex(const Mesh& mesh, int v);
-std::vector<int> interior_vertices(const Mesh& mesh);
+KAPPA_API bool is_interior_vertex(const Mesh& mesh, int v);
+KAPPA_API std::vector<int> interior_vertices(const Mesh& mesh);
 
 // The straight polylines of a quad net: the edge (v, w) continues through v to the
 // opposite neighbour of w, at every regular vertex (interior: valence 4 and four quads;
@@ -26,10 +27,10 @@ std::vector<int> interior_vertices(const Mesh& mesh);
 // vertex chains (the two polylines crossing at a regular vertex are in different
 // families where the net allows it; a chain that would reuse a vertex of its family is
 // cut there). Chains of fewer than 2 vertices are left out.
-std::array<std::vector<std::vector<int>>, 2> quad_polylines(const Mesh& mesh);
+KAPPA_API std::array<std::vector<std::vector<int>>, 2> quad_polylines(const Mesh& mesh);
 
 // Per-iteration geometric constants, refreshed from the current positions (in parallel).
-struct GeometryCache {
+struct KAPPA_API GeometryCache {
   std::vector<Vec3> face_normal;    // unit Newell normal
   std::vector<double> face_area;    // half the norm of Newell's vector
   std::vector<Vec3> vertex_normal;  // unit, area-weighted mean of incident face normals
@@ -51,12 +52,12 @@ namespace kappa {
 //   d area / d p_k = 1/2 (p_{k+1} - p_{k-1}) x n,  n = N / |N|;
 //   Hessian = 1/2 (dN^T (I - n n^T) dN / |N| + d^2 (n . N)), the second part the
 //   constant blocks -[n]x at (k, k+1) and [n]x at (k+1, k).
-double polygon_area_derivatives(std::span<const Vec3> p, double* gradient, double* hessian);
+KAPPA_API double polygon_area_derivatives(std::span<const Vec3> p, double* gradient, double* hessian);
 
 // Signed volume of the cone from the point o over a polygon, V = N . (c - o) / 6 with N
 // Newell's vector and c the mean of the corners (the exact cone volume for a planar
 // polygon); summed over a closed, outward-oriented mesh it is the enclosed volume,
 // whatever o. Gradient and Hessian as above (either may be null).
-double polygon_cone_volume_derivatives(std::span<const Vec3> p, const Vec3& o, double* gradient, double* hessian);
+KAPPA_API double polygon_cone_volume_derivatives(std::span<const Vec3> p, const Vec3& o, double* gradient, double* hessian);
 
 }  // namespace kappa

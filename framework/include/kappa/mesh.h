@@ -5,6 +5,7 @@
 // them. Halfedges come in pairs: twin(h) == h ^ 1 and edge(h) == h / 2. A halfedge
 // of a face runs from() -> to() in the face's winding; boundary halfedges have
 // face() == -1. Connectivity is immutable; positions are plain data.
+#include <kappa/export.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <span>
@@ -17,7 +18,7 @@ using Vec3 = Eigen::Vector3d;
 
 // Faces as given by a file or a generator: face f has the vertices
 // face_vertices[face_offsets[f] .. face_offsets[f+1]).
-struct PolygonSoup {
+struct KAPPA_API PolygonSoup {
   std::vector<Vec3> points;
   std::vector<int> face_offsets{0};
   std::vector<int> face_vertices;
@@ -27,7 +28,7 @@ struct PolygonSoup {
   void add_face(std::span<const int> vertices);
 };
 
-class Mesh {
+class KAPPA_API Mesh {
  public:
   Mesh() = default;
 

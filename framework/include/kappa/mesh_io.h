@@ -12,6 +12,7 @@
 // compressed files is not supported.
 // Readers validate through Mesh::build and throw InputError naming the file, the line,
 // byte or element, and the problem. docs/formats.md describes each format's details.
+#include <kappa/export.h>
 #include <kappa/fields.h>
 #include <kappa/mesh.h>
 
@@ -24,7 +25,7 @@ namespace kappa {
 // Per-vertex attributes of an OBJ or PLY input that the writers carry to a result with
 // the input's connectivity (same vertices and faces). Normals are not stored: a file
 // that had normals gets normals recomputed from the written positions.
-struct VertexAttributes {
+struct KAPPA_API VertexAttributes {
   std::vector<Vec3> colour;                 // RGB in [0, 1] per vertex; empty if none
   std::vector<std::array<double, 2>> uv;    // texture coordinates per vertex; empty if none
   bool normals = false;                     // the input had vertex normals
@@ -37,7 +38,7 @@ struct VertexAttributes {
   std::string names() const;
 };
 
-struct LoadedMesh {
+struct KAPPA_API LoadedMesh {
   Mesh mesh;
   Fields fields;                      // vertex/face properties found in a PLY (besides x y z)
   VertexAttributes attributes;        // colours, UVs, normals of an OBJ or PLY
@@ -45,10 +46,10 @@ struct LoadedMesh {
 };
 
 // Reads the polygon soup of a file without validating the mesh.
-PolygonSoup read_polygon_soup(const std::string& path, Fields* fields = nullptr,
+KAPPA_API PolygonSoup read_polygon_soup(const std::string& path, Fields* fields = nullptr,
                               VertexAttributes* attributes = nullptr);
 // Reads and validates.
-LoadedMesh read_mesh(const std::string& path);
+KAPPA_API LoadedMesh read_mesh(const std::string& path);
 
 // Writes `mesh` with `positions` (same count and order as the mesh's vertices),
 // optional fields and optional vertex attributes (each of the mesh's vertex count).
@@ -62,7 +63,7 @@ LoadedMesh read_mesh(const std::string& path);
 // nothing written) non-finite coordinates and infinite field values; NaN in a field
 // marks a value that is undefined there (e.g. a curvature without a fit at a vertex)
 // and is written as such.
-void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API void write_mesh(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
                 const Fields& fields = {}, const VertexAttributes& attributes = {});
 inline void write_mesh(const std::string& path, const Mesh& mesh, const Fields& fields = {}) {
   write_mesh(path, mesh, mesh.positions(), fields);
@@ -70,14 +71,14 @@ inline void write_mesh(const std::string& path, const Mesh& mesh, const Fields& 
 
 // STL in either encoding (write_mesh writes binary). Atomic like write_mesh.
 enum class StlEncoding { kBinary, kAscii };
-void write_stl(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API void write_stl(const std::string& path, const Mesh& mesh, const std::vector<Vec3>& positions,
                StlEncoding encoding);
 
 // The attributes of `attributes` that a file named `path` cannot hold (by its format),
 // e.g. "colours, UVs" for an .off or .stl output; "" if all are written.
-std::string attributes_not_written(const std::string& path, const VertexAttributes& attributes);
+KAPPA_API std::string attributes_not_written(const std::string& path, const VertexAttributes& attributes);
 
 // Writes `text` to `path` atomically (temporary file in the same folder, then rename).
-void write_file_atomically(const std::string& path, const std::string& text);
+KAPPA_API void write_file_atomically(const std::string& path, const std::string& text);
 
 }  // namespace kappa

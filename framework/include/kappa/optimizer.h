@@ -2,6 +2,7 @@
 // The guided projection loop (thesis 4.5, docs/architecture.md, The method and Safeguards): weights with schedules,
 // regularisation eps, re-initialisation, stopping rules, step safeguards, best iterate,
 // per-iteration history.
+#include <kappa/export.h>
 #include <kappa/linear_solver.h>
 #include <kappa/problem.h>
 #include <kappa/schedule.h>
@@ -24,9 +25,9 @@ enum class Termination {
   solver_failure,   // the linear solver could not factorise or solve
   interrupted,      // OptimizerOptions::interrupt was raised
 };
-const char* to_string(Termination t);
+KAPPA_API const char* to_string(Termination t);
 
-struct OptimizerOptions {
+struct KAPPA_API OptimizerOptions {
   int max_iterations = 100;
   // Converged when the relative change of the total energy (both iterates measured with
   // the same weights) falls below this, once every schedule has settled.
@@ -90,16 +91,16 @@ struct OptimizerOptions {
   double relax = 0.0;
 };
 
-struct Energies {
+struct KAPPA_API Energies {
   double total = 0, hard = 0, fairness = 0, target = 0;  // total = hard + fairness + target
   double damping = 0;  // the damping rows' energy (not part of the objective)
 };
 
-struct PhaseTimes {
+struct KAPPA_API PhaseTimes {
   double evaluate = 0, assemble = 0, factorize = 0, solve = 0, total = 0;
 };
 
-struct IterationRecord {
+struct KAPPA_API IterationRecord {
   int iteration = 0;
   Energies energy;          // after the step, with the weights the step used
   double max_target = 0;    // largest per-vertex weighted target energy after the step
@@ -120,7 +121,7 @@ struct IterationRecord {
   std::vector<Metric> metrics;      // reported by the terms after the step
 };
 
-struct RunReport {
+struct KAPPA_API RunReport {
   bool converged = false;
   Termination termination = Termination::iteration_limit;
   std::string reason;
@@ -152,7 +153,7 @@ struct RunReport {
 using IterationCallback = std::function<void(const IterationRecord&, const Problem&)>;
 
 // Runs the loop on a problem that is set up. On return x holds the best iterate.
-RunReport optimize(Problem& problem, const OptimizerOptions& options,
+KAPPA_API RunReport optimize(Problem& problem, const OptimizerOptions& options,
                    const IterationCallback& on_iteration = {});
 
 }  // namespace kappa

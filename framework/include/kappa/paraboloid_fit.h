@@ -14,6 +14,7 @@
 // w = sqrt(1 + d^2 + e^2), the shape operator in an orthonormal frame of the fitted
 // tangent plane is S = -I^(-1/2) II I^(-1/2) (symmetric; eigenvalues k1 >= k2 with the
 // sign convention of kappa/curvature.h: a sphere with outward normals has S = I / R).
+#include <kappa/export.h>
 #include <kappa/autodiff.h>
 
 #include <Eigen/Core>
@@ -144,7 +145,7 @@ FittedShapeOperator<T> fit_shape_operator(std::span<const detail::V3<T>> p, std:
 // (the faces around v as triangles, indices into `vertices`), `fit` (indices of the
 // fitted neighbours). Returns false for boundary and isolated vertices.
 class Mesh;
-bool paraboloid_neighbourhood(const Mesh& mesh, int v, int rings, std::vector<int>& vertices,
+KAPPA_API bool paraboloid_neighbourhood(const Mesh& mesh, int v, int rings, std::vector<int>& vertices,
                               std::vector<std::array<int, 3>>& fan, std::vector<int>& fit);
 
 }  // namespace kappa

@@ -5,6 +5,7 @@
 //
 // returning a descriptor whose abi_version must equal KAPPA_PLUGIN_ABI_VERSION; the
 // loader checks it before calling anything else. Use KAPPA_PLUGIN(name, version, fn).
+#include <kappa/export.h>
 #include <kappa/registry.h>
 
 #include <cstdint>
@@ -33,12 +34,12 @@ struct kappa_plugin_descriptor {
 
 namespace kappa {
 
-struct LoadedPlugin {
+struct KAPPA_API LoadedPlugin {
   std::string name, version, path;
 };
 
 // Owns the dlopen handles (closed on destruction, after the registry's terms are gone).
-class PluginLoader {
+class KAPPA_API PluginLoader {
  public:
   PluginLoader();
   ~PluginLoader();

@@ -3,6 +3,7 @@
 // set-up declares blocks and rows once; each iteration refreshes constants, evaluates
 // all rows in parallel into fixed slots, and assembles J^T W^2 J + eps^2 I and
 // -J^T W^2 r on the fixed pattern.
+#include <kappa/export.h>
 #include <kappa/geometry.h>
 #include <kappa/linear_solver.h>
 #include <kappa/mesh.h>
@@ -17,7 +18,7 @@
 
 namespace kappa {
 
-struct TermInstance {
+struct KAPPA_API TermInstance {
   std::string name;
   RowClass row_class = RowClass::hard;
   Schedule weight;
@@ -37,7 +38,7 @@ struct TermInstance {
 // normal endgame).
 enum class VertexMotion { full, normal, full_then_normal };
 
-class Problem {
+class KAPPA_API Problem {
  public:
   // `normalize`: scale the vertex positions to unit mean edge length (docs/architecture.md, Conventions).
   explicit Problem(Mesh mesh, bool normalize = true);

@@ -4,6 +4,7 @@
 //   {"from": 1e-3, "to": 1e-5, "iterations": 30, "ramp": "log"|"linear", "start": 0}
 //   {"piecewise": [[0, 1e-3], [10, 1e-5]]} step function: the value of the last
 //                                          listed iteration <= the current one
+#include <kappa/export.h>
 #include <nlohmann/json_fwd.hpp>
 
 #include <string>
@@ -12,7 +13,7 @@
 
 namespace kappa {
 
-class Schedule {
+class KAPPA_API Schedule {
  public:
   Schedule(double value = 1.0) : kind_(Kind::constant), from_(value), to_(value) {}
   static Schedule ramp(double from, double to, int iterations, bool logarithmic, int start = 0);

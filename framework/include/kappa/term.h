@@ -21,6 +21,7 @@
 // support (exact, not frozen: the optimizer uses them as the second-order model of the
 // step, and the generic suite checks both against finite differences of E_e). The
 // Hessian may be indefinite; the optimizer damps the step until the model is convex.
+#include <kappa/export.h>
 #include <kappa/fields.h>
 #include <kappa/geometry.h>
 #include <kappa/mesh.h>
@@ -40,10 +41,10 @@ namespace kappa {
 // schedule; their energy is reported apart and never enters the total.
 enum class RowClass { hard = 0, fairness = 1, target = 2, damping = 3 };
 constexpr int kRowClassCount = 4;
-const char* to_string(RowClass c);
+KAPPA_API const char* to_string(RowClass c);
 
 // What every term may read during set-up, refresh and evaluation.
-struct Context {
+struct KAPPA_API Context {
   const Mesh* mesh = nullptr;
   const Variables* variables = nullptr;
   const double* x = nullptr;               // current unknowns (normalised units)
@@ -56,7 +57,7 @@ struct Context {
   const Vec3* initial_positions() const { return reinterpret_cast<const Vec3*>(x_initial); }
 };
 
-class VariableSetup {
+class KAPPA_API VariableSetup {
  public:
   virtual ~VariableSetup() = default;
   virtual const Mesh& mesh() const = 0;
@@ -66,7 +67,7 @@ class VariableSetup {
   virtual const Variables& variables() const = 0;
 };
 
-class RowSetup {
+class KAPPA_API RowSetup {
  public:
   virtual ~RowSetup() = default;
   virtual const Mesh& mesh() const = 0;
@@ -88,7 +89,7 @@ class RowSetup {
 };
 
 // Output slots of the rows of one term.
-class RowOutput {
+class KAPPA_API RowOutput {
  public:
   RowOutput(double* residual, double* gradient, const std::int64_t* row_start)
       : residual_(residual), gradient_(gradient), row_start_(row_start) {}
@@ -103,7 +104,7 @@ class RowOutput {
 
 // Output slots of the energy elements of one term: per element its energy, its gradient
 // (support order) and its Hessian (support x support, row-major, both triangles).
-class ElementOutput {
+class KAPPA_API ElementOutput {
  public:
   ElementOutput(double* energy, double* gradient, double* hessian, const std::int64_t* gradient_start,
                 const std::int64_t* hessian_start)
@@ -120,12 +121,12 @@ class ElementOutput {
 
 // A named quantity a term reports after every iteration (e.g. "planarity_max"); it goes
 // into the history ("metrics") and the progress line. Units: model units where it has any.
-struct Metric {
+struct KAPPA_API Metric {
   std::string name;
   double value = 0;
 };
 
-class Term {
+class KAPPA_API Term {
  public:
   virtual ~Term() = default;
   virtual void declare_variables(VariableSetup&) {}

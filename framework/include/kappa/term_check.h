@@ -9,6 +9,7 @@
 // - for energy elements (Term::evaluate_elements): the gradient against central
 //   differences of the energy and the Hessian against central differences of the
 //   gradient (Newton's model is exact to second order).
+#include <kappa/export.h>
 #include <kappa/problem.h>
 
 #include <cstdint>
@@ -17,7 +18,7 @@
 
 namespace kappa {
 
-struct TermCheckOptions {
+struct KAPPA_API TermCheckOptions {
   double perturbation = 0.05;  // random displacement of every unknown (normalised units)
   double fd_step = 1e-5;       // finite-difference step along a unit direction
   double quadratic_step = 0.3; // step of the third difference
@@ -25,7 +26,7 @@ struct TermCheckOptions {
   std::uint64_t seed = 1;
 };
 
-struct TermCheckResult {
+struct KAPPA_API TermCheckResult {
   std::string term;
   int rows = 0;
   double gradient_error = 0;   // max over rows and directions of |fd - J d| / (1 + |J d|)
@@ -40,6 +41,6 @@ struct TermCheckResult {
 };
 
 // Leaves x as it was. Calls refresh() once at the perturbed state.
-std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOptions& options = {});
+KAPPA_API std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOptions& options = {});
 
 }  // namespace kappa

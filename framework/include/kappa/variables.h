@@ -4,6 +4,7 @@
 // x[offset + element * dimension + component]. Blocks are created by the term that
 // owns (initialises) them and shared with other terms by name. The block "vertex"
 // (dimension 3, positions in normalised units) always exists and is block 0 at offset 0.
+#include <kappa/export.h>
 #include <span>
 #include <string>
 #include <vector>
@@ -11,9 +12,9 @@
 namespace kappa {
 
 enum class ElementKind { vertex, face, edge, halfedge, global };
-const char* to_string(ElementKind kind);
+KAPPA_API const char* to_string(ElementKind kind);
 
-struct VariableBlock {
+struct KAPPA_API VariableBlock {
   std::string name;
   ElementKind kind = ElementKind::vertex;
   int dimension = 0;
@@ -25,7 +26,7 @@ struct VariableBlock {
   int index(int element, int component = 0) const { return offset + element * dimension + component; }
 };
 
-class Variables {
+class KAPPA_API Variables {
  public:
   static constexpr int kVertexBlock = 0;
 

@@ -4,6 +4,7 @@
 //
 // Contract: the output depends only on the inputs, not on the thread count or the
 // machine's load; rendering the same input twice gives identical bytes.
+#include <kappa/export.h>
 #include <kappa/mesh.h>
 
 #include <array>
@@ -20,7 +21,7 @@ enum class ColorMap { green_red, viridis };
 // interpolated per pixel; per-vertex fields are interpolated before colour mapping.
 enum class Shading { flat, smooth };
 
-struct RenderOptions {
+struct KAPPA_API RenderOptions {
   int width = 800, height = 600;  // output size in pixels, each >= 1
   // Viewing direction: iso | front | back | left | right | top | bottom, or "az,el" in
   // degrees. z is up. "0,0" == front: the camera sits at -y looking along +y, x to
@@ -39,7 +40,7 @@ struct RenderOptions {
 };
 
 // Row-major RGB, 3 bytes per pixel, top row first: pixel (x, y) starts at 3*(y*width+x).
-struct Image {
+struct KAPPA_API Image {
   int width = 0, height = 0;
   std::vector<unsigned char> rgb;
 };
@@ -52,23 +53,23 @@ struct Image {
 // Throws InputError for: a field of the wrong size, an out-of-range face index, a face
 // of fewer than 3 vertices, a bad size or view string, range_min > range_max.
 // Faces with non-finite coordinates are skipped.
-Image render_mesh(const PolygonSoup& mesh, std::span<const double> field,
+KAPPA_API Image render_mesh(const PolygonSoup& mesh, std::span<const double> field,
                   bool field_per_face, const RenderOptions& options);
 
 // Writes `image` as PNG to a temporary file next to `path`, then renames it onto
 // `path` (readers never see a partial file). Throws InputError on failure.
-void write_png(const std::string& path, const Image& image);
+KAPPA_API void write_png(const std::string& path, const Image& image);
 
 // The colour of t in [0, 1] (clamped; NaN -> t = 0).
-std::array<unsigned char, 3> colormap_rgb(ColorMap map, double t);
+KAPPA_API std::array<unsigned char, 3> colormap_rgb(ColorMap map, double t);
 
 // Draws `text` with the colour bar's 5x7 bitmap font (lowercase drawn as uppercase,
 // except 'e', which numbers use) with its top-left corner at (x, y); every font pixel is
 // scale x scale image pixels; pixels outside the image are skipped. Characters the font
 // lacks are drawn as '?'.
-void draw_bitmap_text(Image& image, const std::string& text, int x, int y, int scale,
+KAPPA_API void draw_bitmap_text(Image& image, const std::string& text, int x, int y, int scale,
                       std::array<unsigned char, 3> colour);
 // Width in pixels of draw_bitmap_text(text, scale); 7 * scale is its height.
-int bitmap_text_width(const std::string& text, int scale);
+KAPPA_API int bitmap_text_width(const std::string& text, int scale);
 
 }  // namespace kappa

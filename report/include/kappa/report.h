@@ -18,6 +18,7 @@
 // a data-value attribute ("%.17g"), and the table rows carry data-key attributes
 // (total, hard, fairness, target, max_target, seconds, iterations, vertices, edges,
 // faces, metric:NAME, extra:LABEL).
+#include <kappa/export.h>
 #include <kappa/fields.h>
 #include <kappa/mesh.h>
 #include <kappa/optimizer.h>
@@ -33,19 +34,19 @@ namespace kappa {
 
 // A row of the results table the caller computes (e.g. the osculating-paraboloid
 // estimate of the target quantity); an absent value is shown as "n/a".
-struct ReportRow {
+struct KAPPA_API ReportRow {
   std::string label;
   std::optional<double> initial, result;
 };
 
 // The state of the mesh at one iteration (0: initial).
-struct ReportSnapshot {
+struct KAPPA_API ReportSnapshot {
   int iteration = 0;
   std::vector<Vec3> positions;       // model units
   std::vector<double> target_energy; // weighted per-vertex target energy (Problem::vertex_energy)
 };
 
-struct ReportInputs {
+struct KAPPA_API ReportInputs {
   std::string title;        // e.g. "minimal on cylinder.obj"
   std::string description;  // free text under the title (may be empty)
   nlohmann::json history;   // the history document (history_json plus anything the caller adds)
@@ -55,7 +56,7 @@ struct ReportInputs {
   std::string view = "iso";
 };
 
-class ReportBuilder {
+class KAPPA_API ReportBuilder {
  public:
   // Intermediate iterations are captured at 1, 2, 4, 8, ... and up to three are
   // pictured, chosen after the run (see pick_intermediate).
@@ -90,10 +91,10 @@ class ReportBuilder {
 // Up to three of `captured` (ascending iterations) to picture for a run of
 // `iterations` iterations: those nearest to 25%, 50% and 75% of the run, never the
 // last iteration (the result is pictured anyway), without repeats, ascending.
-std::vector<int> pick_intermediate(const std::vector<int>& captured, int iterations);
+KAPPA_API std::vector<int> pick_intermediate(const std::vector<int>& captured, int iterations);
 
 // The convergence plot of a run: total, hard, fairness and target energy per iteration
 // (iteration 0 is the initial state), log y.
-std::string convergence_svg(const RunReport& report);
+KAPPA_API std::string convergence_svg(const RunReport& report);
 
 }  // namespace kappa

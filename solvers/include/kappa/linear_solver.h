@@ -2,6 +2,7 @@
 // Sparse symmetric positive definite solvers behind one interface (docs/architecture.md, Parts):
 // analyze() once per run on a fixed pattern, factorize() each iteration with new values
 // on that same pattern, solve() with the factor.
+#include <kappa/export.h>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -13,14 +14,14 @@ namespace kappa {
 // Lower triangle of a symmetric n x n matrix in compressed sparse columns: the entries
 // of column j are row_index[col_start[j] .. col_start[j+1]), sorted ascending, all
 // >= j, the diagonal present (first). Values are passed separately in this order.
-struct SparsePattern {
+struct KAPPA_API SparsePattern {
   int n = 0;
   std::vector<int> col_start{0};
   std::vector<int> row_index;
   std::int64_t nnz() const { return static_cast<std::int64_t>(row_index.size()); }
 };
 
-struct SolverOptions {
+struct KAPPA_API SolverOptions {
   // auto | cholmod | ldlt | cg | pcg. auto: cholmod where the factor the symbolic analysis
   // predicts fits the memory budget, else pcg (the optimizer decides; make_linear_solver
   // gives cholmod for it).
@@ -37,7 +38,7 @@ struct SolverOptions {
   bool shift_on_failure = true;
 };
 
-struct FactorResult {
+struct KAPPA_API FactorResult {
   bool ok = true;       // false: could not be factorised even with the largest shift
   bool not_positive_definite = false;  // ok == false because the matrix is not positive definite
   double shift = 0.0;   // diagonal shift that had to be added (0: none)
@@ -45,7 +46,7 @@ struct FactorResult {
   std::string message;  // why a shift was needed (e.g. "not positive definite at column 17")
 };
 
-struct SolverStats {
+struct KAPPA_API SolverStats {
   int analyze_count = 0;
   int factorize_count = 0;
   std::int64_t factor_nnz = 0;  // nnz(L); 0 for cg
@@ -64,7 +65,7 @@ struct SolverStats {
 // family disjoint. pcg solves along them (line relaxation); direct back ends ignore them.
 using LineFamilies = std::vector<std::vector<std::vector<int>>>;
 
-class LinearSolver {
+class KAPPA_API LinearSolver {
  public:
   virtual ~LinearSolver() = default;
   virtual std::string name() const = 0;
@@ -81,8 +82,8 @@ class LinearSolver {
 };
 
 // Throws SolverError for an unknown name, listing the valid ones.
-std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options);
-std::vector<std::string> linear_solver_names();
+KAPPA_API std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options);
+KAPPA_API std::vector<std::string> linear_solver_names();
 
 // The back end of `options` with local elimination: group[k] >= 0 puts unknown k in that
 // group; a set of groups (at most 16 unknowns each) no two of which are coupled, chosen
@@ -92,6 +93,6 @@ std::vector<std::string> linear_solver_names();
 // options.eliminate "auto" analyses both systems and keeps the one with the smaller
 // nnz(L); without that prediction it does not eliminate for cg (the thesis's baseline)
 // and always eliminates for pcg (the Schur complement is smaller and better conditioned).
-std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
+KAPPA_API std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
 
 }  // namespace kappa
