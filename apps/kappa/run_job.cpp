@@ -24,26 +24,6 @@ namespace {
 
 std::string sci(double v) { return fmt::format("{:.3e}", v); }
 
-// The recipe's "estimate" (default quantity "H"): quantity and parameter for
-// curvature_target_estimate; "parameter_from" names a term parameter of the recipe.
-std::pair<std::string, double> estimate_setting(const nlohmann::json& recipe) {
-  const auto e = recipe.value("estimate", nlohmann::json::object());
-  const std::string quantity = e.value("quantity", std::string("H"));
-  double parameter = e.value("parameter", 0.0);
-  if (e.contains("parameter_from") && !e.contains("parameter")) {
-    const auto key = e["parameter_from"].get<std::string>();
-    bool found = false;
-    for (const auto& t : recipe.value("terms", nlohmann::json::array()))
-      if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) {
-        parameter = t["params"][key].get<double>();
-        found = true;
-        break;
-      }
-    if (!found) throw RecipeError("'estimate.parameter_from': no term of this recipe has a number parameter '" + key + "'");
-  }
-  return {quantity, parameter};
-}
-
 bool stderr_is_terminal() {
   static const bool tty = isatty(fileno(stderr));
   return tty;
@@ -131,9 +111,9 @@ int run_job(Job& job, const RunSettings& settings) {
       std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
     std::fflush(stderr);
   };
-  const auto [estimate_quantity, estimate_parameter] = estimate_setting(job.recipe);
-  const TargetEstimate estimate_initial_run =
-      curvature_target_estimate(mesh, problem.model_positions(), estimate_quantity, estimate_parameter);
+  const std::string& estimate_quantity = job.estimate.name;
+  const double estimate_parameter = job.estimate.parameter;
+  const TargetEstimate estimate_initial_run = curvature_target_estimate(mesh, problem.model_positions(), job.estimate);
   const double estimate_initial = estimate_initial_run.value;
   const std::string& estimate_method = estimate_initial_run.method;
   // A report needs the initial state and snapshots of a few iterations.
@@ -176,7 +156,7 @@ int run_job(Job& job, const RunSettings& settings) {
                  report.iterations.size());
   if (interrupted) progress_phase(settings, "interrupted; writing the best iterate");
   const double estimate_result =
-      curvature_target_estimate(mesh, positions, estimate_quantity, estimate_parameter).value;
+      curvature_target_estimate(mesh, positions, job.estimate).value;
 
   // The input's colours, UVs and normals go to the outputs (the connectivity is the
   // input's); what an output's format cannot hold, or the input had beyond them, is
@@ -209,7 +189,9 @@ int run_job(Job& job, const RunSettings& settings) {
     h["recipe"] = job.recipe;
     h["mesh_source"] = job.mesh_source;
     h["paraboloid"] = {{"quantity", estimate_quantity}, {"parameter", estimate_parameter},
-                       {"initial", estimate_initial}, {"result", estimate_result}, {"method", estimate_method}};
+                       {"initial", estimate_initial}, {"result", estimate_result}, {"method", estimate_method},
+                       {"source", job.estimate_source}};
+    if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
     return h;
   };
   if (!job.outputs.history.empty()) {

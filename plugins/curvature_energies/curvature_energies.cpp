@@ -276,7 +276,10 @@ class ClosenessInitial final : public Term {
 // plugin's classes developable / cgc (hard rows 1, shape-operator and eigen rows 1/2,
 // tangential fairness 1e-2, eps 1e-3; docs/numerics.md, N4, N7) with one of the energies above as
 // the target, its weight ramping geometrically from 1e-5 to `target_to` over 30 iterations.
-nlohmann::json class_recipe(const std::string& target, double target_to, double fair_to, int max_iterations) {
+// `estimate`: the recipe's "estimate" (the target's own quantity; null: the class declares
+// its own, SurfaceClassInfo::estimate).
+nlohmann::json class_recipe(const std::string& target, double target_to, double fair_to, int max_iterations,
+                            const nlohmann::json& estimate) {
   // Tangential fairness 1e-2 (docs/numerics.md, N4): at 1e-3 the kink-and-buckle sheet degenerates;
   // the anisotropic 20 x 11 bulgy cylinder needs 1e-3 instead (docs/surface-classes.md).
   nlohmann::json terms = nlohmann::json::parse(R"([
@@ -292,9 +295,11 @@ nlohmann::json class_recipe(const std::string& target, double target_to, double 
   terms.push_back({{"term", "fairness_laplacian"},
                    {"weight", {{"from", 1e-3}, {"to", fair_to}, {"iterations", 30}, {"ramp", "log"}}}});
   terms.push_back({{"term", "fairness_tangential"}, {"weight", 1e-2}});
-  return {{"terms", terms},
-          {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
-          {"solver", {{"eps", 1e-3}}}};
+  nlohmann::json r = {{"terms", terms},
+                      {"stop", {{"max_iterations", max_iterations}, {"energy_rtol", 1e-10}, {"step_tol", 1e-9}}},
+                      {"solver", {{"eps", 1e-3}}}};
+  if (!estimate.is_null()) r["estimate"] = estimate;
+  return r;
 }
 
 // Total absolute curvature of the polyhedral surface (normal_variation_energy on the face
@@ -361,9 +366,11 @@ void register_curvature_energies(Registry* r) {
                }});
 
   r->add_class({"willmore-thesis", "the thesis's Willmore energy sum (k1 - k2)^2 A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
-                class_recipe("willmore_energy", 1e-2, 1e-5, 80), {}});
-  r->add_class({"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
-                class_recipe("total_curvature_energy", 1e-2, 1e-5, 60), {}});
+                class_recipe("willmore_energy", 1e-2, 1e-5, 80, {{"quantity", "willmore"}}), {}});
+  SurfaceClassInfo total{"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
+                         class_recipe("total_curvature_energy", 1e-2, 1e-5, 60, nullptr), {}};
+  total.estimate = {"k1^2+k2^2", [](double k1, double k2, const auto&) { return k1 * k1 + k2 * k2; }};
+  r->add_class(std::move(total));
   // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
   // total_absolute_curvature_energy is the class total-absolute-curvature-shape-operator
   // (the thesis's route), not the default: on noisy meshes its eigen rows leave their
@@ -385,7 +392,7 @@ void register_curvature_energies(Registry* r) {
                 "total absolute curvature sum (|k1| + |k2|) A on the shape-operator eigenvalues by reweighted "
                 "rows, boundary fixed: the thesis's route (5.6, docs/numerics.md, N6); for clean meshes (noisy input "
                 "leaves its linear range: use total-absolute-curvature)",
-                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60),
+                class_recipe("total_absolute_curvature_energy", 1e-2, 1e-5, 60, {{"quantity", "abs"}}),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
   r->add_class({"denoise",
                 "denoising: total-absolute-curvature's terms with closeness 1 (normal and tangential), the "

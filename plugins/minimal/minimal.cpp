@@ -482,13 +482,13 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // distortion of the input's triangles, a barrier against collapse, holds them, and fades
 // to 1e-2 so that it does not decide the shape (docs/numerics.md, F6). Total curvature
 // sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A is scale 2 plus the Gauss-Bonnet part
-// (F7): on closed meshes the same iterates as willmore.
+// (F7): on closed meshes the same iterates as willmore. The classes report their own
+// integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2.
 nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   nlohmann::json r = nlohmann::json::parse(R"({
     "terms": [{"term": "fixed_boundary"}],
     "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 12},
-    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"},
-    "estimate": {"quantity": "willmore"}
+    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"}
   })");
   r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}});
   if (gauss_bonnet) r["terms"].push_back({{"term", "gauss_bonnet"}, {"weight", 1}});
@@ -508,14 +508,18 @@ void register_minimal(Registry* r) {
                "angle sum) (energy elements, exact Hessian); with 4 x the Willmore energy the total curvature "
                "sum (k1^2 + k2^2) A",
                {}, [](const nlohmann::json&) { return std::make_unique<GaussBonnetEnergy>(); }});
-  r->add_class({"willmore",
-                "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
-                "sq_mean_curvature), boundary fixed",
-                bending_recipe(1.0, false), {}});
-  r->add_class({"total-curvature",
-                "total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A (H from the area gradient, K the angle "
-                "defect, Gauss-Bonnet), boundary fixed",
-                bending_recipe(2.0, true), {}});
+  SurfaceClassInfo willmore{"willmore",
+                            "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
+                            "sq_mean_curvature), boundary fixed",
+                            bending_recipe(1.0, false), {}};
+  willmore.estimate = {"H^2", [](double k1, double k2, const auto&) { return 0.25 * (k1 + k2) * (k1 + k2); }};
+  r->add_class(std::move(willmore));
+  SurfaceClassInfo total{"total-curvature",
+                         "total curvature sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A (H from the area gradient, K "
+                         "the angle defect, Gauss-Bonnet), boundary fixed",
+                         bending_recipe(2.0, true), {}};
+  total.estimate = {"k1^2+k2^2", [](double k1, double k2, const auto&) { return k1 * k1 + k2 * k2; }};
+  r->add_class(std::move(total));
   r->add_term({"area", RowClass::target,
                "area of every face (energy element, exact gradient and Hessian: Newton steps); with H: A - 2 H V, "
                "the CMC energy",

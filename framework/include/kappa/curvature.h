@@ -16,18 +16,20 @@
 //   vertex with (d1, d2, normal) right-handed. For the shape operator they are the
 //   eigenvectors of W rotated back by 90 degrees in the tangent plane (W's eigenvector
 //   along an edge carries the bending across it, "swapped eigenvalues").
+#include <kappa/export.h>
 #include <kappa/geometry.h>
 #include <kappa/mesh.h>
 
 #include <Eigen/Core>
 
 #include <cmath>
+#include <functional>
 #include <string>
 #include <vector>
 
 namespace kappa {
 
-struct VertexCurvature {
+struct KAPPA_API VertexCurvature {
   double k1 = NAN, k2 = NAN;  // principal curvatures, k1 >= k2 (model units: 1/length)
   Vec3 d1 = Vec3::Zero();     // unit principal direction of k1 (tangent, un-swapped)
   Vec3 d2 = Vec3::Zero();     // unit principal direction of k2; d2 = normal x d1
@@ -52,7 +54,7 @@ inline constexpr double kShapeOperatorCalibration = 0.5;
 // A_i = g.vertex_area[vertex] (barycentric). `g` must be up to date for `positions`.
 // Positive semidefinite on a convex surface with outward normals; one eigenvalue near 0
 // along the normal. Returns the zero matrix for boundary/isolated vertices or A_i = 0.
-Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex);
+KAPPA_API Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex);
 
 // The response of the calibrated operator's numerator to a quadratic surface, for the
 // "quadratic" calibration of the shape_operator term (docs/curvature.md). In the
@@ -66,7 +68,7 @@ Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const Ge
 // one does not, and solving with m makes the operator exact on quadratic surfaces
 // sampled by any star. Returns false (m untouched) for boundary/isolated vertices and
 // where a face of the star folds over in the projection.
-bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+KAPPA_API bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
                                   const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m);
 
 // How the tangent block of W is calibrated against N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T):
@@ -100,14 +102,14 @@ inline constexpr double kShapeOperatorWeakStar = 0.1;
 // in the given frame. smallest_singular_value: s_3 / A_i (1 on a regular star; NaN for
 // "area" or a fallback). This is the one implementation of the calibration: the
 // shape_operator term builds its rows from it and curvature_shape_operator() solves them.
-struct ShapeOperatorCalibrationRows {
+struct KAPPA_API ShapeOperatorCalibrationRows {
   Eigen::Matrix3d lhs, rhs;
   Vec3 t1, t2, normal;  // the frame (r1, r2, r3) of the rows
   bool area_fallback = false;
   bool tilted = false;
   double smallest_singular_value = NAN;
 };
-ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
+KAPPA_API ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
                                                         double area, const Vec3& t1, const Vec3& t2, const Vec3& n,
                                                         ShapeOperatorCalibration calibration);
 
@@ -115,7 +117,7 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
 // area rows (area_fallback), those whose star is weak (smallest singular value of the
 // quadratic map below kShapeOperatorWeakStar A_i, where the blend applies) and those whose
 // frame was tilted because the star folds over in the plane of the vertex normal.
-struct ShapeOperatorCalibrationStats {
+struct KAPPA_API ShapeOperatorCalibrationStats {
   int interior = 0, area_fallback = 0, weak = 0, tilted = 0;
 };
 
@@ -124,7 +126,7 @@ struct ShapeOperatorCalibrationStats {
 // area-weighted vertex normal n (tangent_basis), solved for W, and the 2x2 eigen problem
 // of its projection P W P (P = I - n n^T), directions rotated by 90 degrees.
 // In parallel over vertices (TBB). `stats` (optional) receives the counts above.
-std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,
                                                       ShapeOperatorCalibration calibration =
                                                           ShapeOperatorCalibration::quadratic,
                                                       ShapeOperatorCalibrationStats* stats = nullptr);
@@ -140,7 +142,7 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
 // two-ring where the one-ring has fewer than 5 neighbours; `rings` = 2: always the
 // two-ring. A fit whose normal equations are singular gives valid = false.
 // In parallel over vertices (TBB).
-std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::vector<Vec3>& positions,
                                                   int rings = 1);
 
 // Jet fitting (CGAL's Monge_via_jet_fitting, Cazals and Pouget): at an interior vertex,
@@ -154,18 +156,18 @@ std::vector<VertexCurvature> curvature_paraboloid(const Mesh& mesh, const std::v
 // ring by ring while it has fewer than jet_coefficients(degree) + 3 points. The reported
 // normal is the fitted surface's. In parallel over vertices (TBB). Throws InputError for
 // a degree outside 2..4, rings < 0 or a negative / non-finite radius.
-struct JetOptions {
+struct KAPPA_API JetOptions {
   int degree = 4;       // 2, 3 or 4
   int rings = 0;        // k-ring neighbourhood; 0: jet_default_rings(degree)
   double radius = 0.0;  // > 0: Euclidean radius (model units) instead of rings
 };
-std::vector<VertexCurvature> curvature_jet(const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API std::vector<VertexCurvature> curvature_jet(const Mesh& mesh, const std::vector<Vec3>& positions,
                                            const JetOptions& options = {});
 // (d + 1)(d + 2) / 2, the number of coefficients of a jet of degree d.
-int jet_coefficients(int degree);
+KAPPA_API int jet_coefficients(int degree);
 // 2 rings for every degree: on the clean meshes of docs/curvature.md the 2-ring is more
 // accurate than the 3-ring also for degree 4 (noisy meshes want a radius instead).
-int jet_default_rings(int degree);
+KAPPA_API int jet_default_rings(int degree);
 
 // Signed mean curvature from the cotangent Laplacian (Meyer, Desbrun, Schroeder, Barr
 // 2003): with the mixed Voronoi cell area A_i,
@@ -173,16 +175,16 @@ int jet_default_rings(int degree);
 // n_i the area-weighted vertex normal (a sphere with outward normals: H = +1/R). Only H:
 // the principal curvatures are not estimated. NaN for boundary and isolated vertices and
 // for vertices with a non-triangular incident face. In parallel over vertices (TBB).
-std::vector<double> mean_curvature_cotan(const Mesh& mesh, const std::vector<Vec3>& positions);
+KAPPA_API std::vector<double> mean_curvature_cotan(const Mesh& mesh, const std::vector<Vec3>& positions);
 
 // Summary of values[v] over the vertices with c[v].valid (and finite values):
 // min, median (mean of the two middle values for an even count), max, mean of |value|.
 // count = 0 gives NaN statistics.
-struct CurvatureSummary {
+struct KAPPA_API CurvatureSummary {
   double min, median, max, mean_abs;
   int count;
 };
-CurvatureSummary summarize(const std::vector<double>& values, const std::vector<VertexCurvature>& c);
+KAPPA_API CurvatureSummary summarize(const std::vector<double>& values, const std::vector<VertexCurvature>& c);
 
 // The run report's "target estimated by the osculating paraboloid" (thesis chapter 5
 // tables, "H estimated with osculating paraboloid"): the arithmetic mean over the valid
@@ -195,15 +197,27 @@ CurvatureSummary summarize(const std::vector<double>& values, const std::vector<
 //   "abs"      |k1| + |k2|         (total absolute curvature, thesis 5.6)
 // in model units. Throws InputError for an unknown quantity (naming the valid ones).
 // NaN when there is no valid vertex.
-double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
+KAPPA_API double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
                                   double parameter = 0.0);
 // The valid quantity names of paraboloid_target_estimate, in the order above.
-const std::vector<std::string>& paraboloid_estimate_quantities();
+KAPPA_API const std::vector<std::string>& paraboloid_estimate_quantities();
 
 // The mean over the valid vertices of `c` of a quantity above (InputError for an unknown
 // one; NaN when no vertex is valid).
-double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
+KAPPA_API double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
                                double parameter = 0.0);
+
+// A per-vertex quantity of the principal curvatures, averaged by the target estimate:
+// one of the closed list above (target_quantity) or a class's own (SurfaceClassInfo::estimate).
+struct KAPPA_API TargetQuantity {
+  std::string name;      // printed by the run summary, the history's "paraboloid.quantity"
+  double parameter = 0;  // the c of "H-c" and "K-c" (0 otherwise), the history's "parameter"
+  std::function<double(const VertexCurvature&)> value;  // of a valid vertex
+};
+// The quantity of the closed list named `name` (InputError for an unknown one).
+KAPPA_API TargetQuantity target_quantity(const std::string& name, double parameter = 0.0);
+// The mean of q.value over the valid vertices of `c` (NaN when none is valid).
+KAPPA_API double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const TargetQuantity& q);
 
 // The estimate every run reports (run summary "target estimated by <method>", the
 // history's "paraboloid" entry): the mean of mean_curvature_quantity over the interior
@@ -215,13 +229,15 @@ double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std:
 // the 2-core benchmark machine, loaded, against the paraboloid's 0.31 s).
 inline constexpr int kTargetEstimateJetMinVertices = 1000;
 inline constexpr int kTargetEstimateJetMaxVertices = 50000;
-struct TargetEstimate {
+struct KAPPA_API TargetEstimate {
   double value = NAN;
   std::string method;  // "jet fitting (degree 4, 2-ring)" or "the osculating paraboloid (one-ring)"
 };
 // The method curvature_target_estimate uses on a mesh of `vertices` vertices.
-std::string target_estimate_method(int vertices);
-TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
+KAPPA_API std::string target_estimate_method(int vertices);
+KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
                                          const std::string& quantity, double parameter = 0.0);
+KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                                   const TargetQuantity& quantity);
 
 }  // namespace kappa

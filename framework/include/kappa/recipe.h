@@ -3,6 +3,8 @@
 // the solver, the stopping rules and the outputs (docs/recipes.md has the format).
 // A surface class is a recipe fragment registered by a plugin; a recipe naming a class
 // starts from it and overrides or adds terms.
+#include <kappa/export.h>
+#include <kappa/curvature.h>
 #include <kappa/fields.h>
 #include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
@@ -12,18 +14,19 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace kappa {
 
-struct RecipeOutputs {
+struct KAPPA_API RecipeOutputs {
   std::string mesh, fields, history, report;
 };
 
 // A recipe resolved against the registry, ready to run.
-struct Job {
+struct KAPPA_API Job {
   nlohmann::json recipe;                 // the resolved recipe (class merged, defaults filled)
   std::string mesh_source;               // file path or "generated cylinder ..."
   std::unique_ptr<Problem> problem;
@@ -31,6 +34,13 @@ struct Job {
   RecipeOutputs outputs;
   std::vector<std::string> warnings;     // from loading the mesh
   VertexAttributes attributes;           // colours, UVs, normals of the input file, for the outputs
+  // What the run reports as its target estimate: the recipe's "estimate" if it names one,
+  // else the class's own quantity (SurfaceClassInfo::estimate), else the class recipe's
+  // "estimate", else "H". `estimate_params`: the class's number parameters as the run uses
+  // them (empty without a class).
+  TargetQuantity estimate;
+  std::string estimate_source;           // "recipe" or "class"
+  std::map<std::string, double> estimate_params;
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
@@ -38,27 +48,31 @@ struct Job {
 // Relative paths are relative to base_dir.
 // {"generate": SHAPE, params..., "quad", "perturb", "perturb_mode", "seed"} as a ShapeSpec.
 struct ShapeSpec;
-ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
+KAPPA_API ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
 // `attributes` (may be null) receives the vertex attributes of a file (none for a generated shape).
-Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
+KAPPA_API Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings, VertexAttributes* attributes = nullptr);
 
 // Merges the class fragment (if "class" is given), checks every key, fills defaults.
 // Throws RecipeError naming the key and listing the valid choices.
-nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
+KAPPA_API nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
 
 // Resolves, loads the mesh, instantiates the terms, sets the problem up.
-Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
+KAPPA_API Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
+// The same on a mesh built in code (the test kit's run_class): the recipe's "mesh" may be
+// absent and is not read; `mesh_source` names the mesh in messages and the summary.
+KAPPA_API Job make_job(const nlohmann::json& recipe, const Registry& registry, Mesh mesh,
+                       const std::string& mesh_source = "mesh built in code");
 
 // Per-vertex fields of the current state of a job's problem: energies per class,
 // displacement from the input (model units).
-Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
+KAPPA_API Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
                      const std::vector<Vec3>& input_positions);
 
 // The history document (contract: converged, reason, analyze_count, mesh {vertices, edges,
 // faces}, iterations [{energy {total, hard, fairness, target}, max_target, step,
 // time {evaluate, assemble, factorize, solve, total}}], plus more).
-nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
-std::string history_csv(const RunReport& report);
+KAPPA_API nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
+KAPPA_API std::string history_csv(const RunReport& report);
 
 }  // namespace kappa

@@ -205,39 +205,46 @@ const std::vector<std::string>& paraboloid_estimate_quantities() {
   return names;
 }
 
-double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
-                               double parameter) {
+TargetQuantity target_quantity(const std::string& name, double parameter) {
   const auto& names = paraboloid_estimate_quantities();
-  const auto it = std::find(names.begin(), names.end(), quantity);
+  const auto it = std::find(names.begin(), names.end(), name);
   if (it == names.end()) {
     std::string valid;
     for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
-    throw InputError("unknown estimate quantity '" + quantity + "'; valid: " + valid);
+    throw InputError("unknown estimate quantity '" + name + "'; valid: " + valid);
   }
-  const int q = static_cast<int>(it - names.begin());
+  TargetQuantity q{name, parameter, {}};
+  switch (it - names.begin()) {
+    case 0: q.value = [](const VertexCurvature& k) { return std::abs(k.H()); }; break;
+    case 1: q.value = [parameter](const VertexCurvature& k) { return std::abs(k.H() - parameter); }; break;
+    case 2: q.value = [](const VertexCurvature& k) { return std::abs(k.K()); }; break;
+    case 3: q.value = [parameter](const VertexCurvature& k) { return std::abs(k.K() - parameter); }; break;
+    case 4: q.value = [](const VertexCurvature& k) { return 0.25 * (k.k1 - k.k2) * (k.k1 - k.k2); }; break;
+    default: q.value = [](const VertexCurvature& k) { return std::abs(k.k1) + std::abs(k.k2); }; break;
+  }
+  return q;
+}
+
+double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const TargetQuantity& q) {
   double sum = 0;
   int count = 0;
   for (const auto& k : c) {
     if (!k.valid) continue;
-    double value = 0;
-    switch (q) {
-      case 0: value = std::abs(k.H()); break;
-      case 1: value = std::abs(k.H() - parameter); break;
-      case 2: value = std::abs(k.K()); break;
-      case 3: value = std::abs(k.K() - parameter); break;
-      case 4: value = 0.25 * (k.k1 - k.k2) * (k.k1 - k.k2); break;
-      default: value = std::abs(k.k1) + std::abs(k.k2); break;
-    }
-    sum += value;
+    sum += q.value(k);
     ++count;
   }
   return count ? sum / count : kNaN;
 }
 
+double mean_curvature_quantity(const std::vector<VertexCurvature>& c, const std::string& quantity,
+                               double parameter) {
+  return mean_curvature_quantity(c, target_quantity(quantity, parameter));
+}
+
 double paraboloid_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions, const std::string& quantity,
                                   double parameter) {
-  mean_curvature_quantity({}, quantity, parameter);  // unknown quantities fail before the fit
-  return mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), quantity, parameter);
+  const TargetQuantity q = target_quantity(quantity, parameter);  // unknown quantities fail before the fit
+  return mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), q);
 }
 
 }  // namespace kappa

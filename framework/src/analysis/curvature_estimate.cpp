@@ -22,19 +22,24 @@ std::string target_estimate_method(int vertices) {
 }
 
 TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
-                                         const std::string& quantity, double parameter) {
-  mean_curvature_quantity({}, quantity, parameter);  // unknown quantities fail before the fit
+                                         const TargetQuantity& quantity) {
   TargetEstimate out;
   out.method = target_estimate_method(mesh.num_vertices());
   if (use_jet(mesh.num_vertices())) {
     JetOptions o;
     o.degree = kJetDegree;
     o.rings = kJetRings;
-    out.value = mean_curvature_quantity(curvature_jet(mesh, positions, o), quantity, parameter);
+    out.value = mean_curvature_quantity(curvature_jet(mesh, positions, o), quantity);
   } else {
-    out.value = mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), quantity, parameter);
+    out.value = mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), quantity);
   }
   return out;
+}
+
+TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
+                                         const std::string& quantity, double parameter) {
+  // Unknown quantities fail before the fit.
+  return curvature_target_estimate(mesh, positions, target_quantity(quantity, parameter));
 }
 
 }  // namespace kappa

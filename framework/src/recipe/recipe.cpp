@@ -301,11 +301,51 @@ json resolve_recipe(const json& in, const Registry& registry) {
   return out;
 }
 
-Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
-  Job job;
-  job.recipe = resolve_recipe(recipe, registry);
+namespace {
+
+// The first number value of parameter `key` among the resolved recipe's terms.
+const json* term_parameter(const json& resolved, const std::string& key) {
+  for (const auto& t : resolved.value("terms", json::array()))
+    if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) return &t["params"][key];
+  return nullptr;
+}
+
+// Job::estimate from the resolved recipe's "estimate" (quantity, default "H"; parameter,
+// or "parameter_from" a term parameter) or, if the class declares one and the input
+// recipe names no "estimate", the class's own quantity with its number parameters as the
+// run uses them (a term's value, else the class default).
+void set_estimate(Job& job, const json& input, const Registry& registry) {
   const json& r = job.recipe;
-  Mesh mesh = load_recipe_mesh(r["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
+  const SurfaceClassInfo* c = r.contains("class") ? registry.find_class(r["class"].get<std::string>()) : nullptr;
+  if (c)
+    for (const auto& p : c->params) {
+      const json* v = term_parameter(r, p.name);
+      if (!v && p.default_value.is_number()) v = &p.default_value;
+      if (v) job.estimate_params[p.name] = v->get<double>();
+    }
+  if (c && c->estimate.value && !input.contains("estimate")) {
+    job.estimate_source = "class";
+    job.estimate.name = c->estimate.quantity;
+    job.estimate.value = [f = c->estimate.value, params = job.estimate_params](const VertexCurvature& k) {
+      return f(k.k1, k.k2, params);
+    };
+    return;
+  }
+  const json e = r.value("estimate", json::object());
+  double parameter = e.value("parameter", 0.0);
+  if (e.contains("parameter_from") && !e.contains("parameter")) {
+    const auto key = e["parameter_from"].get<std::string>();
+    const json* v = term_parameter(r, key);
+    if (!v) throw RecipeError("'estimate.parameter_from': no term of this recipe has a number parameter '" + key + "'");
+    parameter = v->get<double>();
+  }
+  job.estimate_source = "recipe";
+  job.estimate = target_quantity(e.value("quantity", std::string("H")), parameter);
+}
+
+// The problem and options of `job` (its recipe resolved) on `mesh`.
+Job build_job(Job job, Mesh mesh, const Registry& registry) {
+  const json& r = job.recipe;
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
   job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
                                  : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
@@ -361,6 +401,26 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   job.outputs.history = out.value("history", "");
   job.outputs.report = out.value("report", "");
   return job;
+}
+
+}  // namespace
+
+Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
+  Job job;
+  job.recipe = resolve_recipe(recipe, registry);
+  set_estimate(job, recipe, registry);
+  Mesh mesh = load_recipe_mesh(job.recipe["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
+  return build_job(std::move(job), std::move(mesh), registry);
+}
+
+Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source) {
+  json r = recipe.is_object() ? recipe : json::object();
+  if (!r.contains("mesh")) r["mesh"] = mesh_source;
+  Job job;
+  job.recipe = resolve_recipe(r, registry);
+  set_estimate(job, r, registry);
+  job.mesh_source = mesh_source;
+  return build_job(std::move(job), std::move(mesh), registry);
 }
 
 Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
