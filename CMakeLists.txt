@@ -49,22 +49,36 @@ find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 
+# The test kit (kappa::testing, testing/) is built and installed either way: out-of-tree
+# plugin projects link it (docs/plugins.md, "Out of tree").
+find_package(doctest REQUIRED)
 if(KAPPA_BUILD_TESTS)
   enable_testing()
-  find_package(doctest REQUIRED)
-  add_library(kappa_doctest_main STATIC tests/doctest_main.cpp)
-  target_link_libraries(kappa_doctest_main PUBLIC doctest::doctest)
   # Tests read the shared meshes by path and skip when the folder is absent.
   set(KAPPA_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Shared test meshes")
 endif()
 
+set(KAPPA_IN_TREE ON)
 include(KappaPlugin)
 
 add_subdirectory(solvers)
 add_subdirectory(framework)
+add_subdirectory(testing)
 add_subdirectory(report)
 add_subdirectory(plugins)
 add_subdirectory(apps)
 if(KAPPA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# The CMake package: find_package(kappa) gives kappa::kappa, kappa::testing, kappa::report
+# and kappa_add_plugin (cmake/kappaConfig.cmake.in).
+include(CMakePackageConfigHelpers)
+set(KAPPA_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/kappa)
+install(EXPORT kappaTargets NAMESPACE kappa:: DESTINATION ${KAPPA_CMAKE_DIR})
+configure_package_config_file(cmake/kappaConfig.cmake.in ${CMAKE_BINARY_DIR}/kappaConfig.cmake
+  INSTALL_DESTINATION ${KAPPA_CMAKE_DIR} PATH_VARS KAPPA_PLUGIN_SUBDIR CMAKE_INSTALL_BINDIR)
+# 0.x: a minor version bump may break plugins (docs/plugins.md, "ABI policy").
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/kappaConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/kappaConfig.cmake ${CMAKE_BINARY_DIR}/kappaConfigVersion.cmake
+              cmake/KappaPlugin.cmake DESTINATION ${KAPPA_CMAKE_DIR})

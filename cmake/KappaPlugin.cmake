@@ -1,12 +1,49 @@
 # kappa_add_plugin(NAME SOURCES file... [TESTS file...] [LIBRARIES lib...])
-# Builds one plugin shared library into the plugin folder of the build tree (the same
-# relative place as in the install tree) and, if TESTS are given, a doctest suite
-# registered with CTest that finds the plugins of this build.
+# Builds one plugin shared library into KAPPA_PLUGIN_OUTPUT_DIR and installs it into
+# <prefix>/KAPPA_PLUGIN_SUBDIR; if TESTS are given, a doctest suite (linked with
+# kappa::testing, which brings the doctest main) registered with CTest that loads the
+# plugins of KAPPA_TEST_PLUGIN_DIRS.
+#
+# The same file serves kappa's own build (plugins/*/CMakeLists.txt) and plugin projects
+# out of tree, where the installed kappaConfig.cmake includes it after find_package(kappa):
+#   in tree      output: build/<preset>/lib/kappa/plugins (where bin/kappa looks),
+#                tests load that folder;
+#   out of tree  output: <build>/kappa-plugins (kappa --plugin-dir <build>/kappa-plugins),
+#                tests load it, then the installed plugins (KAPPA_INSTALLED_PLUGIN_DIR);
+#                `cmake --install` puts the plugin into <CMAKE_INSTALL_PREFIX>/lib/kappa/plugins
+#                (with CMAKE_INSTALL_PREFIX = kappa's prefix, the installed kappa loads it).
+# Set KAPPA_PLUGIN_OUTPUT_DIR, KAPPA_PLUGIN_SUBDIR or KAPPA_BUILD_TESTS before the first
+# call to change them. docs/plugins.md, "Out of tree".
+include_guard(GLOBAL)
+include(GNUInstallDirs)
+
+if(NOT DEFINED KAPPA_PLUGIN_SUBDIR)
+  set(KAPPA_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/kappa/plugins)
+endif()
+if(NOT DEFINED KAPPA_PLUGIN_OUTPUT_DIR)
+  set(KAPPA_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/kappa-plugins)
+endif()
+if(NOT DEFINED KAPPA_BUILD_TESTS)
+  set(KAPPA_BUILD_TESTS ON)
+endif()
+if(NOT DEFINED KAPPA_TEST_PLUGIN_DIRS)
+  set(KAPPA_TEST_PLUGIN_DIRS ${KAPPA_PLUGIN_OUTPUT_DIR})
+  if(DEFINED KAPPA_INSTALLED_PLUGIN_DIR)
+    list(APPEND KAPPA_TEST_PLUGIN_DIRS ${KAPPA_INSTALLED_PLUGIN_DIR})
+  endif()
+endif()
+if(NOT DEFINED KAPPA_SHARED_DATA_DIR)
+  set(KAPPA_SHARED_DATA_DIR "")
+endif()
+if(NOT TARGET kappa_plugins)
+  add_custom_target(kappa_plugins)
+endif()
+
 function(kappa_add_plugin name)
   cmake_parse_arguments(ARG "" "" "SOURCES;TESTS;LIBRARIES" ${ARGN})
   set(target kappa_plugin_${name})
   add_library(${target} MODULE ${ARG_SOURCES})
-  target_link_libraries(${target} PRIVATE kappa::framework ${ARG_LIBRARIES})
+  target_link_libraries(${target} PRIVATE kappa::kappa ${ARG_LIBRARIES})
   set_target_properties(${target} PROPERTIES
     OUTPUT_NAME kappa_${name} PREFIX "lib"
     LIBRARY_OUTPUT_DIRECTORY ${KAPPA_PLUGIN_OUTPUT_DIR}
@@ -20,17 +57,23 @@ function(kappa_add_plugin name)
   endif()
 endfunction()
 
-# kappa_add_test(NAME file...): one doctest executable, registered with CTest.
+# kappa_add_test(NAME file...): one doctest executable linked with kappa::testing,
+# registered with CTest; it depends on the plugins of this project.
 function(kappa_add_test name)
   set(target kappa_test_${name})
   add_executable(${target} ${ARGN})
-  target_link_libraries(${target} PRIVATE kappa::framework kappa_doctest_main)
-  target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+  target_link_libraries(${target} PRIVATE kappa::kappa kappa::testing)
+  string(REPLACE ";" ":" plugin_dirs "${KAPPA_TEST_PLUGIN_DIRS}")
   target_compile_definitions(${target} PRIVATE
-    KAPPA_TEST_PLUGIN_DIR="${KAPPA_PLUGIN_OUTPUT_DIR}"
-    KAPPA_SHARED_DATA_DIR="${KAPPA_SHARED_DATA_DIR}"
-    KAPPA_BINARY_DIR="${CMAKE_BINARY_DIR}"
-    KAPPA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    KAPPA_TEST_PLUGIN_DIRS="${plugin_dirs}"
+    KAPPA_SHARED_DATA_DIR="${KAPPA_SHARED_DATA_DIR}")
+  if(KAPPA_IN_TREE)  # kappa's own suites: their support headers and paths of this build
+    target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    target_compile_definitions(${target} PRIVATE
+      KAPPA_TEST_PLUGIN_DIR="${KAPPA_PLUGIN_OUTPUT_DIR}"
+      KAPPA_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      KAPPA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
   add_dependencies(${target} kappa_plugins)
   add_test(NAME ${name} COMMAND ${target})
 endfunction()

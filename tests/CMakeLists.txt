@@ -30,16 +30,23 @@ if(TARGET kappa_test_plugins)
 endif()
 
 # `cmake --install` to a temporary prefix, then the installed kappa runs its demo from
-# an unrelated folder (tests/install/install_test.cmake).
+# an unrelated folder and every installed header compiles on its own in a project that
+# finds the package (tests/install/install_test.cmake). example_weingarten builds the
+# out-of-tree example examples/weingarten against an install and runs it
+# (tests/install/example_test.cmake).
 if(TARGET kappa)
-  get_target_property(KAPPA_EIGEN_INCLUDE Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
-  list(GET KAPPA_EIGEN_INCLUDE 0 KAPPA_EIGEN_INCLUDE)
   add_test(NAME install
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
                    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DCXX=${CMAKE_CXX_COMPILER}
-                   -DEIGEN_INCLUDE=${KAPPA_EIGEN_INCLUDE}
+                   -DCCACHE=${CCACHE_PROGRAM}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.cmake)
-  set_tests_properties(install PROPERTIES TIMEOUT 600)
+  set_tests_properties(install PROPERTIES TIMEOUT 900)
+  add_test(NAME example_weingarten
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -DWORK_DIR=${CMAKE_BINARY_DIR}/example-test -DCXX=${CMAKE_CXX_COMPILER}
+                   -DCCACHE=${CCACHE_PROGRAM}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/example_test.cmake)
+  set_tests_properties(example_weingarten PROPERTIES TIMEOUT 600)
 endif()
 
 # Issue 14 item 5: `kappa batch --slurm --submit` on a single-node Slurm started on

@@ -4,8 +4,8 @@
 
 #include <kappa/optimizer.h>
 
-#include "analytic.h"
-#include "test_plugins.h"
+#include <kappa/testing/analytic.h>
+#include <kappa/testing/plugins.h>
 
 #include <Eigen/Dense>
 

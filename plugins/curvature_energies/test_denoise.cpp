@@ -6,7 +6,7 @@
 #include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <algorithm>
 #include <cmath>

@@ -8,9 +8,9 @@
 #include <kappa/paraboloid_fit.h>
 #include <kappa/term_check.h>
 
-#include "analytic.h"
-#include "test_meshes.h"
-#include "test_plugins.h"
+#include <kappa/testing/analytic.h>
+#include <kappa/testing/meshes.h>
+#include <kappa/testing/plugins.h>
 
 #include <cmath>
 

@@ -3,10 +3,10 @@
 
 #include <kappa/optimizer.h>
 
-#include "analytic.h"
+#include <kappa/testing/analytic.h>
 #include <kappa/generate.h>
 #include <kappa/recipe.h>
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <cmath>
 #include <numbers>

@@ -7,7 +7,7 @@
 #include <kappa/optimizer.h>
 
 #include "planarity.h"
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <algorithm>
 #include <cmath>

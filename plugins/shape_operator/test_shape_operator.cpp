@@ -6,8 +6,8 @@
 #include <kappa/optimizer.h>
 #include <kappa/term_check.h>
 
-#include "analytic.h"
-#include "test_plugins.h"
+#include <kappa/testing/analytic.h>
+#include <kappa/testing/plugins.h>
 
 #include <Eigen/Dense>
 

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <cmath>
 

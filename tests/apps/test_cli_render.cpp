@@ -3,7 +3,7 @@
 // bad input gives one error, a non-zero exit and leaves an existing output alone.
 #include <doctest/doctest.h>
 
-#include "analytic.h"
+#include <kappa/testing/analytic.h>
 #include <kappa/mesh_io.h>
 
 #include "cli_run.h"

@@ -12,8 +12,8 @@
 
 #include <doctest/doctest.h>
 
-#include "test_meshes.h"
-#include "test_plugins.h"
+#include <kappa/testing/meshes.h>
+#include <kappa/testing/plugins.h>
 
 #include <Eigen/Eigenvalues>
 

@@ -2,7 +2,7 @@
 # that has nothing to do with the build or the source: the binary must find libkappa
 # and its plugins on its own (RPATH and KAPPA_PLUGIN_RELATIVE_TO_BIN, see the top
 # CMakeLists.txt), and the installed headers must be enough for a plugin.
-# Variables: BUILD_DIR, WORK_DIR, CXX, EIGEN_INCLUDE, SOURCE_DIR.
+# Variables: BUILD_DIR, WORK_DIR, CXX, CCACHE (optional).
 cmake_minimum_required(VERSION 3.25)
 
 # check(MESSAGE CONDITION...): fails the test with MESSAGE unless if(CONDITION) holds.
@@ -21,7 +21,9 @@ execute_process(COMMAND "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 check("cmake --install failed (${rc}): ${out}${err}" rc EQUAL 0)
 foreach(f bin/kappa include/kappa/kappa.h include/kappa/plugin.h include/kappa/linear_solver.h
-          include/kappa/optimizer.h include/kappa/mesh_io.h include/kappa/report.h)
+          include/kappa/optimizer.h include/kappa/mesh_io.h include/kappa/report.h include/kappa/export.h
+          include/kappa/testing/run.h lib/cmake/kappa/kappaConfig.cmake lib/cmake/kappa/kappaConfigVersion.cmake
+          lib/cmake/kappa/kappaTargets.cmake lib/cmake/kappa/KappaPlugin.cmake)
   check("${f} is not installed" EXISTS "${prefix}/${f}")
 endforeach()
 file(GLOB plugins "${prefix}/lib*/kappa/plugins/libkappa_*.so")
@@ -57,15 +59,36 @@ string(REGEX MATCH "max relative radial error against the catenoid[^:]*: ([0-9.]
 check("`kappa demo` printed no catenoid error:\n${out}" m)
 check("the installed demo's catenoid error is ${CMAKE_MATCH_1}%:\n${out}" CMAKE_MATCH_1 LESS 2)
 
-# The installed headers alone (with Eigen, nlohmann/json, fmt from the system) compile.
-file(GLOB headers RELATIVE "${prefix}/include" "${prefix}/include/kappa/*.h")
-set(tu "${WORK_DIR}/all_headers.cpp")
-file(WRITE "${tu}" "// Every installed kappa header, compiled against the installed tree only.\n")
+# The CMake package: a project with find_package(kappa) in which every installed header is
+# the only include of its own translation unit, built against kappa::kappa, kappa::testing
+# and kappa::report of the prefix (the headers must compile on their own).
+file(GLOB headers RELATIVE "${prefix}/include" "${prefix}/include/kappa/*.h" "${prefix}/include/kappa/testing/*.h")
+list(LENGTH headers n_headers)
+check("fewer than 25 headers installed (${n_headers})" n_headers GREATER 24)
+set(project_dir "${WORK_DIR}/headers")
+set(project_text "cmake_minimum_required(VERSION 3.25)\nproject(kappa_headers LANGUAGES CXX)\n"
+                 "set(CMAKE_CXX_STANDARD 20)\nfind_package(kappa 0.1 REQUIRED)\n"
+                 "add_library(headers OBJECT)\n"
+                 "target_compile_definitions(headers PRIVATE KAPPA_TEST_PLUGIN_DIRS=\"\")\n"
+                 "target_link_libraries(headers PRIVATE kappa::kappa kappa::testing kappa::report)\n")
+set(i 0)
 foreach(h ${headers})
-  file(APPEND "${tu}" "#include <${h}>\n")
+  math(EXPR i "${i} + 1")
+  file(WRITE "${project_dir}/h${i}.cpp" "#include <${h}>\n")
+  string(APPEND project_text "target_sources(headers PRIVATE h${i}.cpp)\n")
 endforeach()
-execute_process(COMMAND "${CXX}" -std=c++20 -fsyntax-only -I "${prefix}/include" -I "${EIGEN_INCLUDE}" "${tu}"
+file(WRITE "${project_dir}/CMakeLists.txt" "${project_text}")
+set(launcher)
+if(CCACHE)
+  set(launcher -DCMAKE_CXX_COMPILER_LAUNCHER=${CCACHE})
+endif()
+execute_process(COMMAND "${CMAKE_COMMAND}" -S "${project_dir}" -B "${project_dir}/build" -G Ninja
+                        "-DCMAKE_PREFIX_PATH=${prefix}" "-DCMAKE_CXX_COMPILER=${CXX}" ${launcher}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-check("the installed headers do not compile on their own:\n${err}" rc EQUAL 0)
+check("find_package(kappa) from the prefix failed:\n${out}${err}" rc EQUAL 0)
+execute_process(COMMAND "${CMAKE_COMMAND}" --build "${project_dir}/build" -j 2
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+check("an installed header does not compile on its own:\n${out}${err}" rc EQUAL 0)
+message(STATUS "install test: ${n_headers} installed headers compile on their own against find_package(kappa)")
 file(REMOVE_RECURSE "${WORK_DIR}")
 message(STATUS "install test: installed to a temporary prefix, kappa demo ran from ${elsewhere}")

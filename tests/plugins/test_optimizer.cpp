@@ -4,7 +4,7 @@
 
 #include <kappa/optimizer.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <cmath>
 #include <random>

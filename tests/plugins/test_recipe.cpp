@@ -1,7 +1,7 @@
 // Recipe resolution: errors name the key and list the valid choices.
 #include <doctest/doctest.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 using namespace kappa;
 using nlohmann::json;
@@ -59,4 +59,40 @@ TEST_CASE("the default cg tolerance depends on the solver: 1e-10 for cg, 1e-4 fo
   CHECK(tolerance({{"name", "pcg"}, {"cg_tolerance", 1e-6}}) == 1e-6);
   CHECK(error_of({{"mesh", kMesh}, {"class", "minimal"}, {"solver", {{"name", "pcg"}, {"cg_tolerance", "tight"}}}})
             .find("cg_tolerance") != std::string::npos);
+}
+
+TEST_CASE("each class reports the estimate of its own target (SurfaceClassInfo::estimate or its recipe)") {
+  // Unit sphere, outward normals: k1 = k2 = 1, so H^2 = 1, k1^2 + k2^2 = 2, |k1| + |k2| = 2,
+  // (k1 - k2)^2 / 4 = 0; the paraboloid estimate is within a few percent on 642 vertices.
+  const json sphere = {{"generate", "sphere"}, {"radius", 1.0}, {"subdivisions", 3}};
+  struct Expected {
+    const char* cls;
+    const char* quantity;
+    const char* source;
+    double value;
+  };
+  for (const Expected& e : {Expected{"willmore", "H^2", "class", 1.0}, Expected{"total-curvature", "k1^2+k2^2", "class", 2.0},
+                            Expected{"total-curvature-thesis", "k1^2+k2^2", "class", 2.0},
+                            Expected{"total-absolute-curvature-shape-operator", "abs", "recipe", 2.0},
+                            Expected{"willmore-thesis", "willmore", "recipe", 0.0}, Expected{"minimal", "H", "recipe", 1.0}}) {
+    CAPTURE(e.cls);
+    const Job job = test::job({{"mesh", sphere}, {"class", e.cls}});
+    CHECK(job.estimate.name == e.quantity);
+    CHECK(job.estimate_source == e.source);
+    const auto estimate = curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate);
+    CHECK(estimate.value == doctest::Approx(e.value).epsilon(0.03));
+  }
+  // A recipe's own "estimate" wins over the class's.
+  const Job job = test::job({{"mesh", sphere}, {"class", "willmore"}, {"estimate", {{"quantity", "K"}}}});
+  CHECK(job.estimate.name == "K");
+  CHECK(job.estimate_source == "recipe");
+}
+
+TEST_CASE("a class's estimate receives its number parameters as the run uses them") {
+  // cmc declares H; its recipe estimate is "H-c" with the parameter taken from the terms.
+  const Job job = test::job({{"mesh", kMesh}, {"class", "cmc"}, {"params", {{"H", 0.25}}}});
+  CHECK(job.estimate.name == "H-c");
+  CHECK(job.estimate.parameter == 0.25);
+  CHECK(job.estimate_params.at("H") == 0.25);
+  CHECK(job.estimate_params.at("volume") == 0.0);
 }

@@ -3,7 +3,7 @@
 
 #include <kappa/linear_solver.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <cmath>
 

@@ -6,8 +6,8 @@
 
 #include <kappa/term_check.h>
 
-#include "test_meshes.h"
-#include "test_plugins.h"
+#include <kappa/testing/meshes.h>
+#include <kappa/testing/plugins.h>
 
 #include <map>
 

@@ -1,7 +1,7 @@
 // Tests of the software renderer, the colour maps, PNG output and the SVG plot writer.
 #include <doctest/doctest.h>
 
-#include "analytic.h"
+#include <kappa/testing/analytic.h>
 #include <kappa/error.h>
 #include <kappa/render.h>
 #include <kappa/svg_plot.h>

@@ -1,6 +1,6 @@
 #pragma once
-// Analytic references shared by tests: a least-squares sphere fit, the catenoid neck
-// through two circles, and a UV sphere built in code.
+// Test kit (kappa::testing): analytic references shared by tests: a least-squares
+// sphere fit, the catenoid neck through two circles, and a UV sphere built in code.
 #include <kappa/mesh.h>
 
 #include <Eigen/Dense>

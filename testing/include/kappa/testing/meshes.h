@@ -1,9 +1,12 @@
 #pragma once
-// Small meshes built in code for tests: each has interior vertices, and they cover
-// triangles, quads, mixed degrees, boundary and closed surfaces.
+// Test kit (kappa::testing): small meshes built in code for tests. Each has interior
+// vertices, and they cover triangles, quads, mixed degrees, boundary and closed surfaces;
+// generated() builds the shapes of `kappa gen` (disc, cylinder, sphere, ...).
+#include <kappa/generate.h>
 #include <kappa/mesh.h>
 
 #include <cmath>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -90,6 +93,20 @@ inline PolygonSoup mixed_patch() {
     }
   }
   return out;
+}
+
+// A shape of kappa/generate.h (e.g. "sphere" {radius, subdivisions}, "cylinder" {radius,
+// height, ...}, "disc"), parameters by name, the others at their defaults; `perturb` > 0
+// displaces the interior vertices along the normal by up to that much (seed 1).
+inline Mesh generated(const std::string& shape, const std::map<std::string, double>& params = {},
+                      double perturb = 0.0, bool quad = false) {
+  ShapeSpec spec;
+  spec.shape = shape;
+  spec.params = params;
+  spec.perturb = perturb;
+  spec.quad = quad;
+  GeneratedMesh g = generate(spec);
+  return Mesh::build(g.soup, g.description);
 }
 
 struct NamedMesh {
