@@ -1,6 +1,6 @@
 // Plugin "curvature_fit": curvature energies on the osculating-paraboloid shape operator
-// (kappa/paraboloid_fit.h), differentiated exactly with respect to every position of the
-// vertex's neighbourhood (kappa/autodiff.h), the vertex positions the only unknowns. See
+// (kappa/fitted_curvature_term.h), differentiated exactly with respect to every position
+// of the vertex's neighbourhood, the vertex positions the only unknowns. See
 // README.md beside this file.
 //
 // curvature_fit_energy (target), per interior vertex i with fitted S_i (k1 >= k2 its
@@ -14,10 +14,8 @@
 // k_ref = max(median (|k1| + |k2|) / 2 of the input, sqrt|K|, 1e-3) (normalised units):
 // Gaussian-curvature rows are second order in curvature, too small to move the mesh without
 // it. Curvature parameters in model units. Rows linearised exactly at every refresh.
-#include <kappa/autodiff.h>
+#include <kappa/fitted_curvature_term.h>
 #include <kappa/kappa.h>
-#include <kappa/linearized_term.h>
-#include <kappa/paraboloid_fit.h>
 
 #include <algorithm>
 #include <cmath>
@@ -37,74 +35,73 @@ int rows_of(Kind k) {
   }
 }
 
-class CurvatureFitEnergy final : public LinearizedTerm {
+class CurvatureFitEnergy final : public FittedCurvatureTerm<CurvatureFitEnergy> {
  public:
-  CurvatureFitEnergy(Kind kind, double target, double delta) : kind_(kind), target_(target), delta_(delta) {}
+  CurvatureFitEnergy(Kind kind, double target, double delta)
+      : FittedCurvatureTerm(rows_of(kind)), kind_(kind), target_(target), delta_(delta) {}
 
   bool linearized() const override { return kind_ != Kind::absolute; }
 
   void declare_rows(RowSetup& s) override {
-    const Mesh& m = s.mesh();
-    std::vector<int> vertices, fit, support;
-    std::vector<std::array<int, 3>> fan;
-    for (int v = 0; v < m.num_vertices(); ++v) {
-      if (!paraboloid_neighbourhood(m, v, 1, vertices, fan, fit)) continue;
-      if (vertices.size() > 32) continue;  // never on manifold meshes of sane valence
-      Hood h;
-      h.vertex = v;
-      h.vertices = vertices;
-      h.fan = fan;
-      h.fit = fit;
-      support.clear();
-      for (int u : vertices)
-        for (int c = 0; c < 3; ++c) support.push_back(3 * u + c);
-      add_linearized_group(s, support, rows_of(kind_), v);
-      hoods_.push_back(std::move(h));
-    }
-    weight_.assign(2 * hoods_.size(), 1.0);
+    FittedCurvatureTerm::declare_rows(s);
+    weight_.assign(2 * num_vertices(), 1.0);
   }
 
   void initialize(const Context& c, std::span<double> x) override {
-    scale_ = c.length_scale;
     if (kind_ == Kind::gaussian && !have_reference_) {
       std::vector<double> k;
       const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
-      for (const Hood& h : hoods_) {
-        const auto s = evaluate_double(h, p);
+      for (int g = 0; g < num_vertices(); ++g) {
+        const auto s = fit(g, p);
         if (!s.valid) continue;
-        const double half = 0.5 * (s.s00 - s.s11), root = std::sqrt(half * half + s.s01 * s.s01);
-        const double m = 0.5 * (s.s00 + s.s11);
-        k.push_back(0.5 * (std::abs(m + root) + std::abs(m - root)));
+        const auto kk = principal(s);
+        k.push_back(0.5 * (std::abs(kk[0]) + std::abs(kk[1])));
       }
       double median = 0;
       if (!k.empty()) {
         std::nth_element(k.begin(), k.begin() + k.size() / 2, k.end());
         median = k[k.size() / 2];
       }
-      reference_ = std::max({median, std::sqrt(std::abs(target_)) * scale_, 1e-3});
+      reference_ = std::max({median, std::sqrt(std::abs(target_)) * c.length_scale, 1e-3});
       have_reference_ = true;
     }
-    LinearizedTerm::initialize(c, x);
+    FittedCurvatureTerm::initialize(c, x);
   }
 
   void prepare(const Context& c) override {
-    scale_ = c.length_scale;
+    FittedCurvatureTerm::prepare(c);
     if (kind_ != Kind::absolute) return;
     const Vec3* p = c.positions();
-    for (size_t i = 0; i < hoods_.size(); ++i) {
-      const auto s = evaluate_double(hoods_[i], p);
-      double k[2] = {0, 0};
-      if (s.valid) eigen(s.s00, s.s01, s.s11, k);
-      for (int m = 0; m < 2; ++m) weight_[2 * i + m] = 1.0 / std::sqrt(std::abs(k[m]) + delta_);
+    for (int g = 0; g < num_vertices(); ++g) {
+      const auto s = fit(g, p);
+      const auto k = s.valid ? principal(s) : std::array<double, 2>{0, 0};
+      for (int m = 0; m < 2; ++m) weight_[2 * g + m] = 1.0 / std::sqrt(std::abs(k[m]) + delta_);
     }
   }
 
-  void linearize(const Context& c, int group, std::span<double> values, double* jac) const override {
-    const Hood& h = hoods_[group];
-    const size_t n = h.vertices.size();
-    if (n <= 8) return run<24>(c, group, values, jac);
-    if (n <= 16) return run<48>(c, group, values, jac);
-    return run<96>(c, group, values, jac);
+  template <class T>
+  void residual(const FittedShapeOperator<T>& s, const T& ra, int group, std::array<T, kMaxRows>& r) const {
+    const double scale = length_scale();
+    switch (kind_) {
+      case Kind::total:
+        r = {ra * s.s00, ra * (std::sqrt(2.0) * s.s01), ra * s.s11};
+        break;
+      case Kind::umbilic:
+        r = {ra * (s.s00 - s.s11), ra * (2.0 * s.s01), T(0)};
+        break;
+      case Kind::gaussian:
+        r = {ra * (s.det() - target_ * scale * scale) / reference_, T(0), T(0)};
+        break;
+      case Kind::mean:
+        r = {ra * (0.5 * s.trace() - target_ * scale), T(0), T(0)};
+        break;
+      case Kind::absolute: {
+        const T half = 0.5 * (s.s00 - s.s11);
+        const T root = sqrt(half * half + s.s01 * s.s01 + 1e-30), mid = 0.5 * s.trace();
+        r = {ra * weight_[2 * group] * (mid + root), ra * weight_[2 * group + 1] * (mid - root), T(0)};
+        break;
+      }
+    }
   }
 
   void metrics(const Context& c, std::vector<Metric>& out) const override {
@@ -112,14 +109,13 @@ class CurvatureFitEnergy final : public LinearizedTerm {
     double sum = 0, k_lo = INFINITY, k_hi = -INFINITY;
     int invalid = 0;
     const double s = 1.0 / c.length_scale;
-    for (const Hood& h : hoods_) {
-      const auto f = evaluate_double(h, p);
+    for (int g = 0; g < num_vertices(); ++g) {
+      const auto f = fit(g, p);
       if (!f.valid) {
         ++invalid;
         continue;
       }
-      double k[2];
-      eigen(f.s00, f.s01, f.s11, k);
+      const auto k = principal(f);
       switch (kind_) {
         case Kind::total: sum += (k[0] * k[0] + k[1] * k[1]) * f.area; break;
         case Kind::umbilic: sum += (k[0] - k[1]) * (k[0] - k[1]) * f.area; break;
@@ -148,71 +144,10 @@ class CurvatureFitEnergy final : public LinearizedTerm {
   }
 
  private:
-  struct Hood {
-    int vertex = -1;
-    std::vector<int> vertices, fit;
-    std::vector<std::array<int, 3>> fan;
-  };
-
-  static void eigen(double s00, double s01, double s11, double k[2]) {
-    const double half = 0.5 * (s00 - s11), root = std::sqrt(half * half + s01 * s01), m = 0.5 * (s00 + s11);
-    k[0] = m + root;
-    k[1] = m - root;
-  }
-
-  FittedShapeOperator<double> evaluate_double(const Hood& h, const Vec3* p) const {
-    std::vector<detail::V3<double>> q(h.vertices.size());
-    for (size_t k = 0; k < q.size(); ++k) q[k] = {p[h.vertices[k]].x(), p[h.vertices[k]].y(), p[h.vertices[k]].z()};
-    return fit_shape_operator<double>(q, h.fan, h.fit);
-  }
-
-  template <int N>
-  void run(const Context& c, int group, std::span<double> values, double* jac) const {
-    using D = Dual<N>;
-    const Hood& h = hoods_[group];
-    const Vec3* p = c.positions();
-    const int n = static_cast<int>(3 * h.vertices.size());
-    std::array<detail::V3<D>, N / 3> q;
-    for (size_t k = 0; k < h.vertices.size(); ++k)
-      for (int i = 0; i < 3; ++i) q[k][i] = D::variable(static_cast<int>(3 * k + i), p[h.vertices[k]][i]);
-    const auto s = fit_shape_operator<D>(std::span<const detail::V3<D>>(q.data(), h.vertices.size()), h.fan, h.fit);
-    const int rows = rows_of(kind_);
-    std::fill(jac, jac + rows * n, 0.0);
-    std::fill(values.begin(), values.end(), 0.0);
-    if (!s.valid || !(s.area.v > 0)) return;
-    const D ra = sqrt(s.area);
-    std::array<D, 3> r;
-    switch (kind_) {
-      case Kind::total:
-        r = {ra * s.s00, ra * (std::sqrt(2.0) * s.s01), ra * s.s11};
-        break;
-      case Kind::umbilic:
-        r = {ra * (s.s00 - s.s11), ra * (2.0 * s.s01), D(0)};
-        break;
-      case Kind::gaussian:
-        r = {ra * (s.det() - target_ * scale_ * scale_) / reference_, D(0), D(0)};
-        break;
-      case Kind::mean:
-        r = {ra * (0.5 * s.trace() - target_ * scale_), D(0), D(0)};
-        break;
-      case Kind::absolute: {
-        const D half = 0.5 * (s.s00 - s.s11);
-        const D root = sqrt(half * half + s.s01 * s.s01 + 1e-30), mid = 0.5 * s.trace();
-        r = {ra * weight_[2 * group] * (mid + root), ra * weight_[2 * group + 1] * (mid - root), D(0)};
-        break;
-      }
-    }
-    for (int row = 0; row < rows; ++row) {
-      values[row] = r[row].v;
-      for (int k = 0; k < n; ++k) jac[row * n + k] = r[row].d[k];
-    }
-  }
-
   Kind kind_;
   double target_, delta_;
-  double scale_ = 1.0, reference_ = 1.0;
+  double reference_ = 1.0;
   bool have_reference_ = false;
-  std::vector<Hood> hoods_;
   std::vector<double> weight_;  // absolute: 1 / sqrt(|k_m| + delta) of the iterate, per vertex and m
 };
 
