@@ -305,7 +305,9 @@ namespace {
 
 // The first number value of parameter `key` among the resolved recipe's terms.
 const json* term_parameter(const json& resolved, const std::string& key) {
-  for (const auto& t : resolved.value("terms", json::array()))
+  const auto terms = resolved.find("terms");
+  if (terms == resolved.end()) return nullptr;
+  for (const auto& t : *terms)
     if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) return &t["params"][key];
   return nullptr;
 }
