@@ -38,22 +38,14 @@ Result catenoid_run(int segments, int rings, const nlohmann::json& extra = {}, c
   return out;
 }
 
-// Least-squares sphere through the points (|x|^2 = 2 c.x + d): centre, radius, RMS distance / radius.
+// Least-squares sphere through the points (test::fit_sphere): centre, radius, RMS distance / radius.
 struct SphereFit {
   Vec3 centre = Vec3::Zero();
   double radius = 0, rms = 0;
 };
 SphereFit sphere_fit(const std::vector<Vec3>& p) {
-  Eigen::MatrixXd a(p.size(), 4);
-  Eigen::VectorXd b(p.size());
-  for (size_t i = 0; i < p.size(); ++i) {
-    a.row(i) << 2 * p[i].x(), 2 * p[i].y(), 2 * p[i].z(), 1.0;
-    b[i] = p[i].squaredNorm();
-  }
-  const Eigen::Vector4d s = a.colPivHouseholderQr().solve(b);
   SphereFit fit;
-  fit.centre = s.head<3>();
-  fit.radius = std::sqrt(s[3] + fit.centre.squaredNorm());
+  std::tie(fit.centre, fit.radius) = test::fit_sphere(p);
   for (const auto& q : p) fit.rms += std::pow((q - fit.centre).norm() - fit.radius, 2);
   fit.rms = std::sqrt(fit.rms / static_cast<double>(p.size())) / fit.radius;
   return fit;
