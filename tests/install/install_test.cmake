@@ -66,7 +66,7 @@ file(GLOB headers RELATIVE "${prefix}/include" "${prefix}/include/kappa/*.h" "${
 list(LENGTH headers n_headers)
 check("fewer than 25 headers installed (${n_headers})" n_headers GREATER 24)
 set(project_dir "${WORK_DIR}/headers")
-set(project_text "cmake_minimum_required(VERSION 3.25)\nproject(kappa_headers LANGUAGES CXX)\n"
+string(CONCAT project_text "cmake_minimum_required(VERSION 3.25)\nproject(kappa_headers LANGUAGES CXX)\n"
                  "set(CMAKE_CXX_STANDARD 20)\nfind_package(kappa 0.1 REQUIRED)\n"
                  "add_library(headers OBJECT)\n"
                  "target_compile_definitions(headers PRIVATE KAPPA_TEST_PLUGIN_DIRS=\"\")\n"
