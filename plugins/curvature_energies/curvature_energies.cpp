@@ -339,22 +339,26 @@ void register_curvature_energies(Registry* r) {
   // Surface classes (thesis 5.5, 5.6) on the shape-operator recipe: built on the
   // shape_operator plugin's developable-thesis (docs/recipes.md, "Classes built on
   // classes"), one of the energies above replacing its target (the weight ramp 1e-5 ->
-  // 1e-2 over 30 iterations kept), and no paraboloid estimate.
+  // 1e-2 over 30 iterations kept), each estimating its own target.
   r->add_class({"willmore-thesis", "the thesis's Willmore energy sum (k1 - k2)^2 A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
                 nlohmann::json::parse(R"({
                   "base": "developable-thesis",
                   "replace": {"gaussian_curvature_target": {"term": "willmore_energy"}},
                   "stop": {"max_iterations": 80},
-                  "estimate": null
+                  "estimate": {"quantity": "willmore"}
                 })"),
                 {}});
-  r->add_class({"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
-                nlohmann::json::parse(R"({
-                  "base": "willmore-thesis",
-                  "replace": {"willmore_energy": {"term": "total_curvature_energy"}},
-                  "stop": {"max_iterations": 60}
-                })"),
-                {}});
+  // Its own target as the estimate (the class's quantity, not the base's).
+  SurfaceClassInfo total{"total-curvature-thesis", "total curvature sum (k1^2 + k2^2) A on the shape-operator eigenvalues, boundary fixed (thesis 5.5)",
+                         nlohmann::json::parse(R"({
+                           "base": "willmore-thesis",
+                           "replace": {"willmore_energy": {"term": "total_curvature_energy"}},
+                           "stop": {"max_iterations": 60},
+                           "estimate": null
+                         })"),
+                         {}};
+  total.estimate = {"k1^2+k2^2", [](double k1, double k2, const auto&) { return k1 * k1 + k2 * k2; }};
+  r->add_class(std::move(total));
   // total-absolute-curvature and denoise share edge_tac_recipe. The shape-operator energy
   // total_absolute_curvature_energy is the class total-absolute-curvature-shape-operator
   // (the thesis's route), not the default: on noisy meshes its eigen rows leave their
@@ -378,7 +382,8 @@ void register_curvature_energies(Registry* r) {
                 "leaves its linear range: use total-absolute-curvature)",
                 nlohmann::json::parse(R"({
                   "base": "total-curvature-thesis",
-                  "replace": {"total_curvature_energy": {"term": "total_absolute_curvature_energy"}}
+                  "replace": {"total_curvature_energy": {"term": "total_absolute_curvature_energy"}},
+                  "estimate": {"quantity": "abs"}
                 })"),
                 {{"delta", 1e-3, "IRLS regularisation of |k| (normalised units)"}}});
   r->add_class({"denoise",

@@ -4,7 +4,7 @@
 // change of a class updates the file (the test writes the new set to the build folder).
 #include <doctest/doctest.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 #include <fstream>
 

@@ -5,7 +5,7 @@
 #include <kappa/curvature.h>
 #include <kappa/generate.h>
 
-#include "test_plugins.h"
+#include <kappa/testing/plugins.h>
 
 using namespace kappa;
 using nlohmann::json;

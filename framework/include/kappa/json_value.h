@@ -4,6 +4,8 @@
 // the translation units that read or build JSON (they include <nlohmann/json.hpp>).
 // Immutable and cheap to copy (shared); implicitly made from a JSON value or a plain
 // number, boolean or string, so that {"delta", 1e-3, "help"} needs no JSON header.
+#include <kappa/export.h>
+
 #include <nlohmann/json_fwd.hpp>
 
 #include <memory>
@@ -11,7 +13,7 @@
 
 namespace kappa {
 
-class JsonValue {
+class KAPPA_API JsonValue {
  public:
   JsonValue();  // null
   JsonValue(const nlohmann::json& value);

@@ -3,6 +3,8 @@
 // the solver, the stopping rules and the outputs (docs/recipes.md has the format).
 // A surface class is a recipe fragment registered by a plugin; a recipe naming a class
 // starts from it and overrides or adds terms.
+#include <kappa/export.h>
+#include <kappa/curvature.h>
 #include <kappa/fields.h>
 #include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
@@ -13,6 +15,7 @@
 
 #include <cmath>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,12 +23,12 @@
 
 namespace kappa {
 
-struct RecipeOutputs {
+struct KAPPA_API RecipeOutputs {
   std::string mesh, fields, history, report;
 };
 
 // A recipe resolved against the registry, ready to run.
-struct Job {
+struct KAPPA_API Job {
   nlohmann::json recipe;                 // the resolved recipe (class merged, defaults filled)
   std::string mesh_source;               // file path or "generated cylinder ..."
   std::unique_ptr<Problem> problem;
@@ -33,6 +36,13 @@ struct Job {
   RecipeOutputs outputs;
   std::vector<std::string> warnings;     // from loading the mesh
   VertexAttributes attributes;           // colours, UVs, normals of the input file, for the outputs
+  // What the run reports as its target estimate: the recipe's "estimate" if it names one,
+  // else the class's own quantity (SurfaceClassInfo::estimate), else the class recipe's
+  // "estimate", else "H". `estimate_params`: the class's number parameters as the run uses
+  // them (empty without a class).
+  TargetQuantity estimate;
+  std::string estimate_source;           // "recipe" or "class"
+  std::map<std::string, double> estimate_params;
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
@@ -40,31 +50,33 @@ struct Job {
 // Relative paths are relative to base_dir.
 // {"generate": SHAPE, params..., "quad", "perturb", "perturb_mode", "seed"} as a ShapeSpec.
 struct ShapeSpec;
-ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
+KAPPA_API ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
 // `attributes` (may be null) receives the vertex attributes of a file (none for a generated shape).
-Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
+KAPPA_API Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings, VertexAttributes* attributes = nullptr);
 
 // Merges the class fragment (if "class" is given), checks every key, fills defaults.
 // Throws RecipeError naming the key and listing the valid choices.
-nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
+KAPPA_API nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
 
 // Resolves, loads the mesh, instantiates the terms, sets the problem up.
-Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
-// The same on a mesh given by the caller (the Python module's arrays): the recipe's
-// "mesh" is not read (it may be absent; it is set to `mesh_source` then), no attributes.
-Job make_job(const nlohmann::json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source);
+KAPPA_API Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
+// The same on a mesh given by the caller (the Python module's arrays, the test kit's
+// run_class): the recipe's "mesh" is not read (it may be absent; it is set to
+// `mesh_source` then), no attributes; `mesh_source` names the mesh in messages.
+KAPPA_API Job make_job(const nlohmann::json& recipe, const Registry& registry, Mesh mesh,
+                       const std::string& mesh_source = "mesh built in code");
 
 // Per-vertex fields of the current state of a job's problem: energies per class,
 // displacement from the input (model units).
-Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
+KAPPA_API Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
                      const std::vector<Vec3>& input_positions);
 
 // The history document (contract: converged, reason, analyze_count, mesh {vertices, edges,
 // faces}, iterations [{energy {total, hard, fairness, target}, max_target, step,
 // time {evaluate, assemble, factorize, solve, total}}], plus more).
-nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
-std::string history_csv(const RunReport& report);
+KAPPA_API nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
+KAPPA_API std::string history_csv(const RunReport& report);
 
 // The target estimate every run reports (run summary "target estimated by <method>", the
 // history's "paraboloid"): curvature_target_estimate of the recipe's "estimate" quantity
@@ -97,11 +109,11 @@ struct JobRun {
 // computes the fields (if with_fields or always when they exist), the estimate of the
 // result and the defect check above. The problem is left at the best iterate. Throws
 // RecipeError for a bad "estimate.parameter_from".
-JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
+KAPPA_API JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
 
 // The history of a run (`kappa optimize --history`): history_json plus the resolved
 // "recipe", "mesh_source" and the estimate as "paraboloid" {quantity, parameter, initial,
 // result, method}.
-nlohmann::json job_history_json(const Job& job, const JobRun& run);
+KAPPA_API nlohmann::json job_history_json(const Job& job, const JobRun& run);
 
 }  // namespace kappa

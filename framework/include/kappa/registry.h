@@ -5,6 +5,7 @@
 // are staged, and a plugin that throws, or adds a name that is taken, leaves nothing
 // behind (its factories must be gone before its library is closed).
 #include <kappa/json_value.h>
+#include <kappa/export.h>
 #include <kappa/term.h>
 
 #include <nlohmann/json_fwd.hpp>
@@ -18,7 +19,7 @@
 namespace kappa {
 
 // One parameter of a term or class: its default fixes the JSON type that is accepted.
-struct ParamSpec {
+struct KAPPA_API ParamSpec {
   std::string name;
   JsonValue default_value;
   std::string help;
@@ -28,13 +29,26 @@ struct ParamSpec {
 // <nlohmann/json.hpp> itself (this header only declares nlohmann::json).
 using TermFactory = std::function<std::unique_ptr<Term>(const nlohmann::json& params)>;
 
-struct TermInfo {
+struct KAPPA_API TermInfo {
   std::string name;
   RowClass row_class = RowClass::hard;
   std::string summary;           // one line, with the thesis equation it implements
   std::vector<ParamSpec> params;
   TermFactory create;            // receives params with defaults filled and types checked
   std::string plugin;            // set by the loader
+};
+
+// A class's own target estimate: the quantity the run summary ("target estimated by ...")
+// and the history ("paraboloid") report, as a function of the principal curvatures
+// k1 >= k2 of one interior vertex (model units, the sign of kappa/curvature.h: a sphere
+// with outward normals has k1 = k2 = 1/R) and of the class's number parameters (name ->
+// the value the run uses: the recipe's, else the class's default). The run reports the
+// mean over the interior vertices. Set, it replaces the closed list of the recipe key
+// "estimate" (kappa/curvature.h, paraboloid_estimate_quantities) for this class, unless
+// a recipe names its own "estimate".
+struct KAPPA_API ClassEstimate {
+  std::string quantity;  // what the summary prints, e.g. "|a H + b K - c|"
+  std::function<double(double k1, double k2, const std::map<std::string, double>& params)> value;
 };
 
 // A surface class is a named recipe fragment with good default terms, weights and
@@ -44,15 +58,16 @@ struct TermInfo {
 // "reweight": {TERM: weight}, "terms": [entry...] (override by name or append) and
 // other keys (stop, solver, estimate, ...) merged one level deep, null removing a key
 // (docs/recipes.md, "Classes built on classes"). Registry::class_recipe() flattens it.
-struct SurfaceClassInfo {
+struct KAPPA_API SurfaceClassInfo {
   std::string name;
   std::string summary;
   JsonValue recipe;              // {"terms": [...], "stop": {...}, "solver": {...}} or {"base": ..., ...}
   std::vector<ParamSpec> params; // documented; forwarded to the terms that declare them
   std::string plugin;
+  ClassEstimate estimate;        // optional (value empty: the recipe's "estimate", default "H")
 };
 
-class Registry {
+class KAPPA_API Registry {
  public:
   // Outside begin_plugin() / commit_plugin() an entry is added at once. Both throw
   // PluginError on a duplicate name (while staging, commit_plugin() throws it again, so

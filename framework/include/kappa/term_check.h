@@ -9,6 +9,7 @@
 // - for energy elements (Term::evaluate_elements): the gradient against central
 //   differences of the energy and the Hessian against central differences of the
 //   gradient (Newton's model is exact to second order).
+#include <kappa/export.h>
 #include <kappa/problem.h>
 
 #include <cstdint>
@@ -19,7 +20,7 @@
 
 namespace kappa {
 
-struct TermCheckOptions {
+struct KAPPA_API TermCheckOptions {
   double perturbation = 0.05;  // random displacement of every unknown (normalised units)
   double fd_step = 1e-5;       // finite-difference step along a unit direction
   double quadratic_step = 0.3; // step of the third difference
@@ -27,7 +28,7 @@ struct TermCheckOptions {
   std::uint64_t seed = 1;
 };
 
-struct TermCheckResult {
+struct KAPPA_API TermCheckResult {
   std::string term;
   int rows = 0;
   double gradient_error = 0;   // max over rows and directions of |fd - J d| / (1 + |J d|)
@@ -42,7 +43,7 @@ struct TermCheckResult {
 };
 
 // Leaves x as it was. Calls refresh() once at the perturbed state.
-std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOptions& options = {});
+KAPPA_API std::vector<TermCheckResult> check_terms(Problem& problem, const TermCheckOptions& options = {});
 
 // The bounds of the generic suite (tests/plugins/test_terms.cpp) and of
 // `kappa plugins --check`: a term passes if every error is below its bound.
@@ -54,14 +55,14 @@ struct TermCheckTolerances {
   double linearization = 1e-5;
 };
 // The failed measures of `r` ("gradient 0.1 > 1e-06; ..."), empty if it passes.
-std::string term_check_failures(const TermCheckResult& r, const TermCheckTolerances& tolerances = {});
+KAPPA_API std::string term_check_failures(const TermCheckResult& r, const TermCheckTolerances& tolerances = {});
 
 class Registry;
 
 // Problems for checking registered terms one at a time on one mesh: the term with the
 // registered terms that create the blocks it requires (found once, by setting every
 // registered term up alone on the mesh).
-class TermCheckSetup {
+class KAPPA_API TermCheckSetup {
  public:
   TermCheckSetup(const Registry& registry, const Mesh& mesh);
   // The set-up problem of `term` (default parameters) and its providers, or null with

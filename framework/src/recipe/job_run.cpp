@@ -12,27 +12,6 @@ namespace kappa {
 
 namespace {
 
-// The recipe's "estimate" (default quantity "H"): quantity and parameter for
-// curvature_target_estimate; "parameter_from" names a term parameter of the recipe.
-RunEstimate estimate_setting(const nlohmann::json& recipe) {
-  const auto e = recipe.value("estimate", nlohmann::json::object());
-  RunEstimate s;
-  s.quantity = e.value("quantity", std::string("H"));
-  s.parameter = e.value("parameter", 0.0);
-  if (e.contains("parameter_from") && !e.contains("parameter")) {
-    const auto key = e["parameter_from"].get<std::string>();
-    bool found = false;
-    for (const auto& t : recipe.value("terms", nlohmann::json::array()))
-      if (t.contains("params") && t["params"].contains(key) && t["params"][key].is_number()) {
-        s.parameter = t["params"][key].get<double>();
-        found = true;
-        break;
-      }
-    if (!found) throw RecipeError("'estimate.parameter_from': no term of this recipe has a number parameter '" + key + "'");
-  }
-  return s;
-}
-
 // The first non-finite value of the result, described; "" when everything is finite.
 std::string first_non_finite(const std::vector<Vec3>& positions, const RunReport& report, const Fields* fields) {
   for (size_t v = 0; v < positions.size(); ++v)
@@ -59,10 +38,11 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   Problem& problem = *job.problem;
   const Mesh& mesh = problem.mesh();
   JobRun run;
-  run.estimate = estimate_setting(job.recipe);
+  // The quantity is chosen once, by make_job (Job::estimate).
+  run.estimate.quantity = job.estimate.name;
+  run.estimate.parameter = job.estimate.parameter;
   run.input = mesh.positions();
-  const TargetEstimate initial =
-      curvature_target_estimate(mesh, problem.model_positions(), run.estimate.quantity, run.estimate.parameter);
+  const TargetEstimate initial = curvature_target_estimate(mesh, problem.model_positions(), job.estimate);
   run.estimate.initial = initial.value;
   run.estimate.method = initial.method;
   run.report = optimize(problem, job.options, on_iteration);
@@ -86,8 +66,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
     run.defect_message = fmt::format("no step improved the input ({})", report.reason);
   }
   if (run.defect == RunDefect::none)
-    run.estimate.result =
-        curvature_target_estimate(mesh, run.positions, run.estimate.quantity, run.estimate.parameter).value;
+    run.estimate.result = curvature_target_estimate(mesh, run.positions, job.estimate).value;
   return run;
 }
 
@@ -97,7 +76,8 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   h["mesh_source"] = job.mesh_source;
   const RunEstimate& e = run.estimate;
   h["paraboloid"] = {{"quantity", e.quantity}, {"parameter", e.parameter}, {"initial", e.initial},
-                     {"result", e.result}, {"method", e.method}};
+                     {"result", e.result}, {"method", e.method}, {"source", job.estimate_source}};
+  if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
   return h;
 }
 
