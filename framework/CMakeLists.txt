@@ -9,7 +9,7 @@ target_include_directories(kappa_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(kappa_framework
   PUBLIC kappa_solvers Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
-  PRIVATE CGAL::CGAL TBB::tbb tinyobjloader::tinyobjloader_double ZLIB::ZLIB ${CMAKE_DL_LIBS})
+  PRIVATE CGAL::CGAL TBB::tbb ZLIB::ZLIB ${CMAKE_DL_LIBS})
 target_compile_definitions(kappa_framework PRIVATE
   KAPPA_VERSION="${PROJECT_VERSION}"
   KAPPA_PLUGIN_RELATIVE_TO_BIN="${KAPPA_PLUGIN_RELATIVE_TO_BIN}")

@@ -177,11 +177,7 @@ std::pair<int, int> shard_of(const std::string& spec) {
   return {0, 1};
 }
 
-json parse_json_file(const fs::path& p) {
-  json j = json::parse(read_bytes(p), nullptr, false);
-  if (j.is_discarded()) throw RecipeError("'" + p.string() + "' is not valid JSON");
-  return j;
-}
+json parse_json_file(const fs::path& p) { return parse_recipe_text(read_bytes(p.string()), p.string()); }
 
 // ---------------------------------------------------------------------------------
 // The job list.

@@ -3,6 +3,7 @@
 // jet fitting, or H alone by the cotangent Laplacian (kappa/curvature.h), as PLY vertex
 // properties and a summary on stdout.
 #include "commands.h"
+#include "run_job.h"  // check_outputs
 
 #include <kappa/curvature.h>
 #include <kappa/error.h>
@@ -117,11 +118,7 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
   c->add_option("--calibration", a->calibration, "shape operator calibration: quadratic (default) or area")
       ->check(CLI::IsMember({"quadratic", "area"}));
   c->final_callback([a] {
-    if (!a->output.empty()) {
-      const auto ext = std::filesystem::path(a->output).extension().string();
-      if (ext != ".ply") throw InputError("curvature: -o needs a .ply file (fields are PLY properties), got '" +
-                                          a->output + "'");
-    }
+    check_outputs({{a->output, OutputPath::fields, "-o"}}, {a->mesh});
     if (!std::filesystem::exists(a->mesh)) throw InputError("cannot read '" + a->mesh + "': no such file");
     LoadedMesh in = read_mesh(a->mesh);
     for (const auto& w : in.warnings) std::fprintf(stderr, "kappa: warning: %s\n", w.c_str());

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace kappa::cli {
 
@@ -18,8 +19,10 @@ void add_gen(CLI::App& app, GlobalOptions&) {
   struct Args {
     std::string shape, output;
     std::vector<std::string> params;
-    double radius = NAN, height = NAN, perturb = 0;
-    int segments = -1, rings = -1;
+    // Unset unless given; generate() checks what is given (a negative count, a NaN radius).
+    std::optional<double> radius, height;
+    std::optional<int> segments, rings;
+    double perturb = 0;
     std::uint64_t seed = 1;
     std::string perturb_mode = "normal";
     bool quad = false, list = false;
@@ -52,10 +55,10 @@ void add_gen(CLI::App& app, GlobalOptions&) {
     if (a->output.empty()) throw InputError("gen needs -o OUT.obj");
     ShapeSpec spec;
     spec.shape = a->shape;
-    if (!std::isnan(a->radius)) spec.params["radius"] = a->radius;
-    if (!std::isnan(a->height)) spec.params["height"] = a->height;
-    if (a->segments >= 0) spec.params["segments"] = a->segments;
-    if (a->rings >= 0) spec.params["rings"] = a->rings;
+    if (a->radius) spec.params["radius"] = *a->radius;
+    if (a->height) spec.params["height"] = *a->height;
+    if (a->segments) spec.params["segments"] = *a->segments;
+    if (a->rings) spec.params["rings"] = *a->rings;
     for (const auto& p : a->params) {
       auto [k, v] = parse_param(p);
       if (!v.is_number()) throw InputError("--param " + k + " needs a number");

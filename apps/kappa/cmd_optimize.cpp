@@ -12,6 +12,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -23,7 +24,7 @@ namespace {
 struct OptimizeArgs {
   std::string input, class_name, output, solver, max_memory, history, fields, report, recipe_out;
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
-  int iterations = -1;
+  std::optional<int> iterations;  // stop.max_iterations when given (validated with the recipe)
   std::vector<std::string> params, sets;
   bool verbose = false, strict = false, quiet = false;
 };
@@ -41,12 +42,23 @@ void apply_set(nlohmann::json& r, const std::string& assignment) {
     if (!node->is_object() && !node->is_null())
       throw InputError("--set '" + assignment + "': '" + key + "' is inside a value that is not an object");
     if (dot == std::string::npos) {
-      (*node)[key] = value;
+      (*node)[key] = std::move(value);
       return;
     }
     node = &(*node)[key];
     start = dot + 1;
   }
+}
+
+// `file` (relative to the working folder, or absolute) as a path from `folder`: relative
+// when both are, so that the pair can move together.
+std::string path_from_folder(const std::string& file, const fs::path& folder) {
+  if (fs::path(file).is_absolute()) return file;
+  std::error_code ec;
+  const fs::path target = fs::weakly_canonical(fs::absolute(file), ec);
+  const fs::path from = fs::weakly_canonical(fs::absolute(folder.empty() ? fs::path(".") : folder), ec);
+  const fs::path rel = target.lexically_relative(from);
+  return ec || rel.empty() ? target.string() : rel.string();
 }
 
 std::string default_output(const std::string& input, const std::string& cls) {
@@ -104,16 +116,26 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     for (const auto& set : a->sets) apply_set(r, set);
     if (!a->solver.empty()) r["solver"]["name"] = a->solver;
     if (!a->max_memory.empty()) r["solver"]["max_memory"] = a->max_memory;
-    if (a->iterations >= 0) r["stop"]["max_iterations"] = a->iterations;
+    if (a->iterations) r["stop"]["max_iterations"] = *a->iterations;
     r["output"]["mesh"] = a->output.empty() ? default_output(a->input, a->class_name) : a->output;
     if (!a->history.empty()) r["output"]["history"] = a->history;
     if (!a->fields.empty()) r["output"]["fields"] = a->fields;
     if (!a->report.empty()) r["output"]["report"] = a->report;
     resolve_recipe(r, s.registry);  // recipe errors before any progress line: one line, exit 2
+    // Every output checked before the mesh is read (exit 2, nothing written).
+    auto outputs = recipe_outputs(r["output"].value("mesh", ""), a->fields, a->history, a->report, true);
+    outputs.push_back({a->recipe_out, OutputPath::json, "--recipe-out"});
+    check_outputs(outputs, {a->input, a->reference});
     progress_phase(settings, "setting up " + a->class_name + " on " + a->input);
     Job job = make_job(r, s.registry, ".");
-    if (!a->recipe_out.empty()) write_file_atomically(a->recipe_out, job.recipe.dump(2) + "\n");
     const int code = run_job(job, settings);
+    // Written with the other outputs (not after a failed run). Its mesh path is relative
+    // to the recipe's own folder, where `kappa run` looks for it.
+    if (!a->recipe_out.empty()) {
+      nlohmann::json recipe = job.recipe;
+      recipe["mesh"] = {{"file", path_from_folder(a->input, fs::path(a->recipe_out).parent_path())}};
+      write_file_atomically(a->recipe_out, recipe.dump(2) + "\n");
+    }
     if (code != 0) throw CLI::RuntimeError(code);
   });
 }
@@ -135,13 +157,16 @@ void add_run(CLI::App& app, GlobalOptions& g) {
     if (!in) throw InputError("cannot read recipe '" + *file + "'");
     std::stringstream ss;
     ss << in.rdbuf();
-    nlohmann::json r = nlohmann::json::parse(ss.str(), nullptr, false);
-    if (r.is_discarded()) throw RecipeError("'" + *file + "' is not valid JSON");
+    nlohmann::json r = parse_recipe_text(ss.str(), *file);
     Session s;
     s.load(g.plugin_dirs);
     const std::string base = fs::path(*file).parent_path().string();
     // The mesh path is relative to the recipe's folder; outputs to the working folder.
-    resolve_recipe(r, s.registry);  // recipe errors before any progress line
+    const nlohmann::json resolved = resolve_recipe(r, s.registry);  // recipe errors before any progress line
+    const nlohmann::json& out = resolved["output"];
+    check_outputs(recipe_outputs(out.value("mesh", ""), out.value("fields", ""), out.value("history", ""),
+                                 out.value("report", ""), false),
+                  {recipe_mesh_path(resolved["mesh"], base.empty() ? "." : base), *file});
     const bool named = r.is_object() && r.contains("class") && r["class"].is_string();
     progress_phase(settings, "setting up " + (named ? r["class"].get<std::string>() : "the recipe") + " from " + *file);
     Job job = make_job(r, s.registry, base.empty() ? "." : base);

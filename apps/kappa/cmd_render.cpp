@@ -1,5 +1,6 @@
 // kappa render: a mesh as a PNG, optionally coloured by a vertex or face field of a PLY.
 #include "commands.h"
+#include "run_job.h"  // check_outputs
 
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
@@ -86,8 +87,7 @@ void add_render(CLI::App& app, GlobalOptions& g) {
         throw InputError(fmt::format("--range '{}': expected MIN,MAX with finite MIN <= MAX", a->range));
       o.range_min = lo, o.range_max = hi;
     }
-    if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".png")
-      throw InputError(fmt::format("-o '{}': the output must be a .png file", a->output));
+    check_outputs({{a->output, OutputPath::png, "-o"}}, {a->input});
     Fields fields;
     const PolygonSoup soup = read_polygon_soup(a->input, &fields);
     if (soup.num_faces() == 0) throw InputError(fmt::format("'{}' has no faces to render", a->input));

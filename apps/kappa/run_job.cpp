@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -71,6 +72,71 @@ std::string first_non_finite(const std::vector<Vec3>& positions, const RunReport
 
 }  // namespace
 
+void check_outputs(const std::vector<OutputPath>& outputs, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  // The same file however it is spelled ("./a.obj", "sub/../a.obj", a symbolic link).
+  auto identity = [](const std::string& p) {
+    std::error_code ec;
+    const fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
+    return ec ? fs::absolute(p).lexically_normal() : c;
+  };
+  std::vector<std::pair<fs::path, const OutputPath*>> seen;
+  for (const OutputPath& o : outputs) {
+    if (o.path.empty()) continue;
+    const std::string name = fmt::format("{} '{}'", o.option, o.path);
+    const fs::path p(o.path);
+    std::string ext = p.extension().string();
+    for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    switch (o.kind) {
+      case OutputPath::mesh:
+        if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
+          throw InputError(name + ": a mesh is written as .obj, .off, .ply or .stl");
+        break;
+      case OutputPath::fields:
+        if (ext != ".ply") throw InputError(name + ": fields are written as .ply (the only format that holds them)");
+        break;
+      case OutputPath::json:
+        if (ext != ".json") throw InputError(name + ": this output is JSON; name it .json");
+        break;
+      case OutputPath::png:
+        if (ext != ".png") throw InputError(name + ": the output must be a .png file");
+        break;
+      case OutputPath::folder: break;
+    }
+    std::error_code ec;
+    const bool exists = fs::exists(p, ec);
+    if (o.kind == OutputPath::folder) {
+      if (exists && !fs::is_directory(p, ec)) throw InputError(name + ": it exists and is not a folder");
+    } else if (exists && fs::is_directory(p, ec)) {
+      throw InputError(name + ": it is a folder");
+    }
+    // The folder the output is written in (a report's own folder, if it exists).
+    const fs::path dir = o.kind == OutputPath::folder && exists ? p
+                         : p.has_parent_path()                 ? p.parent_path()
+                                                               : fs::path(".");
+    if (!fs::is_directory(dir, ec)) throw InputError(fmt::format("{}: folder '{}' does not exist", name, dir.string()));
+    if (::access(dir.c_str(), W_OK | X_OK) != 0)
+      throw InputError(fmt::format("{}: folder '{}' is not writable", name, dir.string()));
+    const fs::path id = identity(o.path);
+    for (const auto& [other, by] : seen)
+      if (other == id)
+        throw InputError(fmt::format("{} and {} name the same file '{}'; every output needs its own", by->option,
+                                     o.option, o.path));
+    for (const auto& in : inputs)
+      if (!in.empty() && identity(in) == id)
+        throw InputError(fmt::format("{}: it is the input '{}'; write the result elsewhere", name, in));
+    seen.emplace_back(id, &o);
+  }
+}
+
+std::vector<OutputPath> recipe_outputs(const std::string& mesh, const std::string& fields, const std::string& history,
+                                       const std::string& report, bool cli) {
+  return {{mesh, OutputPath::mesh, cli ? "-o" : "output.mesh"},
+          {fields, OutputPath::fields, cli ? "--fields" : "output.fields"},
+          {history, OutputPath::json, cli ? "--history" : "output.history"},
+          {report, OutputPath::folder, cli ? "--report" : "output.report"}};
+}
+
 void progress_phase(const RunSettings& settings, const std::string& text) {
   if (settings.quiet) return;
   if (stderr_is_terminal() && !settings.verbose)
@@ -90,21 +156,9 @@ int run_job(Job& job, const RunSettings& settings) {
     throw RunFailure(kExitEmptyMesh, fmt::format("{}: the mesh has no faces (an empty file, or not a mesh); "
                                                  "nothing was written", job.mesh_source));
 
-  // Refuse early if an output folder does not exist, before spending the time.
-  for (const std::string* p : {&job.outputs.mesh, &job.outputs.fields, &job.outputs.history, &job.outputs.report}) {
-    if (p->empty()) continue;
-    const auto dir = std::filesystem::path(*p).parent_path();
-    std::error_code ec;
-    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
-      throw InputError(fmt::format("cannot write '{}': folder '{}' does not exist", *p, dir.string()));
-  }
-
-  if (!job.outputs.report.empty()) {
-    std::error_code ec;
-    if (std::filesystem::exists(job.outputs.report, ec) && !std::filesystem::is_directory(job.outputs.report, ec))
-      throw InputError(fmt::format("cannot write the report into '{}': it exists and is not a folder",
-                                   job.outputs.report));
-  }
+  // The commands check their outputs before reading the mesh; this covers every caller.
+  check_outputs(recipe_outputs(job.outputs.mesh, job.outputs.fields, job.outputs.history, job.outputs.report, false),
+                {job.mesh_source});
 
   // SIGINT / SIGTERM end the loop with the best iterate, which is written below.
   job.options.interrupt = install_interrupt_handlers();

@@ -2,6 +2,7 @@
 // Running a job (run_job.cpp), shared by optimize, run and demo.
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace kappa {
 struct Job;
@@ -37,6 +38,26 @@ struct RunSettings {
 // Progress on stderr: on a terminal one line kept up to date; otherwise (a log file, a
 // pipe, a batch job) one line per set-up phase and per iteration, at most one every 10 s.
 void progress_phase(const RunSettings& settings, const std::string& text);
+
+// An output a command will write, and what it must be.
+struct OutputPath {
+  enum Kind { mesh, fields, json, folder, png };
+  std::string path;
+  Kind kind;
+  std::string option;  // how the user named it: "-o", "--history", "output.fields", ...
+};
+
+// Every output checked before any work (issue 13): a format the kind can be written in
+// (a mesh format for meshes, .ply for fields, .json, .png; a folder for a report), an
+// existing, writable folder to write in, not a folder itself (but a report), no two
+// outputs the same file, and no output one of `inputs`. Throws InputError naming the
+// option and the path; nothing is written either way.
+void check_outputs(const std::vector<OutputPath>& outputs, const std::vector<std::string>& inputs);
+
+// The outputs of a resolved recipe's "output" section (labelled "output.mesh", ...), or
+// with `cli` by the flags of kappa optimize (-o, --fields, --history, --report).
+std::vector<OutputPath> recipe_outputs(const std::string& mesh, const std::string& fields, const std::string& history,
+                                       const std::string& report, bool cli);
 
 // Runs a job: progress, outputs (atomically), final statement. Returns the exit status
 // (0, 3 or 130) or throws RunFailure with one of the others.

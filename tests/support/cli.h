@@ -44,10 +44,12 @@ inline int count_lines(const std::string& s) {
   return n;
 }
 
-// Runs `kappa ARGS` in `dir` (arguments are passed through the shell: quote them).
-inline CommandResult kappa(const std::string& args, const TempDir& dir) {
+// Runs `kappa ARGS` in `dir` (arguments are passed through the shell: quote them), with
+// the environment assignments `env` (e.g. "KAPPA_THREADS=2") if given.
+inline CommandResult kappa(const std::string& args, const TempDir& dir, const std::string& env = "") {
   const std::string out = dir / ".stdout", err = dir / ".stderr";
-  const std::string cmd = "cd '" + dir.path.string() + "' && '" + std::string(KAPPA_EXECUTABLE) + "' " + args +
+  const std::string cmd = "cd '" + dir.path.string() + "' && " + (env.empty() ? "" : "env " + env + " ") + "'" +
+                          std::string(KAPPA_EXECUTABLE) + "' " + args +
                           " > '" + out + "' 2> '" + err + "' < /dev/null";
   CommandResult r;
   const int s = std::system(cmd.c_str());

@@ -1,6 +1,6 @@
 #pragma once
 // Reading and writing meshes. Formats by extension (case-insensitive):
-//   .obj  (tinyobjloader; vertex colours "v x y z r g b", vt, vn);
+//   .obj  (faces of any degree; vertex colours "v x y z r g b", vt, vn);
 //   .off  (ASCII, with comments, CRLF, records split over lines; and binary OFF);
 //   .ply  (ASCII and binary little/big endian);
 //   .stl  (ASCII and binary). STL stores every triangle with its own three corners:

@@ -51,8 +51,9 @@ struct OptimizerOptions {
   // iterate and Termination::interrupted (e.g. set by a SIGINT handler).
   const std::atomic<bool>* interrupt = nullptr;
   std::vector<int> reinitialize_at;  // iterations after which auxiliary blocks are re-set
-  // A step is rejected if the energy is not finite or grows by more than this factor;
-  // it is retried with eps * 10, at most max_retries times.
+  // A step is rejected if the energy is not finite or grows by more than this factor
+  // (below 1: unless it falls to this fraction; 0 rejects every step); it is retried with
+  // eps * 10, at most max_retries times (at most 100).
   double reject_factor = 1e3;
   int max_retries = 6;
   // Opt-in (0 disables it, the default): stop when the smallest face area falls below this
@@ -88,6 +89,12 @@ struct OptimizerOptions {
   // Tangential relaxation after each accepted step (Problem::relax_tangentially), kept
   // only where the relaxed iterate's energy is still below the previous iterate's (0: off).
   double relax = 0.0;
+
+  // True if every field is in its range; otherwise false and, if `error` is given, one
+  // line naming the first bad field by its recipe key (e.g. "'stop.max_iterations' must
+  // be an integer in [0, 2147483647], not -3"; docs/recipes.md). optimize() refuses
+  // options that are not valid (InputError with that line).
+  bool is_valid(std::string* error) const;
 };
 
 struct Energies {

@@ -39,12 +39,27 @@ struct Job {
 // {"generate": SHAPE, params..., "quad", "perturb", "perturb_mode", "seed"} as a ShapeSpec.
 struct ShapeSpec;
 ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
+// The file a recipe's "mesh" value names, joined to base_dir when relative ("" for a
+// generated shape); RecipeError for a malformed value.
+std::string recipe_mesh_path(const nlohmann::json& mesh, const std::string& base_dir);
 // `attributes` (may be null) receives the vertex attributes of a file (none for a generated shape).
 Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings, VertexAttributes* attributes = nullptr);
 
+// Arrays and objects in a recipe nest at most this deep (RecipeError beyond).
+constexpr int kMaxRecipeDepth = 64;
+
+// A recipe's text as JSON: a UTF-8 byte order mark is skipped, a syntax error is a
+// RecipeError "SOURCE: line L, column C: ...", nesting beyond kMaxRecipeDepth is an error
+// naming its line and column (before the parser sees it).
+nlohmann::json parse_recipe_text(const std::string& text, const std::string& source);
+
+// The optimizer options of a resolved recipe ("solver", "stop", "weights").
+OptimizerOptions options_from_recipe(const nlohmann::json& resolved);
+
 // Merges the class fragment (if "class" is given), checks every key, fills defaults.
-// Throws RecipeError naming the key and listing the valid choices.
+// Throws RecipeError naming the key by its JSON path and listing the valid choices or
+// the allowed range (OptimizerOptions::is_valid).
 nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
 
 // Resolves, loads the mesh, instantiates the terms, sets the problem up.

@@ -25,6 +25,9 @@ class Schedule {
   // True if at(i) == at(iteration) for every i >= iteration.
   bool settled(int iteration) const;
   Schedule scaled(double factor) const;
+  // True if every value the schedule takes (its defining values; ramps lie between
+  // them) is finite and in [lo, hi]; lo <= at(i) <= hi for every i then.
+  bool within(double lo, double hi) const;
 
  private:
   enum class Kind { constant, linear, log, piecewise };

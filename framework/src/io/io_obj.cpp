@@ -1,15 +1,10 @@
-// OBJ reading (tinyobjloader, polygons kept as polygons) with a pre-scan of the text
-// for what tinyobjloader accepts silently (non-finite coordinates, indices out of
-// range), and OBJ writing.
+// OBJ reading and writing. The reader is one pass over the text: v records parsed
+// exactly (from_chars: "%.17g" reads back bit for bit), faces of any number of corners
+// with absolute or relative indices and empty fields ("197//"), checked as they come
+// (non-finite coordinates, indices out of range, faces with fewer than 3 corners).
+// Other records (vn, g, o, usemtl, mtllib, l, p, s, ...) are skipped.
 //
-// Two tinyobjloader limitations are worked around by the pre-scan: its number parser is
-// not correctly rounded (so "%.17g" would not read back exactly), and it rejects face
-// references with empty fields such as "197//". The scan therefore keeps the exactly
-// parsed coordinates and hands tinyobjloader a text whose face references are reduced
-// to their vertex part; tinyobjloader then supplies the faces (groups, relative
-// indices, line continuations), checked against the scan's counts.
-//
-// The scan also collects what is carried to the output (mesh_io.h, VertexAttributes):
+// The reader also collects what is carried to the output (mesh_io.h, VertexAttributes):
 // vertex colours ("v x y z r g b", when every v record has them), per-vertex texture
 // coordinates (when every face corner names a vt and each vertex has one UV; a vertex
 // with several, a seam, drops them with a notice) and whether the file has normals
@@ -17,7 +12,6 @@
 #include "io_formats.h"
 
 #include <fmt/format.h>
-#include <tiny_obj_loader.h>
 
 #include <array>
 #include <climits>
@@ -30,7 +24,7 @@ namespace {
 struct ObjScan {
   std::vector<Vec3> points;  // parsed with from_chars: exact
   long long num_f = 0;
-  std::string text;          // the file with face references reduced to vertex indices
+  std::vector<int> face_vertices, face_offsets{0};  // 0-based, as PolygonSoup has them
   std::vector<Vec3> colour;  // per v record with 6 numbers
   long long num_coloured = 0;
   std::vector<std::array<double, 2>> vt;
@@ -44,7 +38,6 @@ struct ObjScan {
 // Checks the v and f records of an OBJ text; throws naming the line.
 ObjScan scan_obj(const std::string& path, const std::string& text) {
   ObjScan scan;
-  scan.text.reserve(text.size());
   long long num_v = 0, num_f = 0;
   struct ForwardRef {
     int line;
@@ -61,12 +54,8 @@ ObjScan scan_obj(const std::string& path, const std::string& text) {
     pos = end + 1;
     TextCursor cur(rec, 0, line, true);
     std::string_view tok;
-    if (!cur.next(tok)) {
-      scan.text.append(rec).push_back('\n');
-      continue;
-    }
+    if (!cur.next(tok)) continue;
     if (tok == "v") {
-      scan.text.append(rec).push_back('\n');
       const long long k = num_v++;
       Vec3& p = scan.points.emplace_back();
       for (int c = 0; c < 3; ++c) {
@@ -92,7 +81,6 @@ ObjScan scan_obj(const std::string& path, const std::string& text) {
         ++scan.num_coloured;
       }
     } else if (tok == "vt") {
-      scan.text.append(rec).push_back('\n');
       std::array<double, 2> uv{0, 0};
       for (int c = 0; c < 2 && cur.next(tok); ++c)
         if (!parse_double(tok, uv[c]) || !std::isfinite(uv[c]))
@@ -100,16 +88,12 @@ ObjScan scan_obj(const std::string& path, const std::string& text) {
                                        path, line, scan.vt.size(), quoted(tok)));
       scan.vt.push_back(uv);
     } else if (tok == "vn") {
-      scan.text.append(rec).push_back('\n');
       ++scan.num_vn;
     } else if (tok == "g" || tok == "o") {
-      scan.text.append(rec).push_back('\n');
       scan.groups = true;
     } else if (tok == "usemtl" || tok == "mtllib") {
-      scan.text.append(rec).push_back('\n');
       scan.materials = true;
     } else if (tok == "f") {
-      scan.text.push_back('f');
       ++num_f;
       int corners = 0;
       long long max_index = 0;
@@ -143,17 +127,18 @@ ObjScan scan_obj(const std::string& path, const std::string& text) {
             if (vt < 0) vt = LLONG_MAX;  // before the first vt: no such record
           }
         }
-        scan.corner_uv.emplace_back(idx > 0 ? idx - 1 : num_v + idx, vt);
-        scan.text.push_back(' ');
-        scan.text.append(vpart);
+        const long long v = idx > 0 ? idx - 1 : num_v + idx;
+        if (v > INT_MAX - 1)
+          throw InputError(fmt::format("{}: line {}: vertex index {} is too large", path, line, idx));
+        scan.corner_uv.emplace_back(v, vt);
+        scan.face_vertices.push_back(static_cast<int>(v));
       }
-      scan.text.push_back('\n');
+      scan.face_offsets.push_back(static_cast<int>(scan.face_vertices.size()));
       if (corners < 3)
         throw InputError(fmt::format("{}: line {}: face {} has {} vertices; a face needs at "
                                      "least 3", path, line, num_f - 1, corners));
       if (max_index > num_v) forward.push_back({line, max_index});
     } else {
-      scan.text.append(rec).push_back('\n');
     }
   }
   for (const ForwardRef& r : forward)
@@ -206,31 +191,9 @@ PolygonSoup read_obj(const std::string& path, const std::string& bytes,
                      VertexAttributes* attributes) {
   ObjScan scan = scan_obj(path, bytes);
   if (attributes) collect_attributes(scan, *attributes);
-  const long long num_v = static_cast<long long>(scan.points.size()), num_f = scan.num_f;
-
-  tinyobj::ObjReaderConfig config;
-  config.triangulate = false;
-  config.vertex_color = false;
-  tinyobj::ObjReader reader;
-  // An empty material text: a mtllib naming a missing file must not fail the read.
-  if (!reader.ParseFromString(scan.text, "", config))
-    throw InputError(fmt::format("{}: {}", path, reader.Error().empty() ? "cannot parse OBJ"
-                                                                        : reader.Error()));
-  const auto& attrib = reader.GetAttrib();
   PolygonSoup soup;
-  const size_t nv = attrib.vertices.size() / 3;
-  for (const auto& shape : reader.GetShapes()) {
-    size_t k = 0;
-    for (const auto n : shape.mesh.num_face_vertices) {
-      for (size_t i = 0; i < n; ++i) soup.face_vertices.push_back(shape.mesh.indices[k + i].vertex_index);
-      k += n;
-      soup.face_offsets.push_back(static_cast<int>(soup.face_vertices.size()));
-    }
-  }
-  if (static_cast<long long>(nv) != num_v || soup.num_faces() != num_f)
-    throw InputError(fmt::format("{}: tinyobjloader read {} vertices and {} faces, but the file "
-                                 "has {} v and {} f records", path, nv, soup.num_faces(), num_v,
-                                 num_f));
+  soup.face_vertices = std::move(scan.face_vertices);
+  soup.face_offsets = std::move(scan.face_offsets);
   soup.points = std::move(scan.points);
   return soup;
 }

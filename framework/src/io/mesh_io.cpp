@@ -171,6 +171,9 @@ PolygonSoup read_polygon_soup(const std::string& path, Fields* fields,
   const FileKind kind = kind_of(path, false);
   std::string bytes = read_bytes(path);
   if (kind.gzip) bytes = gunzip(path, bytes);
+  // A UTF-8 byte order mark (editors on Windows write one) before a text format. Not for
+  // STL: a binary STL's 80-byte header may start with any bytes.
+  if (kind.format != Format::kStl && bytes.starts_with("\xEF\xBB\xBF")) bytes.erase(0, 3);
   if (attributes) *attributes = {};
   switch (kind.format) {
     case Format::kObj: return detail::read_obj(path, bytes, attributes);

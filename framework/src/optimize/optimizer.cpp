@@ -160,7 +160,66 @@ double available_memory_mib() {
   return kib / 1024.0;
 }
 
+namespace {
+
+// The interval [lo, hi] (or (lo, hi) with open ends) as a message shows it.
+std::string interval(double lo, double hi, bool lo_open = false, bool hi_open = false) {
+  auto bound = [](double v) {
+    return v == std::numeric_limits<double>::infinity() ? std::string("inf") : fmt::format("{:g}", v);
+  };
+  return fmt::format("{}{}, {}{}", lo_open ? '(' : '[', bound(lo), bound(hi), hi_open ? ')' : ']');
+}
+
+}  // namespace
+
+bool OptimizerOptions::is_valid(std::string* error) const {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  std::string e;
+  auto number = [&](const char* key, double v, double lo, double hi, bool lo_open = false, bool hi_open = false) {
+    if (!e.empty()) return;
+    const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    if (!ok) e = fmt::format("'{}' must be a number in {}, not {}", key, interval(lo, hi, lo_open, hi_open), v);
+  };
+  auto integer = [&](const char* key, long long v, long long lo, long long hi) {
+    if (e.empty() && (v < lo || v > hi)) e = fmt::format("'{}' must be an integer in [{}, {}], not {}", key, lo, hi, v);
+  };
+  auto schedule = [&](const std::string& key, const Schedule& s) {
+    if (e.empty() && !s.within(0, std::numeric_limits<double>::max()))
+      e = fmt::format("'{}' must be finite and >= 0 at every iteration (a number or a schedule in [0, inf))", key);
+  };
+  integer("stop.max_iterations", max_iterations, 0, std::numeric_limits<int>::max());
+  number("stop.energy_rtol", energy_rtol, 0, inf, false, true);
+  number("energy_atol", energy_atol, 0, inf, false, true);
+  number("stop.step_tol", step_tol, 0, inf, false, true);
+  schedule("solver.eps", eps);
+  number("stop.fold_angle", fold_angle, 0, 180);
+  for (const int it : reinitialize_at) integer("stop.reinitialize_at", it, 0, std::numeric_limits<int>::max());
+  number("stop.reject_factor", reject_factor, 0, inf, false, true);
+  // Every retry multiplies eps by 10: beyond 100 of them eps is no longer a number.
+  integer("stop.max_retries", max_retries, 0, 100);
+  number("stop.min_area_ratio", min_area_ratio, 0, 1, false, true);
+  number("stop.divergence_factor", divergence_factor, 1, inf, false, true);
+  integer("stop.divergence_patience", divergence_patience, 1, std::numeric_limits<int>::max());
+  for (const auto& m : metric_tolerance)
+    if (e.empty() && !(std::isfinite(m.value) && m.value >= 0))
+      e = fmt::format("'stop.metrics.{}' must be a number in [0, inf), not {}", m.name, m.value);
+  number("solver.cg_tolerance", solver.cg_tolerance, 0, 1, true, true);
+  integer("solver.cg_max_iterations", solver.cg_max_iterations, 0, std::numeric_limits<int>::max());
+  number("solver.max_memory", max_memory_mib, 0, inf, false, true);
+  static const char* const class_keys[kRowClassCount] = {"weights.hard", "weights.fairness", "weights.target",
+                                                         "weights.damping"};
+  for (int c = 0; c < kRowClassCount; ++c) schedule(class_keys[c], class_weight[c]);
+  number("damping_min", damping_min, 0, inf, false, true);
+  number("damping_start", damping_start, damping_min, damping_max);
+  number("damping_max", damping_max, 0, inf, false, true);
+  number("solver.motion_switch", motion_switch_rtol, 0, 1);
+  number("solver.relax", relax, 0, 1);
+  if (error) *error = e;
+  return e.empty();
+}
+
 RunReport optimize(Problem& problem, const OptimizerOptions& options, const IterationCallback& on_iteration) {
+  if (std::string invalid; !options.is_valid(&invalid)) throw InputError(invalid);
   const auto t_start = Clock::now();
   RunReport report;
   for (const auto& t : problem.terms()) {

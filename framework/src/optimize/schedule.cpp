@@ -3,10 +3,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../base/json_checks.h"
+
 #include <algorithm>
+#include <climits>
+#include <string>
 #include <cmath>
 
 namespace kappa {
+
+using detail::fits_int;
 
 Schedule Schedule::ramp(double from, double to, int iterations, bool logarithmic, int start) {
   if (iterations < 0) throw RecipeError("a schedule needs iterations >= 0");
@@ -62,6 +68,13 @@ bool Schedule::settled(int it) const {
   return true;
 }
 
+bool Schedule::within(double lo, double hi) const {
+  auto in = [&](double v) { return std::isfinite(v) && v >= lo && v <= hi; };
+  if (kind_ == Kind::piecewise)
+    return std::all_of(steps_.begin(), steps_.end(), [&](const auto& s) { return in(s.second); });
+  return in(from_) && in(to_);
+}
+
 Schedule Schedule::scaled(double f) const {
   Schedule s = *this;
   s.from_ *= f;
@@ -82,8 +95,9 @@ Schedule Schedule::from_json(const nlohmann::json& j, const std::string& key) {
     const auto& p = j["piecewise"];
     if (!p.is_array()) throw RecipeError("'" + key + ".piecewise' must be a list of [iteration, value]");
     for (const auto& e : p) {
-      if (!e.is_array() || e.size() != 2 || !e[0].is_number_integer() || !e[1].is_number())
-        throw RecipeError("'" + key + ".piecewise' entries must be [iteration, value]");
+      if (!e.is_array() || e.size() != 2 || !fits_int(e[0], 0) || !e[1].is_number())
+        throw RecipeError("'" + key + ".piecewise' entries must be [iteration, value] with an iteration in [0, " +
+                          std::to_string(INT_MAX) + "]");
       steps.emplace_back(e[0].get<int>(), e[1].get<double>());
     }
     return piecewise(std::move(steps));
@@ -94,8 +108,13 @@ Schedule Schedule::from_json(const nlohmann::json& j, const std::string& key) {
       throw RecipeError("'" + key + "." + it.key() + "': unknown key; valid: from, to, iterations, ramp, start, piecewise");
   for (const char* k : {"from", "to", "iterations"})
     if (!j.contains(k)) throw RecipeError("'" + key + "' is missing '" + k + "'");
-  if (!j["from"].is_number() || !j["to"].is_number() || !j["iterations"].is_number_integer())
-    throw RecipeError("'" + key + "': from and to must be numbers, iterations an integer");
+  if (!j["from"].is_number() || !j["to"].is_number() || !fits_int(j["iterations"], 0))
+    throw RecipeError("'" + key + "': from and to must be numbers, iterations an integer in [0, " +
+                      std::to_string(INT_MAX) + "]");
+  if (j.contains("start") && !fits_int(j["start"], 0))
+    throw RecipeError("'" + key + ".start' must be an integer in [0, " + std::to_string(INT_MAX) + "]");
+  if (j.contains("ramp") && !j["ramp"].is_string())
+    throw RecipeError("'" + key + ".ramp' must be 'log' or 'linear'");
   std::string ramp = j.value("ramp", std::string("log"));
   if (ramp != "log" && ramp != "linear")
     throw RecipeError("'" + key + ".ramp' must be 'log' or 'linear', not '" + ramp + "'");

@@ -3,12 +3,15 @@
 #include <kappa/error.h>
 #include <kappa/recipe.h>
 
+#include "../base/json_checks.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
 #include <cmath>
+#include <limits>
 #include <set>
 
 namespace kappa {
@@ -33,8 +36,11 @@ void check_keys(const json& obj, const std::string& where, const std::vector<std
 
 template <class Pred>
 void check_type(const json& obj, const std::string& key, const std::string& where, Pred ok, const char* what) {
-  if (obj.contains(key) && !ok(obj[key]))
-    throw RecipeError(fmt::format("'{}{}{}' must be {}", where, where.empty() ? "" : ".", key, what));
+  if (obj.contains(key) && !ok(obj[key])) {
+    std::string value = obj[key].dump();
+    if (value.size() > 40) value = value.substr(0, 37) + "...";
+    throw RecipeError(fmt::format("'{}{}{}' must be {}, not {}", where, where.empty() ? "" : ".", key, what, value));
+  }
 }
 
 // Overlay `over` onto `base` key by key (one level).
@@ -87,9 +93,89 @@ const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target", "dam
 
 }  // namespace
 
+json parse_recipe_text(const std::string& text, const std::string& source) {
+  // Nesting first: the parser's result would be copied recursively later on.
+  int depth = 0, line = 1;
+  size_t line_start = 0;
+  bool in_string = false, escaped = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxRecipeDepth)
+        throw RecipeError(fmt::format("{}: line {}, column {}: nested more than {} levels deep (a recipe may nest at "
+                                      "most {})", source, line, i - line_start + 1, kMaxRecipeDepth, kMaxRecipeDepth));
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  try {
+    return json::parse(text);  // skips a UTF-8 byte order mark
+  } catch (const json::parse_error& e) {
+    // "[json.exception.parse_error.101] parse error at line 2, column 12: syntax error ..."
+    std::string what = e.what();
+    const std::string at = "parse error at ";
+    if (const size_t k = what.find(at); k != std::string::npos) what = what.substr(k + at.size());
+    throw RecipeError(fmt::format("{}: not valid JSON: {}", source, what));
+  } catch (const json::exception& e) {
+    std::string what = e.what();
+    if (const size_t k = what.find("] "); k != std::string::npos) what = what.substr(k + 2);
+    throw RecipeError(fmt::format("{}: not valid JSON: {}", source, what));
+  }
+}
+
+OptimizerOptions options_from_recipe(const json& r) {
+  OptimizerOptions o;
+  const json& s = r["solver"];
+  o.solver.name = s["name"].get<std::string>();
+  o.solver.ordering = s["ordering"].get<std::string>();
+  o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
+  o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
+  o.solver.eliminate = s["eliminate"].get<std::string>();
+  o.max_memory_mib = s["max_memory"].get<double>();
+  o.eps = Schedule::from_json(s["eps"], "solver.eps");
+  o.adaptive_damping = s["damping"] == "adaptive";
+  o.relax = s["relax"].get<double>();
+  o.motion_switch_rtol = s["motion_switch"].get<double>();
+  const json& st = r["stop"];
+  o.max_iterations = st["max_iterations"].get<int>();
+  o.energy_rtol = st["energy_rtol"].get<double>();
+  o.step_tol = st["step_tol"].get<double>();
+  o.reinitialize_at = st["reinitialize_at"].get<std::vector<int>>();
+  o.min_area_ratio = st["min_area_ratio"].get<double>();
+  o.reject_factor = st["reject_factor"].get<double>();
+  o.max_retries = st["max_retries"].get<int>();
+  o.divergence_factor = st["divergence_factor"].get<double>();
+  o.divergence_patience = st["divergence_patience"].get<int>();
+  o.fold_angle = st["fold_angle"].get<double>();
+  for (const auto& [name, tol] : st["metrics"].items()) o.metric_tolerance.push_back({name, tol.get<double>()});
+  const json& w = r["weights"];
+  o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
+  o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");
+  o.class_weight[2] = Schedule::from_json(w["target"], "weights.target");
+  o.class_weight[3] = Schedule::from_json(w["damping"], "weights.damping");
+  return o;
+}
+
 json resolve_recipe(const json& in, const Registry& registry) {
   if (!in.is_object()) throw RecipeError("a recipe must be a JSON object");
+  // Before anything copies a value (copies recurse): a limit on the nesting.
+  for (auto it = in.begin(); it != in.end(); ++it)
+    if (detail::json_depth(it.value(), kMaxRecipeDepth - 1) > kMaxRecipeDepth - 1)
+      throw RecipeError(fmt::format("'{}' is nested more than {} levels deep (a recipe may nest at most {})",
+                                    it.key(), kMaxRecipeDepth - 1, kMaxRecipeDepth));
   check_keys(in, "", kTopKeys);
+  for (const char* section : {"stop", "solver", "weights", "output", "estimate"})
+    check_type(in, section, "", [](const json& j) { return j.is_object(); }, "an object");
   if (!in.contains("mesh")) throw RecipeError("the recipe has no 'mesh'");
   check_type(in, "class", "", [](const json& j) { return j.is_string(); }, "a string");
   check_type(in, "terms", "", [](const json& j) { return j.is_array(); }, "a list");
@@ -195,7 +281,9 @@ json resolve_recipe(const json& in, const Registry& registry) {
     const TermInfo* info = registry.find_term(name);
     t["params"] = Registry::resolve_params(info->params, t["params"], fmt::format("term '{}'", name));
     const json w = t.value("weight", json(1.0));
-    Schedule::from_json(w, fmt::format("term '{}'.weight", name));  // validates
+    if (!Schedule::from_json(w, fmt::format("term '{}'.weight", name)).within(0, std::numeric_limits<double>::max()))
+      throw RecipeError(fmt::format("'term '{}'.weight' must be finite and >= 0 at every iteration, not {}", name,
+                                    w.dump()));
     t["weight"] = w;
     t["class"] = to_string(info->row_class);
     t.erase("enabled");
@@ -256,26 +344,28 @@ json resolve_recipe(const json& in, const Registry& registry) {
       throw RecipeError(fmt::format("solver.{} must be a number in [0, 1], not {}", k, solver[k].dump()));
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
   check_type(solver, "cg_tolerance", "solver", [](const json& j) { return j.is_number(); }, "a number");
-  check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return j.is_number_integer(); }, "an integer");
+  check_type(solver, "cg_max_iterations", "solver", [](const json& j) { return detail::fits_int(j, INT_MIN); },
+             "an integer in [-2147483648, 2147483647]");
   out["solver"] = solver;
 
   json stop = overlay(base.value("stop", json::object()), in.value("stop", json::object()));
   check_keys(stop, "stop", kStopKeys);
   OptimizerOptions oo;
   auto number = [](const json& j) { return j.is_number(); };
-  auto integer = [](const json& j) { return j.is_number_integer(); };
-  check_type(stop, "max_iterations", "stop", integer, "an integer");
-  check_type(stop, "max_retries", "stop", integer, "an integer");
-  check_type(stop, "divergence_patience", "stop", integer, "an integer");
+  // Integers must fit (2^63 is no iteration count); the ranges are OptimizerOptions::is_valid's.
+  const std::string an_int = fmt::format("an integer in [{}, {}]", INT_MIN, INT_MAX);
+  auto integer = [](const json& j) { return detail::fits_int(j, INT_MIN); };
+  check_type(stop, "max_iterations", "stop", integer, an_int.c_str());
+  check_type(stop, "max_retries", "stop", integer, an_int.c_str());
+  check_type(stop, "divergence_patience", "stop", integer, an_int.c_str());
   for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor", "fold_angle"})
     check_type(stop, k, "stop", number, "a number");
   check_type(stop, "reinitialize_at", "stop",
              [](const json& j) {
-               return j.is_array() && std::all_of(j.begin(), j.end(), [](const json& e) { return e.is_number_integer(); });
+               return j.is_array() && std::all_of(j.begin(), j.end(), [](const json& e) { return detail::fits_int(e, 0); });
              },
              "a list of iteration numbers");
   stop["max_iterations"] = stop.value("max_iterations", oo.max_iterations);
-  if (stop["max_iterations"].get<int>() < 0) throw RecipeError("'stop.max_iterations' must be >= 0");
   stop["energy_rtol"] = stop.value("energy_rtol", oo.energy_rtol);
   stop["step_tol"] = stop.value("step_tol", oo.step_tol);
   stop["reinitialize_at"] = stop.value("reinitialize_at", json::array());
@@ -298,6 +388,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
   for (const auto& k : kOutputKeys)
     check_type(output, k, "output", [](const json& j) { return j.is_string(); }, "a path string");
   out["output"] = output;
+  // The ranges of every option (a resolved recipe is one that runs).
+  if (std::string invalid; !options_from_recipe(out).is_valid(&invalid)) throw RecipeError(invalid);
   return out;
 }
 
@@ -326,35 +418,7 @@ Job make_job(const json& recipe, const Registry& registry, const std::string& ba
   }
   job.problem->setup();
 
-  OptimizerOptions& o = job.options;
-  const json& s = r["solver"];
-  o.solver.name = s["name"].get<std::string>();
-  o.solver.ordering = s["ordering"].get<std::string>();
-  o.solver.cg_tolerance = s["cg_tolerance"].get<double>();
-  o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
-  o.solver.eliminate = s["eliminate"].get<std::string>();
-  o.max_memory_mib = s["max_memory"].get<double>();
-  o.eps = Schedule::from_json(s["eps"], "solver.eps");
-  o.adaptive_damping = s["damping"] == "adaptive";
-  o.relax = s["relax"].get<double>();
-  o.motion_switch_rtol = s["motion_switch"].get<double>();
-  const json& st = r["stop"];
-  o.max_iterations = st["max_iterations"].get<int>();
-  o.energy_rtol = st["energy_rtol"].get<double>();
-  o.step_tol = st["step_tol"].get<double>();
-  o.reinitialize_at = st["reinitialize_at"].get<std::vector<int>>();
-  o.min_area_ratio = st["min_area_ratio"].get<double>();
-  o.reject_factor = st["reject_factor"].get<double>();
-  o.max_retries = st["max_retries"].get<int>();
-  o.divergence_factor = st["divergence_factor"].get<double>();
-  o.divergence_patience = st["divergence_patience"].get<int>();
-  o.fold_angle = st["fold_angle"].get<double>();
-  for (const auto& [name, tol] : st["metrics"].items()) o.metric_tolerance.push_back({name, tol.get<double>()});
-  const json& w = r["weights"];
-  o.class_weight[0] = Schedule::from_json(w["hard"], "weights.hard");
-  o.class_weight[1] = Schedule::from_json(w["fairness"], "weights.fairness");
-  o.class_weight[2] = Schedule::from_json(w["target"], "weights.target");
-  o.class_weight[3] = Schedule::from_json(w["damping"], "weights.damping");
+  job.options = options_from_recipe(r);
   const json& out = r["output"];
   job.outputs.mesh = out.value("mesh", "");
   job.outputs.fields = out.value("fields", "");

@@ -39,25 +39,34 @@ ShapeSpec shape_spec_from_json(const nlohmann::json& j) {
   return spec;
 }
 
+std::string recipe_mesh_path(const nlohmann::json& m, const std::string& base_dir) {
+  std::string file;
+  if (m.is_string()) {
+    file = m.get<std::string>();
+  } else {
+    if (!m.is_object()) throw RecipeError("'mesh' must be a path or an object {file: ...} or {generate: SHAPE, ...}");
+    if (!m.contains("file")) {
+      if (!m.contains("generate")) throw RecipeError("'mesh' needs 'file' or 'generate'; valid keys: file, generate");
+      return "";
+    }
+    if (m.size() != 1) throw RecipeError("'mesh' with 'file' takes no other keys");
+    if (!m["file"].is_string()) throw RecipeError("'mesh.file' must be a path");
+    file = m["file"].get<std::string>();
+  }
+  std::filesystem::path p(file);
+  if (p.is_relative() && !base_dir.empty()) p = std::filesystem::path(base_dir) / p;
+  return p.lexically_normal().string();
+}
+
 Mesh load_recipe_mesh(const nlohmann::json& m, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings, VertexAttributes* attributes) {
-  auto from_file = [&](const std::string& file) {
-    std::filesystem::path p(file);
-    if (p.is_relative() && !base_dir.empty()) p = std::filesystem::path(base_dir) / p;
-    description = p.lexically_normal().string();
+  if (const std::string file = recipe_mesh_path(m, base_dir); !file.empty()) {
+    description = file;
     LoadedMesh lm = read_mesh(description);
     for (auto& w : lm.warnings) warnings.push_back(std::move(w));
     if (attributes) *attributes = std::move(lm.attributes);
     return std::move(lm.mesh);
-  };
-  if (m.is_string()) return from_file(m.get<std::string>());
-  if (!m.is_object()) throw RecipeError("'mesh' must be a path or an object {file: ...} or {generate: SHAPE, ...}");
-  if (m.contains("file")) {
-    if (m.size() != 1) throw RecipeError("'mesh' with 'file' takes no other keys");
-    if (!m["file"].is_string()) throw RecipeError("'mesh.file' must be a path");
-    return from_file(m["file"].get<std::string>());
   }
-  if (!m.contains("generate")) throw RecipeError("'mesh' needs 'file' or 'generate'; valid keys: file, generate");
   GeneratedMesh g = generate(shape_spec_from_json(m));
   description = "generated " + g.description;
   return Mesh::build(std::move(g.soup), description, &warnings);
