@@ -37,8 +37,9 @@ namespace {
 
 constexpr int kGrain = 4096;
 
+// Deterministic: the same parts added in the same order on every run and thread count.
 double parallel_dot(const std::vector<double>& a, const std::vector<double>& b) {
-  return tbb::parallel_reduce(
+  return tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, a.size(), kGrain), 0.0,
       [&](const tbb::blocked_range<std::size_t>& r, double s) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) s += a[i] * b[i];

@@ -54,15 +54,17 @@ double relative_difference(const std::string& a, const std::string& b) {
 
 TEST_CASE("determinism: the same input, recipe and thread count give byte-identical mesh, fields and history") {
   TempDir d;
-  REQUIRE(test::kappa("gen cylinder --segments 24 --rings 13 --perturb 0.03 --seed 5 -o c.obj", d).status == 0);
-  for (const std::string cls : {"minimal", "willmore"}) {
+  // Large enough that the parallel sums (4096 rows a part) have several parts.
+  REQUIRE(test::kappa("gen cylinder --segments 48 --rings 25 --perturb 0.03 --seed 5 -o c.obj", d).status == 0);
+  // willmore with the direct solver, planar-style pcg (its parallel dot products) on minimal.
+  for (const std::string cls : {"minimal --solver pcg", "willmore --iterations 30"}) {
     std::string first_of[3];
     for (int threads : {1, 2}) {
       CAPTURE(cls);
       CAPTURE(threads);
       std::string name[2];
       for (int k = 0; k < 2; ++k) {
-        name[k] = fmt::format("{}_{}_{}", cls, threads, k);
+        name[k] = fmt::format("{}_{}_{}", cls.substr(0, cls.find(' ')), threads, k);
         const auto r = test::kappa(fmt::format("optimize c.obj --class {0} -o {1}.obj --fields {1}.ply "
                                                "--history {1}.json --quiet",
                                                cls, name[k]),

@@ -60,7 +60,8 @@ std::string join_names(const std::vector<std::string>& names) {
 class Params {
  public:
   Params(const ShapeInfo& info, const std::map<std::string, double>& given) : info_(info) {
-    for (const auto& [name, value] : given) {
+    for (const auto& [given_name, value] : given) {
+      const std::string& name = given_name;  // (clang 14, the fuzz build, cannot capture a binding)
       bool known = std::any_of(info.params.begin(), info.params.end(),
                                [&](const auto& p) { return p.first == name; });
       if (!known) {

@@ -660,13 +660,16 @@ void Problem::evaluate(int iteration) {
 }
 
 namespace {
-// sums[t] = sum of square(value(i)) over the rows i of term t.
+// sums[t] = sum of square(value(i)) over the rows i of term t. The deterministic reduce
+// splits the range the same way and adds the parts in the same order whatever the
+// threads do: the same sums on every run and for every thread count (docs/numerics.md,
+// "Determinism"); tbb::parallel_reduce's parts follow the work stealing.
 template <class RowValue>
 void sum_squares_per_term(const std::vector<TermInstance>& terms, std::vector<double>& sums, const RowValue& value) {
   sums.assign(terms.size(), 0.0);
   for (size_t ti = 0; ti < terms.size(); ++ti) {
     const auto& t = terms[ti];
-    sums[ti] = tbb::parallel_reduce(
+    sums[ti] = tbb::parallel_deterministic_reduce(
         tbb::blocked_range<int>(t.first_row, t.first_row + t.row_count, 4096), 0.0,
         [&](const tbb::blocked_range<int>& r, double acc) {
           for (int i = r.begin(); i < r.end(); ++i) {
@@ -684,7 +687,7 @@ void add_element_sums(const std::vector<TermInstance>& terms, std::vector<double
   for (size_t ti = 0; ti < terms.size(); ++ti) {
     const auto& t = terms[ti];
     if (t.element_count == 0) continue;
-    sums[ti] += tbb::parallel_reduce(
+    sums[ti] += tbb::parallel_deterministic_reduce(
         tbb::blocked_range<int>(t.first_element, t.first_element + t.element_count, 1024), 0.0,
         [&](const tbb::blocked_range<int>& r, double acc) {
           for (int e = r.begin(); e < r.end(); ++e) acc += value(e);
