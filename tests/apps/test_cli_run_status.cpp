@@ -11,6 +11,7 @@
 #include <chrono>
 #include <csignal>
 #include <fcntl.h>
+#include <fstream>
 #include <string>
 #include <sys/wait.h>
 #include <thread>
@@ -152,6 +153,27 @@ TEST_CASE("a result that is not finite is no success: exit 6, nothing written") 
   CHECK(r.err.find("not finite") != std::string::npos);
   CHECK(test::read_text(d / "keep.ply") == "precious\n");
   CHECK(!std::filesystem::exists(d / "out.obj"));
+  CHECK(!std::filesystem::exists(d / "h.json"));
+}
+
+TEST_CASE("a linear solver failure is no success: exit 5, one line, nothing written") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 8 --rings 4 -o c.obj", d).status == 0);
+  {
+    std::ofstream keep(d / "keep.obj");
+    keep << "precious\n";
+  }
+  // The target weight jumps from 1 to 1e300 after the first iteration: the input and the
+  // first iterate have finite energies, the next system has entries beyond a double.
+  const auto r = test::kappa(
+      "optimize c.obj --class minimal --set 'weights.target={\"piecewise\": [[0, 1], [2, 1e300]]}' -o keep.obj "
+      "--history h.json --quiet",
+      d);
+  CAPTURE(r.err);
+  CHECK(r.status == 5);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find("linear solver failed") != std::string::npos);
+  CHECK(test::read_text(d / "keep.obj") == "precious\n");
   CHECK(!std::filesystem::exists(d / "h.json"));
 }
 
