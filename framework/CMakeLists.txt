@@ -16,7 +16,7 @@ target_link_libraries(kappa_framework
   # kappa_solvers is linked into libkappa; installed, its header is in include/kappa.
   # TBB is public: kappa/linearized_term.h runs its groups with tbb::parallel_for.
   PUBLIC $<BUILD_INTERFACE:kappa_solvers> Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt TBB::tbb
-  PRIVATE CGAL::CGAL tinyobjloader::tinyobjloader_double ZLIB::ZLIB ${CMAKE_DL_LIBS})
+  PRIVATE CGAL::CGAL ZLIB::ZLIB ${CMAKE_DL_LIBS})
 target_compile_definitions(kappa_framework PRIVATE
   KAPPA_VERSION="${PROJECT_VERSION}"
   KAPPA_PLUGIN_RELATIVE_TO_BIN="${KAPPA_PLUGIN_RELATIVE_TO_BIN}"

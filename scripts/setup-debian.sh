@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build ccache pkg-config
   libeigen3-dev libcgal-dev libsuitesparse-dev libmetis-dev libopenblas-dev
-  libtbb-dev libfmt-dev doctest-dev libtinyobjloader-dev
+  libtbb-dev libfmt-dev doctest-dev
   libcli11-dev nlohmann-json3-dev libstb-dev zlib1g-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
 )
