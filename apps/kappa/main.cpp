@@ -18,9 +18,16 @@ int main(int argc, char** argv) {
   // KAPPA_THREADS=N bounds the worker threads of this process (TBB); `kappa batch` sets it
   // for its child processes so parallel jobs do not oversubscribe the cores.
   std::unique_ptr<tbb::global_control> thread_limit;
-  if (const char* t = std::getenv("KAPPA_THREADS"); t && std::atoi(t) >= 1)
+  if (const char* t = std::getenv("KAPPA_THREADS"); t && *t) {
+    char* end = nullptr;
+    const long n = std::strtol(t, &end, 10);
+    if (*end != '\0' || n < 1 || n > 4096) {
+      std::fprintf(stderr, "kappa: error: KAPPA_THREADS must be a whole number of threads in [1, 4096], not '%s'\n", t);
+      return 2;
+    }
     thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                         static_cast<size_t>(std::atoi(t)));
+                                                         static_cast<size_t>(n));
+  }
   CLI::App app{"kappa: discrete surfaces under curvature constraints (guided projection)", "kappa"};
   app.set_version_flag("--version", std::string("kappa ") + kappa::version());
   app.require_subcommand(1);

@@ -87,3 +87,15 @@ TEST_CASE("determinism: the same input, recipe and thread count give byte-identi
     CHECK(rel <= 1e-10);
   }
 }
+
+TEST_CASE("KAPPA_THREADS that is not a thread count is an error, not ignored") {
+  test::TempDir d;
+  for (const std::string bad : {"abc", "0", "-2", "3x", "100000"}) {
+    CAPTURE(bad);
+    const auto r = test::kappa("gen disc -o disc.obj", d, "KAPPA_THREADS=" + bad);
+    CHECK(r.status == 2);
+    CHECK(r.err.find("KAPPA_THREADS") != std::string::npos);
+    CHECK(!std::filesystem::exists(d / "disc.obj"));
+  }
+  CHECK(test::kappa("gen disc -o disc.obj", d, "KAPPA_THREADS=1").status == 0);
+}
