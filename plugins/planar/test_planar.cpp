@@ -234,7 +234,10 @@ TEST_CASE("planar: faces with every vertex fixed are refused at set-up, naming t
 TEST_CASE("planar: bad input gets one clear error") {
   for (const auto& [file, expect] : std::vector<std::pair<std::string, std::string>>{
            {"quad/cube_40k.obj", "non-manifold"}, {"quad/QuadMesh.off", "0-based"}}) {
-    if (!test::have_shared_data(file)) continue;
+    if (!test::have_shared_data(file)) {
+      MESSAGE("skipped " << file << ": ../shared/data is absent");
+      continue;
+    }
     CAPTURE(file);
     try {
       test::job({{"mesh", test::shared_data(file)}, {"class", "planar"}});
@@ -244,10 +247,14 @@ TEST_CASE("planar: bad input gets one clear error") {
       CHECK(std::string(e.what()).find(expect) != std::string::npos);
     }
   }
-  CHECK_THROWS_AS(test::job({{"mesh", test::shared_data(kTutorial)}, {"class", "planar"},
-                             {"params", {{"reference", "/nonexistent/ref.obj"}}}}),
-                  Error);
-  CHECK_THROWS_AS(test::job({{"mesh", test::shared_data(kTutorial)}, {"class", "planar"},
-                             {"params", {{"boundary", "sliding"}}}}),
+  // A generated quad net, so that these run without ../shared.
+  const nlohmann::json quads = {{"generate", "saddle"}, {"n", 6}, {"quad", true}};
+  try {
+    test::job({{"mesh", quads}, {"class", "planar"}, {"params", {{"reference", "/nonexistent/ref.obj"}}}});
+    FAIL("no error for a missing reference");
+  } catch (const Error& e) {
+    CHECK(std::string(e.what()).find("/nonexistent/ref.obj: cannot open") != std::string::npos);
+  }
+  CHECK_THROWS_AS(test::job({{"mesh", quads}, {"class", "planar"}, {"params", {{"boundary", "sliding"}}}}),
                   RecipeError);
 }

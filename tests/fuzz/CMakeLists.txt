@@ -32,7 +32,7 @@ add_library(kappa_fuzz_framework STATIC ${FRAMEWORK_SOURCES} ${SOLVER_SOURCES})
 target_include_directories(kappa_fuzz_framework PUBLIC ${KAPPA_ROOT}/framework/include ${KAPPA_ROOT}/solvers/include
                                                 PRIVATE ${KAPPA_ROOT}/framework/src)
 target_compile_options(kappa_fuzz_framework PRIVATE ${KAPPA_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
-target_compile_definitions(kappa_fuzz_framework PRIVATE KAPPA_VERSION="fuzz" KAPPA_PLUGIN_RELATIVE_TO_BIN=".")
+target_compile_definitions(kappa_fuzz_framework PRIVATE KAPPA_VERSION="fuzz" KAPPA_PLUGIN_RELATIVE_TO_BIN="." KAPPA_PLUGIN_RELATIVE_TO_LIB=".")
 target_link_libraries(kappa_fuzz_framework
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt CGAL::CGAL TBB::tbb CHOLMOD::CHOLMOD ZLIB::ZLIB
          ${CMAKE_DL_LIBS})
