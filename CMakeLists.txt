@@ -40,13 +40,7 @@ file(RELATIVE_PATH KAPPA_LIB_RELATIVE_TO_BIN
      ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
 set(CMAKE_INSTALL_RPATH "$ORIGIN/${KAPPA_LIB_RELATIVE_TO_BIN}")
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(CGAL REQUIRED)
-find_package(CHOLMOD REQUIRED)
-find_package(TBB REQUIRED)
-find_package(fmt REQUIRED)
-find_package(nlohmann_json REQUIRED)
-find_package(ZLIB REQUIRED)
+include(KappaDependencies)
 find_package(CLI11 REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
