@@ -209,6 +209,14 @@ TEST_CASE("PLY: ascii with extra vertex and face properties and another element"
   write_bytes(path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                     "end_header\n");
   CHECK(contains(read_error(path), "the vertex element has no z property"));
+  // A property or element declared twice (a libFuzzer finding: the second 'red' left the
+  // colour columns shorter than the vertex count).
+  write_bytes(path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nproperty uchar red\nproperty uchar red\nend_header\n");
+  CHECK(contains(read_error(path), "property 'red' is declared twice in element 'vertex'"));
+  write_bytes(path, "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nelement vertex 3\n"
+                    "end_header\n");
+  CHECK(contains(read_error(path), "element 'vertex' is declared twice"));
 }
 
 TEST_CASE("PLY: binary little and big endian, mixed types") {

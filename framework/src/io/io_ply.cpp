@@ -214,6 +214,9 @@ PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* 
       Element e;
       if (!(ls >> e.name >> e.count) || e.count < 0)
         throw header_error("malformed element line (expected 'element NAME COUNT')");
+      for (const Element& other : elements)
+        if (other.name == e.name)
+          throw header_error(fmt::format("element {} is declared twice", quoted(e.name)));
       elements.push_back(std::move(e));
     } else if (word == "property") {
       if (elements.empty()) throw header_error("property before any element");
@@ -232,6 +235,10 @@ PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* 
         if (!t || b.empty()) throw header_error(fmt::format("unknown property type {}", quoted(a)));
         p = {b, *t, false, {}};
       }
+      for (const Property& other : elements.back().props)
+        if (other.name == p.name)
+          throw header_error(fmt::format("property {} is declared twice in element {}",
+                                         quoted(p.name), quoted(elements.back().name)));
       elements.back().props.push_back(std::move(p));
     } else if (word == "end_header") {
       ended = true;
