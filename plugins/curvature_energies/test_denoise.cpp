@@ -192,21 +192,25 @@ void check_file_pair(const std::string& cls, const std::string& noisy_file, cons
 }  // namespace
 
 TEST_CASE("total-absolute-curvature: twelve (impulsive noise) gets closer to the ground truth, creases sharper "
-          "than Laplacian") {
+          "than Laplacian" *
+          test::needs_shared("features/twelve_impulsive_noisy.obj")) {
   // The command, kappa optimize noisy.obj --class total-absolute-curvature;
   // 15 iterations to keep the suite short (the class's 30: docs/examples.md).
   check_file_pair("total-absolute-curvature", "twelve_impulsive_noisy.obj", "twelve_original.obj", 15);
 }
 
-TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, creases sharper than Laplacian") {
+TEST_CASE("denoise: twelve (impulsive noise) gets closer to the ground truth, creases sharper than Laplacian" *
+          test::needs_shared("features/twelve_impulsive_noisy.obj")) {
   check_file_pair("denoise", "twelve_impulsive_noisy.obj", "twelve_original.obj", 8);
 }
 
-TEST_CASE("denoise: fandisk (Gaussian noise 0.3) gets closer to the ground truth, creases sharper than Laplacian") {
+TEST_CASE("denoise: fandisk (Gaussian noise 0.3) gets closer to the ground truth, creases sharper than Laplacian" *
+          test::needs_shared("features/fandisk_noisy0.3.obj")) {
   check_file_pair("denoise", "fandisk_noisy0.3.obj", "fandisk_original.obj", 8);
 }
 
-TEST_CASE("denoise: block (Gaussian noise 0.4, genus 3) gets closer to the ground truth, creases sharper") {
+TEST_CASE("denoise: block (Gaussian noise 0.4, genus 3) gets closer to the ground truth, creases sharper" *
+          test::needs_shared("features/block_noisy.obj")) {
   check_file_pair("denoise", "block_noisy.obj", "block_original.obj", 8);
 }
 

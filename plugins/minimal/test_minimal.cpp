@@ -172,13 +172,9 @@ TEST_CASE("minimal: a jittered helicoid comes back to the helicoid; small faces 
   CHECK(d1 < 0.2 * b1);
 }
 
-TEST_CASE("minimal: the shared hemisphere becomes flat within its boundary's z-range (convex hull property)") {
+TEST_CASE("minimal: the shared hemisphere becomes flat within its boundary's z-range (convex hull property)" *
+          test::needs_shared("open/hemisphere.off")) {
   const std::string path = test::shared_data("open/hemisphere.off");
-  if (!test::have_shared_data("open/hemisphere.off")) {
-    MESSAGE("skipped: " << path << " is absent (the third-party meshes are not in this checkout)");
-    doctest::skip();
-    return;
-  }
   Job job = test::job({{"mesh", path}, {"class", "minimal"}});
   const RunReport rep = optimize(*job.problem, job.options);
   const auto p = job.problem->model_positions();

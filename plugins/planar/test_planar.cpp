@@ -107,11 +107,8 @@ TEST_CASE("planarity of hand-made quads and polygons") {
 // 3.8e-5). Gliding vertices may leave their polyline a little: the gliding rows fade to a
 // tenth, so the staircase teeth (two fixed corners, two gliders at polyline corners) can
 // become planar; measured 2.4e-4 of the diagonal, reported as boundary_distance_max.
-TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input surface") {
-  if (!test::have_shared_data(kTutorial)) {
-    MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
-    return;
-  }
+TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input surface" *
+          test::needs_shared(kTutorial)) {
   const PlanarRun r = run_planar(test::shared_data(kTutorial));
   const double initial = metric(r.report.initial_metrics, "planarity_max");
   const double final_max = metric(r.report.best_metrics, "planarity_max");
@@ -139,11 +136,8 @@ TEST_CASE("planar: the tutorial mesh gets more planar and stays on the input sur
 // The iterative solver with line relaxation on the same mesh: the quad net's polylines
 // are found (cut at its irregular vertices), and the run meets the same targets on the
 // direct solver's path (measured: 12 iterations, 3.8e-5, 111 lines, 1917 cg iterations).
-TEST_CASE("planar with solver pcg: lines along the polylines, the issue's targets on the tutorial mesh") {
-  if (!test::have_shared_data(kTutorial)) {
-    MESSAGE("skipped: " << test::shared_data(kTutorial) << " is absent");
-    return;
-  }
+TEST_CASE("planar with solver pcg: lines along the polylines, the issue's targets on the tutorial mesh" *
+          test::needs_shared(kTutorial)) {
   const PlanarRun r = run_planar(test::shared_data(kTutorial), {{"solver", {{"name", "pcg"}}}});
   MESSAGE("pcg: " << r.report.iterations.size() << " iterations, planarity_max "
                   << metric(r.report.best_metrics, "planarity_max") << ", " << r.report.solver.lines << " lines, "
@@ -158,8 +152,7 @@ TEST_CASE("planar with solver pcg: lines along the polylines, the issue's target
 
 // A free boundary meets the class's planarity tolerance (1e-4) and stays within 1% of
 // the diagonal of the input surface.
-TEST_CASE("planar: a free boundary with closeness does not drift") {
-  if (!test::have_shared_data(kTutorial)) return;
+TEST_CASE("planar: a free boundary with closeness does not drift" * test::needs_shared(kTutorial)) {
   const PlanarRun r = run_planar(test::shared_data(kTutorial), {{"params", {{"boundary", "free"}}}});
   MESSAGE("free boundary: planarity_max " << metric(r.report.best_metrics, "planarity_max")
                                           << ", max distance to the input surface "
@@ -169,9 +162,8 @@ TEST_CASE("planar: a free boundary with closeness does not drift") {
   CHECK(r.max_surface_distance <= 0.01 * r.diagonal);
 }
 
-TEST_CASE("planar: an already planar mesh stays put") {
+TEST_CASE("planar: an already planar mesh stays put" * test::needs_shared("quad/conical1.obj")) {
   const char* file = "quad/conical1.obj";
-  if (!test::have_shared_data(file)) return;
   const PlanarRun r = run_planar(test::shared_data(file));
   MESSAGE("conical1: planarity_max " << metric(r.report.initial_metrics, "planarity_max") << " -> "
                                      << metric(r.report.best_metrics, "planarity_max") << ", displacement "
@@ -183,9 +175,9 @@ TEST_CASE("planar: an already planar mesh stays put") {
 // On beast.obj (measured; the run stops after 3 iterations as its faces start to
 // degenerate, keeping the best iterate): quads 0.385 -> 0.226, pentagons 0.065 -> 1.3e-3,
 // hexagons 0.081 -> 4.4e-5, triangles stay 0.
-TEST_CASE("planar: a mixed-degree mesh improves for every degree, triangles are not penalised") {
+TEST_CASE("planar: a mixed-degree mesh improves for every degree, triangles are not penalised" *
+          test::needs_shared("quad/beast.obj")) {
   const char* file = "quad/beast.obj";
-  if (!test::have_shared_data(file)) return;
   Job job = test::job({{"mesh", {{"file", test::shared_data(file)}}}, {"class", "planar"},
                        {"stop", {{"max_iterations", 10}}}});
   const Mesh& m = job.problem->mesh();

@@ -156,11 +156,8 @@ TEST_CASE("bad input: one line, exit status 2, nothing clobbered") {
   }
 }
 
-TEST_CASE("a boundary no minimal surface spans ends with a statement and a sane result") {
-  if (!test::have_shared_data("open/Cylinder.off")) {
-    MESSAGE("skipped: ../shared/data/open/Cylinder.off is absent");
-    return;
-  }
+TEST_CASE("a boundary no minimal surface spans ends with a statement and a sane result" *
+          test::needs_shared("open/Cylinder.off")) {
   TempDir d;
   const auto r = test::kappa("optimize '" + test::shared_data("open/Cylinder.off") +
                                  "' --class minimal -o out.obj --history h.json --strict",

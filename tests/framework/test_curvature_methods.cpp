@@ -306,8 +306,7 @@ TEST_CASE("quadratic calibration: no fallback on a regular grid sheet with a cre
 }
 
 TEST_CASE("shared data: the quadratic calibration falls back at <= 1% of the interior vertices of every mesh" *
-          doctest::skip(!kappa::test::have_shared_data("open")) *
-          doctest::description("needs the shared test meshes (KAPPA_SHARED_DATA_DIR); skipped where they are absent")) {
+          kappa::test::needs_shared("open")) {
   int read = 0;
   for (const auto& entry : std::filesystem::recursive_directory_iterator(kappa::test::shared_data(""))) {
     const std::string ext = entry.path().extension().string();

@@ -3,6 +3,8 @@
 #include <kappa/error.h>
 #include <kappa/mesh_io.h>
 
+#include <kappa/testing/shared_data.h>
+
 #include <doctest/doctest.h>
 
 #include "mesh_files.h"
@@ -52,7 +54,7 @@ Mesh mixed_mesh() {
   return Mesh::build(s);
 }
 
-std::string shared(const std::string& rel) { return std::string(KAPPA_SHARED_DATA_DIR) + "/" + rel; }
+std::string shared(const std::string& rel) { return kappa::test::shared_data(rel); }
 
 }  // namespace
 
@@ -336,13 +338,6 @@ TEST_CASE("unsupported formats name the supported ones") {
 
 // --- the shared data set (see ../shared/data/SOURCES.md) ---
 
-#define SHARED_OR_SKIP(rel)                                        \
-  const std::string path = shared(rel);                            \
-  if (!fs::exists(path)) {                                         \
-    MESSAGE("skipped: " << path << " is absent");                  \
-    return;                                                        \
-  }
-
 namespace {
 int boundary_edges(const Mesh& m) {
   int n = 0;
@@ -356,19 +351,21 @@ int euler(const Mesh& m) {
 }
 }  // namespace
 
-TEST_CASE("shared: QuadMesh.off is 1-based, so index 1085 is out of range") {
-  SHARED_OR_SKIP("quad/QuadMesh.off");
+TEST_CASE("shared: QuadMesh.off is 1-based, so index 1085 is out of range" *
+          kappa::test::needs_shared("quad/QuadMesh.off")) {
+  const std::string path = shared("quad/QuadMesh.off");
   CHECK(contains(read_error(path), "QuadMesh.off: face "));
   CHECK(contains(read_error(path), "refers to vertex 1085, but there are 1085 vertices (indices are 0-based)"));
 }
 
-TEST_CASE("shared: cube_40k.obj is non-manifold") {
-  SHARED_OR_SKIP("quad/cube_40k.obj");
+TEST_CASE("shared: cube_40k.obj is non-manifold" * kappa::test::needs_shared("quad/cube_40k.obj")) {
+  const std::string path = shared("quad/cube_40k.obj");
   CHECK(contains(read_error(path), "cube_40k.obj: non-manifold edge between vertices"));
 }
 
-TEST_CASE("shared: inspired_mesh_quads_Conjugate.off (faces split over lines)") {
-  SHARED_OR_SKIP("quad/inspired_mesh_quads_Conjugate.off");
+TEST_CASE("shared: inspired_mesh_quads_Conjugate.off (faces split over lines)" *
+          kappa::test::needs_shared("quad/inspired_mesh_quads_Conjugate.off")) {
+  const std::string path = shared("quad/inspired_mesh_quads_Conjugate.off");
   const kappa::LoadedMesh lm = kappa::read_mesh(path);
   CHECK(lm.mesh.num_vertices() == 1749);
   CHECK(lm.mesh.num_faces() == 1633);
@@ -380,7 +377,7 @@ TEST_CASE("shared: inspired_mesh_quads_Conjugate.off (faces split over lines)") 
   CHECK(lm.warnings.empty());
 }
 
-TEST_CASE("shared: quad meshes with CRLF, i//, missing mtl, mixed degrees") {
+TEST_CASE("shared: quad meshes with CRLF, i//, missing mtl, mixed degrees" * kappa::test::needs_shared("")) {
   struct Expect {
     const char* file;
     int v, f, loops, boundary, chi, min_degree, max_degree;
@@ -412,8 +409,8 @@ TEST_CASE("shared: quad meshes with CRLF, i//, missing mtl, mixed degrees") {
   }
 }
 
-TEST_CASE("shared: beast.obj face degree histogram") {
-  SHARED_OR_SKIP("quad/beast.obj");
+TEST_CASE("shared: beast.obj face degree histogram" * kappa::test::needs_shared("quad/beast.obj")) {
+  const std::string path = shared("quad/beast.obj");
   const Mesh m = kappa::read_mesh(path).mesh;
   int count[7] = {};
   for (int f = 0; f < m.num_faces(); ++f) ++count[m.face_degree(f)];
@@ -423,8 +420,9 @@ TEST_CASE("shared: beast.obj face degree histogram") {
   CHECK(count[6] == 2);
 }
 
-TEST_CASE("shared: binary OFF (little-endian, no colour count)") {
-  SHARED_OR_SKIP("open/fairing-cross.off");
+TEST_CASE("shared: binary OFF (little-endian, no colour count)" *
+          kappa::test::needs_shared("open/fairing-cross.off")) {
+  const std::string path = shared("open/fairing-cross.off");
   const Mesh m = kappa::read_mesh(path).mesh;
   CHECK(m.num_vertices() == 4983);
   CHECK(m.num_faces() == 9762);
@@ -433,7 +431,7 @@ TEST_CASE("shared: binary OFF (little-endian, no colour count)") {
   CHECK(euler(m) == -2);
 }
 
-TEST_CASE("shared: known defects give the right error or warning") {
+TEST_CASE("shared: known defects give the right error or warning" * kappa::test::needs_shared("")) {
   struct Expect {
     const char* file;
     const char* message;  // part of the error
@@ -472,7 +470,7 @@ TEST_CASE("shared: known defects give the right error or warning") {
   }
 }
 
-TEST_CASE("shared: clean meshes load with the counts of SOURCES.md") {
+TEST_CASE("shared: clean meshes load with the counts of SOURCES.md" * kappa::test::needs_shared("")) {
   struct Expect {
     const char* file;
     int v, f, loops, boundary, chi;

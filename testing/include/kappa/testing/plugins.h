@@ -7,6 +7,7 @@
 #include <kappa/error.h>
 #include <kappa/plugin.h>
 #include <kappa/recipe.h>
+#include <kappa/testing/shared_data.h>
 
 #include <filesystem>
 #include <sstream>
@@ -15,9 +16,6 @@
 
 #ifndef KAPPA_TEST_PLUGIN_DIRS
 #error "KAPPA_TEST_PLUGIN_DIRS is not defined: build the test with kappa_add_test or kappa_add_plugin(... TESTS ...)"
-#endif
-#ifndef KAPPA_SHARED_DATA_DIR
-#define KAPPA_SHARED_DATA_DIR ""
 #endif
 
 namespace kappa::test {
@@ -43,14 +41,5 @@ inline Plugins& plugins() {
 }
 
 inline Job job(const nlohmann::json& recipe) { return make_job(recipe, plugins().registry, "."); }
-
-// Meshes outside the repository (kappa's ../shared/data), by path relative to
-// KAPPA_SHARED_DATA_DIR; tests that need them skip when they are absent.
-inline std::string shared_data(const std::string& relative) {
-  return std::string(KAPPA_SHARED_DATA_DIR) + "/" + relative;
-}
-inline bool have_shared_data(const std::string& relative) {
-  return std::filesystem::exists(shared_data(relative));
-}
 
 }  // namespace kappa::test
