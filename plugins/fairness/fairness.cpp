@@ -8,6 +8,8 @@
 //                        or (1/A_i^2) |v_i - mean|^2 (1 row) with per_coordinate = false.
 //   fairness_edge_length: (1/A_i) (|v_next - v_i|^2 - |v_prev - v_i|^2) -> 0 per face corner
 //                        (equal edge lengths within faces).
+//   fairness_edge_length_autodiff: the same rows written as a residual only
+//                        (kappa/residual_term.h), for comparison.
 //   fairness_gauss_image: n_f - mean of the normals of the faces across f's edges -> 0,
 //                        3 rows per face with an interior edge (Gauss-image fairness of
 //                        the face normals; needs "face_normal"; unitless, no area factor).
@@ -15,6 +17,7 @@
 #include <kappa/autodiff.h>
 #include <kappa/kappa.h>
 #include <kappa/linearized_term.h>
+#include <kappa/residual_term.h>
 
 #include <nlohmann/json.hpp>
 
@@ -178,29 +181,41 @@ class SquaredMidpoint final : public Term {
   std::vector<double> inv_area2_;
 };
 
+// 1 / A_v per vertex (0 where the area vanishes), A_v the per-iteration vertex area.
+void inverse_vertex_areas(const Context& c, std::vector<double>& inv_area) {
+  for (size_t v = 0; v < inv_area.size(); ++v) {
+    const double a = c.geometry->vertex_area[v];
+    inv_area[v] = a > 0 ? 1.0 / a : 0.0;
+  }
+}
+
+// The corners of the faces as (vertex, next, prev) with their row support (x, y, z of each
+// in that order), in face order: the rows of fairness_edge_length.
+template <class Add>
+void for_each_corner(const Mesh& m, Add add) {
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const auto fv = m.face_vertices(f);
+    const int d = static_cast<int>(fv.size());
+    for (int k = 0; k < d; ++k) {
+      const int i = fv[k], next = fv[(k + 1) % d], prev = fv[(k + d - 1) % d];
+      const std::array<int, 9> support{3 * i, 3 * i + 1, 3 * i + 2, 3 * next, 3 * next + 1, 3 * next + 2, 3 * prev,
+                                       3 * prev + 1, 3 * prev + 2};
+      add(i, next, prev, std::span<const int>(support));
+    }
+  }
+}
+
 class EdgeLength final : public Term {
  public:
   void declare_rows(RowSetup& s) override {
     const Mesh& m = s.mesh();
-    for (int f = 0; f < m.num_faces(); ++f) {
-      const auto fv = m.face_vertices(f);
-      const int d = static_cast<int>(fv.size());
-      for (int k = 0; k < d; ++k) {
-        const int i = fv[k], next = fv[(k + 1) % d], prev = fv[(k + d - 1) % d];
-        corners_.push_back({i, next, prev});
-        s.add_row({3 * i, 3 * i + 1, 3 * i + 2, 3 * next, 3 * next + 1, 3 * next + 2, 3 * prev, 3 * prev + 1,
-                   3 * prev + 2},
-                  i);
-      }
-    }
+    for_each_corner(m, [&](int i, int next, int prev, std::span<const int> support) {
+      corners_.push_back({i, next, prev});
+      s.add_row(support, i);
+    });
     inv_area_.assign(m.num_vertices(), 1.0);
   }
-  void refresh(const Context& c) override {
-    for (size_t v = 0; v < inv_area_.size(); ++v) {
-      const double a = c.geometry->vertex_area[v];
-      inv_area_[v] = a > 0 ? 1.0 / a : 0.0;
-    }
-  }
+  void refresh(const Context& c) override { inverse_vertex_areas(c, inv_area_); }
   void evaluate(const Context& c, int begin, int end, const RowOutput& out) const override {
     const Vec3* p = c.positions();
     for (int r = begin; r < end; ++r) {
@@ -222,6 +237,38 @@ class EdgeLength final : public Term {
     int vertex, next, prev;
   };
   std::vector<CornerRef> corners_;
+  std::vector<double> inv_area_;
+};
+
+// fairness_edge_length_autodiff: the rows of fairness_edge_length written as the residual
+// only (kappa/residual_term.h), the gradient by dual numbers. Both are kept: the generic
+// suite checks this one like the hand-written one, and `kappa bench autodiff` times the
+// two (docs/plugins.md, "Residual-only terms").
+class EdgeLengthAutodiff final : public QuadraticResidualTerm<EdgeLengthAutodiff, 9> {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for_each_corner(m, [&](int i, int, int, std::span<const int> support) {
+      vertex_.push_back(i);
+      add_residual_group(s, support, i);
+    });
+    inv_area_.assign(m.num_vertices(), 1.0);
+  }
+  void refresh(const Context& c) override { inverse_vertex_areas(c, inv_area_); }
+  // in: the corner's vertex, its successor and its predecessor in the face (x, y, z each).
+  template <class T>
+  void residual(const Context&, int corner, const T* in, T* out) const {
+    T next2 = 0.0, prev2 = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const T a = in[3 + i] - in[i], b = in[6 + i] - in[i];
+      next2 += a * a;
+      prev2 += b * b;
+    }
+    out[0] = inv_area_[vertex_[corner]] * (next2 - prev2);
+  }
+
+ private:
+  std::vector<int> vertex_;  // per corner
   std::vector<double> inv_area_;
 };
 
@@ -569,6 +616,11 @@ void register_fairness(Registry* r) {
                "edge lengths equal within faces: (1/A_i)(|v_next - v_i|^2 - |v_prev - v_i|^2) per corner (thesis 4.3)",
                {},
                [](const nlohmann::json&) { return std::make_unique<EdgeLength>(); }});
+  r->add_term({"fairness_edge_length_autodiff", RowClass::fairness,
+               "fairness_edge_length with the gradient by dual numbers (kappa/residual_term.h): the same rows, for "
+               "comparison (kappa bench autodiff)",
+               {},
+               [](const nlohmann::json&) { return std::make_unique<EdgeLengthAutodiff>(); }});
   r->add_term({"fairness_gauss_image", RowClass::fairness,
                "Gauss-image fairness: each face normal near the mean of its neighbours' (thesis 4.3, [36])",
                {},
