@@ -1,6 +1,7 @@
 // kappa bench: timed runs of a surface class on given or generated meshes.
 //   kappa bench planar [MESH...] [--large FACES] [--generate-faces N,...] [--solvers cholmod,cg]
 //                      [--eliminate-normals] [--analyze-only] [--max-factor-gib G] [--json FILE]
+//   kappa bench autodiff [--size SxR] [--hand TERM] [--autodiff TERM] [--repeats K] [--quads] [--json FILE]
 // The general part (bench_job) runs a job and collects per-phase times, the iterations
 // and times at which a metric first falls below thresholds, and the memory peak; a
 // subcommand per class chooses meshes, recipe and thresholds (`kappa bench minimal`
@@ -9,12 +10,14 @@
 #include "session.h"
 
 #include <kappa/error.h>
+#include <kappa/generate.h>
 #include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
 #include <kappa/recipe.h>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -837,6 +840,104 @@ void add_bench_evolver(CLI::App& bench, GlobalOptions& g) {
 
 }  // namespace
 
+// kappa bench autodiff: the per-iteration work (refresh + evaluate of all rows) of a term
+// with a hand-written gradient against the same rows written as a residual only
+// (kappa/residual_term.h), on one thread, on a generated cylinder; the best and the median
+// of the repeats, and the largest difference of the rows (they must be the same rows).
+void add_bench_autodiff(CLI::App& bench, GlobalOptions& g) {
+  struct Args {
+    std::string size = "400x201";
+    std::string hand = "fairness_edge_length", autodiff = "fairness_edge_length_autodiff";
+    int repeats = 30;
+    bool quads = false;
+    std::string json_out;
+  };
+  auto a = std::make_shared<Args>();
+  auto* c = bench.add_subcommand("autodiff", "a hand-written gradient against dual numbers (kappa/residual_term.h): "
+                                             "refresh + evaluate time of the same rows");
+  c->add_option("--size", a->size, "cylinder segments x rings");
+  c->add_option("--hand", a->hand, "the term with the hand-written gradient");
+  c->add_option("--autodiff", a->autodiff, "the same rows written as a residual only");
+  c->add_option("--repeats", a->repeats, "timed refresh + evaluate passes per term (>= 1)");
+  c->add_flag("--quads", a->quads, "a quad cylinder instead of triangles");
+  c->add_option("--json", a->json_out, "also write the results as JSON");
+  c->final_callback([a, &g] {
+    int seg = 0, rings = 0;
+    if (std::sscanf(a->size.c_str(), "%dx%d", &seg, &rings) != 2 || seg < 3 || rings < 2)
+      throw InputError("kappa bench autodiff: --size '" + a->size + "' must be SEGMENTSxRINGS, e.g. 400x201");
+    if (a->repeats < 1) throw InputError("kappa bench autodiff: --repeats must be at least 1");
+    Session s;
+    s.load(g.plugin_dirs);
+    ShapeSpec spec{"cylinder", {{"segments", seg}, {"rings", rings}}, a->quads};
+    const Mesh mesh = Mesh::build(generate(spec).soup, "cylinder " + a->size);
+    struct Run {
+      std::string term;
+      int rows = 0;
+      double best = 0, median = 0;  // seconds per refresh + evaluate
+      std::vector<double> residual, gradient;
+    };
+    std::vector<Run> runs;
+    std::vector<std::unique_ptr<Problem>> problems;
+    for (const std::string& name : {a->hand, a->autodiff}) {
+      const TermInfo* info = s.registry.find_term(name);
+      if (!info) throw InputError("kappa bench autodiff: unknown term '" + name + "'");
+      auto p = std::make_unique<Problem>(mesh);
+      p->add_term(name, info->row_class, info->create(Registry::resolve_params(info->params, {}, name)));
+      p->setup();  // a term that needs other terms' blocks is refused here (one line, exit 2)
+      p->refresh(0);
+      Run r{name, p->num_rows()};
+      r.residual.assign(p->num_rows(), 0.0);
+      r.gradient.assign(p->row_start().back(), 0.0);
+      const RowOutput out(r.residual.data(), r.gradient.data(), p->row_start().data());
+      const Context ctx = p->context(0);
+      Term& term = *p->terms()[0].term;
+      std::vector<double> times;
+      tbb::task_arena serial(1);
+      serial.execute([&] {
+        for (int k = 0; k < a->repeats + 1; ++k) {  // the first pass warms the caches, untimed
+          const auto t0 = std::chrono::steady_clock::now();
+          term.refresh(ctx);
+          term.evaluate(ctx, 0, r.rows, out);
+          const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          if (k > 0) times.push_back(t);
+        }
+      });
+      std::sort(times.begin(), times.end());
+      r.best = times.front();
+      r.median = times[times.size() / 2];
+      runs.push_back(std::move(r));
+      problems.push_back(std::move(p));
+    }
+    const Run &h = runs[0], &d = runs[1];
+    if (h.rows != d.rows || problems[0]->row_support() != problems[1]->row_support())
+      throw InputError(fmt::format("kappa bench autodiff: '{}' and '{}' do not have the same rows ({} and {} rows; "
+                                   "same supports required)", h.term,
+                                   d.term, h.rows, d.rows));
+    double dr = 0, dg = 0;
+    for (size_t i = 0; i < h.residual.size(); ++i) dr = std::max(dr, std::abs(h.residual[i] - d.residual[i]));
+    for (size_t i = 0; i < h.gradient.size(); ++i) dg = std::max(dg, std::abs(h.gradient[i] - d.gradient[i]));
+    std::printf("kappa bench autodiff: %s, one thread, %s cylinder %s (%d vertices, %d faces), %d repeats\n",
+                cpu_model().c_str(), a->quads ? "quad" : "triangle", a->size.c_str(), mesh.num_vertices(),
+                mesh.num_faces(), a->repeats);
+    std::printf("%-32s %9s %12s %12s %10s\n", "term", "rows", "best", "median", "ns/row");
+    for (const Run& r : runs)
+      std::printf("%-32s %9d %10.3f ms %10.3f ms %10.1f\n", r.term.c_str(), r.rows, 1e3 * r.best, 1e3 * r.median,
+                  1e9 * r.best / std::max(r.rows, 1));
+    std::printf("ratio autodiff / hand-written: %.2f (best), %.2f (median); largest difference: residual %.1e, "
+                "gradient %.1e\n",
+                d.best / h.best, d.median / h.median, dr, dg);
+    if (!a->json_out.empty()) {
+      nlohmann::json j = {{"cpu", cpu_model()}, {"mesh", a->size}, {"quads", a->quads},
+                          {"vertices", mesh.num_vertices()}, {"faces", mesh.num_faces()}, {"repeats", a->repeats},
+                          {"ratio_best", d.best / h.best}, {"ratio_median", d.median / h.median},
+                          {"max_residual_difference", dr}, {"max_gradient_difference", dg}};
+      for (const Run& r : runs)
+        j["terms"].push_back({{"term", r.term}, {"rows", r.rows}, {"best_seconds", r.best}, {"median_seconds", r.median}});
+      write_file_atomically(a->json_out, j.dump(1) + "\n");
+    }
+  });
+}
+
 // bench_curvature.cpp: the curvature estimators on meshes with exact curvature.
 void add_bench_curvature(CLI::App& bench, GlobalOptions& g);
 // bench_batch.cpp: kappa batch over folders of test meshes, jobs per hour and overhead.
@@ -850,6 +951,7 @@ void add_bench(CLI::App& app, GlobalOptions& g) {
   add_bench_planar(*bench, g);
   add_bench_curvature(*bench, g);
   add_bench_batch(*bench, g);
+  add_bench_autodiff(*bench, g);
 }
 
 }  // namespace kappa::cli
