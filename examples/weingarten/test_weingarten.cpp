@@ -28,7 +28,7 @@ double estimate(const std::string& cls, const Mesh& mesh, const nlohmann::json& 
 
 TEST_CASE("the weingarten terms have exact derivatives (the generic checks of kappa/term_check.h)") {
   const auto& reg = test::plugins().registry;
-  for (const char* name : {"umbilicity", "linear_weingarten"}) {
+  for (const char* name : {"umbilicity", "linear_weingarten", "edge_strain"}) {
     const TermInfo* info = reg.find_term(name);
     REQUIRE(info);
     for (const auto& m : test::small_meshes()) {
@@ -47,6 +47,22 @@ TEST_CASE("the weingarten terms have exact derivatives (the generic checks of ka
       }
     }
   }
+}
+
+TEST_CASE("edge_strain is 0 on the input and 0.1 on every edge of the mesh scaled by 1.1") {
+  const TermInfo* info = test::plugins().registry.find_term("edge_strain");
+  REQUIRE(info);
+  Problem p(Mesh::build(test::bump_quads()));
+  p.add_term("edge_strain", info->row_class, info->create(nlohmann::json::object()));
+  p.setup();
+  REQUIRE(p.num_rows() == p.mesh().num_edges());
+  p.refresh(0);
+  p.evaluate(0);
+  for (double r : p.residuals()) CHECK(std::abs(r) < 1e-14);
+  for (double& x : p.x()) x *= 1.1;
+  p.refresh(0);
+  p.evaluate(0);
+  for (double r : p.residuals()) CHECK(std::abs(r - 0.1) < 1e-12);
 }
 
 TEST_CASE("a sphere of radius 2 is umbilic and satisfies a H + b K = c with H = 1/2, K = 1/4") {

@@ -9,13 +9,20 @@
 // linear_weingarten (target), parameters a, b, c (model units):
 //   sqrt(A_i) (a H + b K / s - c s) in normalised units (s = Context::length_scale), i.e.
 //   s (a H + b K - c) in model units: zero where a H + b K = c.
+// edge_strain (fairness), per edge: |x_b - x_a| / l_ab - 1, l_ab the edge's input length
+//   (sum of squared relative length changes; it resists stretching, not bending), written
+//   as its residual only (kappa/residual_term.h).
 #include <kappa/fitted_curvature_term.h>
 #include <kappa/kappa.h>
+#include <kappa/residual_term.h>
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <vector>
 
 namespace {
 
@@ -58,6 +65,36 @@ class LinearWeingarten final : public FittedCurvatureTerm<LinearWeingarten> {
   double a_, b_, c_;
 };
 
+// The gradient comes from dual numbers: the term writes only residual() (docs/plugins.md,
+// "Residual-only terms").
+class EdgeStrain final : public ResidualTerm<EdgeStrain, 6> {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int e = 0; e < m.num_edges(); ++e) {
+      const int h = m.edge_halfedge(e), a = m.from(h), b = m.to(h);
+      add_residual_group(s, {3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2});
+      ends_.push_back({a, b});
+    }
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    length_.clear();
+    for (const auto& [a, b] : ends_) length_.push_back(std::max((p[b] - p[a]).norm(), 1e-12));
+    ResidualTerm::initialize(c, x);
+  }
+  // in: x, y, z of the edge's two vertices; out: the edge's one row.
+  template <class T>
+  void residual(const Context&, int edge, const T* in, T* out) const {
+    const T dx = in[3] - in[0], dy = in[4] - in[1], dz = in[5] - in[2];
+    out[0] = sqrt(dx * dx + dy * dy + dz * dz) / length_[edge] - 1.0;
+  }
+
+ private:
+  std::vector<std::array<int, 2>> ends_;
+  std::vector<double> length_;  // input lengths (normalised units)
+};
+
 // The shared part of both classes: the boundary fixed, the condition as the target, the
 // Dirichlet energy of the step as its metric (damping: it does not bias the result),
 // Levenberg-Marquardt steps.
@@ -95,6 +132,10 @@ void register_weingarten(Registry* r) {
                  return std::make_unique<LinearWeingarten>(p.at("a").get<double>(), p.at("b").get<double>(),
                                                            p.at("c").get<double>());
                }});
+
+  r->add_term({"edge_strain", RowClass::fairness,
+               "|x_b - x_a| / l_ab - 1 per edge, l_ab the input length: relative stretch (gradient by dual numbers)",
+               {}, [](const nlohmann::json&) { return std::make_unique<EdgeStrain>(); }});
 
   // Shape energy on closed or strongly curved meshes: full motion, as the bending classes.
   SurfaceClassInfo umbilic{"umbilic", "umbilic surface k1 = k2 (spheres, planes): sum (k1 - k2)^2 A on the fitted "
