@@ -36,11 +36,13 @@
 //
 // Use (CRTP):
 //   class MyTerm final : public kappa::ResidualTerm<MyTerm, 6> {   // N = 6, R = 1
+//    public:  // residual() is called by the base
 //     void declare_rows(RowSetup& s) override { ... add_residual_group(s, {3 * a, ..., 3 * b + 2}); }
 //     template <class T> void residual(const Context&, int group, const T* in, T* out) const { ... }
 //   };
 // declare_rows must declare every row through add_residual_group (R rows per group, in
-// group order: row r belongs to group r / R).
+// group order: row r belongs to group r / R). examples/weingarten/weingarten.cpp
+// (edge_strain) and plugins/fairness/fairness.cpp (fairness_edge_length_autodiff) use them.
 #include <kappa/autodiff.h>
 #include <kappa/error.h>
 #include <kappa/linearized_term.h>
