@@ -205,3 +205,52 @@ TEST_CASE("the worked example of docs/plugins.md is the example plugin's code, w
   CHECK(block.size() > 200);
   CHECK(source.find(block) != std::string::npos);
 }
+
+namespace {
+// The Newell vector of every triangle and quad (3 rows per face, quadratic in x).
+class NewellVector final : public QuadraticResidualTerm<NewellVector, 12, 3> {
+ public:
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f)
+      if (m.face_degree(f) <= 4) {
+        add_residual_group(s, face_support(m, f));
+        degree_.push_back(m.face_degree(f));
+      }
+  }
+  template <class T>
+  void residual(const Context&, int face, const T* in, T* out) const {
+    const int d = degree_[face];
+    for (int i = 0; i < 3; ++i) out[i] = 0.0;
+    for (int k = 0; k < d; ++k) {
+      const T *p = in + 3 * k, *q = in + 3 * ((k + 1) % d);
+      out[0] += p[1] * q[2] - p[2] * q[1];
+      out[1] += p[2] * q[0] - p[0] * q[2];
+      out[2] += p[0] * q[1] - p[1] * q[0];
+    }
+  }
+
+ private:
+  std::vector<int> degree_;
+};
+}  // namespace
+
+TEST_CASE("QuadraticResidualTerm: exact quadratic rows of groups of 3, the same for any split of the row range") {
+  for (const auto& m : test::small_meshes()) {
+    CAPTURE(m.name);
+    Problem p = one_term(Mesh::build(m.soup, m.name), std::make_unique<NewellVector>(), "newell_vector");
+    const auto r = check_terms(p);
+    CHECK(term_check_failures(r[0]) == "");
+    p.refresh(0);
+    p.evaluate(0);
+    const int rows = p.num_rows();
+    REQUIRE(rows % 3 == 0);
+    std::vector<double> residual(rows), gradient(p.row_start().back());
+    const RowOutput out(residual.data(), gradient.data(), p.row_start().data());
+    // Ranges that start and end inside groups.
+    for (int begin = 0, step = 1; begin < rows; begin += step, step = step % 4 + 1)
+      p.terms()[0].term->evaluate(p.context(0), begin, std::min(rows, begin + step), out);
+    CHECK(residual == p.residuals());
+    CHECK(gradient == p.gradients());
+  }
+}
