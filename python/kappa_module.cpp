@@ -191,10 +191,54 @@ std::string mesh_description(const kappa::Mesh& mesh) {
   return fmt::format("numpy arrays (|V| {}, |F| {})", mesh.num_vertices(), mesh.num_faces());
 }
 
+// kappa.Interrupted (a KeyboardInterrupt carrying the run's result), created at import.
+PyObject* g_interrupted_type = nullptr;
+
+// The per-iteration hook of kappa.optimize, called with the GIL re-acquired: `progress`
+// (a callable gets the iteration's history record as a dict; True prints the CLI's progress
+// line to sys.stderr), then Python's signal handlers (Ctrl-C raises KeyboardInterrupt in
+// them). The first exception of either is kept as Python's pending error and raises the
+// optimizer's interrupt flag, so the run ends at this iteration with the best iterate;
+// afterwards the hook does nothing.
+struct ProgressHook {
+  py::object progress;  // None, True or a callable
+  int max_iterations = 0;
+  std::atomic<bool> interrupt{false};
+  bool failed = false;
+
+  void operator()(const kappa::IterationRecord& record, const kappa::Problem& problem) {
+    py::gil_scoped_acquire acquire;
+    if (failed) return;
+    try {
+      if (py::isinstance<py::bool_>(progress)) {
+        if (progress.cast<bool>()) {
+          const py::object err = py::module_::import("sys").attr("stderr");
+          err.attr("write")(kappa::iteration_progress_line(record, max_iterations) + "\n");
+          err.attr("flush")();
+        }
+      } else if (!progress.is_none()) {
+        std::vector<std::string> names;
+        for (const auto& t : problem.terms()) names.push_back(t.name);
+        progress(to_python(kappa::iteration_json(record, names)));
+      }
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    } catch (py::error_already_set& e) {
+      e.restore();
+      failed = true;
+    } catch (const py::builtin_exception& e) {
+      e.set_error();
+      failed = true;
+    }
+    if (failed) interrupt = true;
+  }
+};
+
 // kappa.optimize: the recipe the CLI's `kappa optimize` builds, on the arrays.
 py::tuple optimize(const py::object& V, const py::object& F, const py::object& cls, const py::object& params,
                    const py::object& boundary, const py::object& iterations, const py::object& recipe,
-                   const py::object& plugin_dirs) {
+                   const py::object& plugin_dirs, const py::object& progress) {
+  if (!progress.is_none() && !py::isinstance<py::bool_>(progress) && !PyCallable_Check(progress.ptr()))
+    throw py::type_error("progress must be True, False, None or a callable taking the iteration's dict");
   nlohmann::json r = recipe.is_none() ? nlohmann::json::object() : to_json(recipe, "recipe");
   if (!r.is_object()) throw py::value_error("recipe must be a dict (the recipe format of docs/recipes.md)");
   if (r.contains("output"))
@@ -217,21 +261,34 @@ py::tuple optimize(const py::object& V, const py::object& F, const py::object& c
   kappa::Mesh mesh = mesh_from(V, F, "V, F");
   if (mesh.num_faces() == 0) throw py::value_error("V, F: the mesh has no faces");
   const std::string source = mesh_description(mesh);
-  std::atomic<bool> interrupted{false};
+  ProgressHook hook{progress};
   kappa::Job job;
   kappa::JobRun run;
   {
     py::gil_scoped_release release;
     job = kappa::make_job(r, set.registry, std::move(mesh), source);
-    job.options.interrupt = &interrupted;
-    // Ctrl-C between iterations ends the run; it is raised as KeyboardInterrupt below.
-    auto check_signals = [&](const kappa::IterationRecord&, const kappa::Problem&) {
-      py::gil_scoped_acquire acquire;
-      if (PyErr_CheckSignals() != 0) interrupted = true;
-    };
-    run = kappa::execute_job(job, true, check_signals);
+    job.options.interrupt = &hook.interrupt;
+    hook.max_iterations = job.options.max_iterations;
+    run = kappa::execute_job(job, true, std::ref(hook));
   }
-  if (PyErr_Occurred()) throw py::error_already_set();
+  if (hook.failed) {
+    // Ctrl-C: kappa.Interrupted carrying the result; another exception of the callback:
+    // raised again, the result as its attribute `kappa_result` where it takes attributes.
+    py::error_already_set pending;
+    if (run.defect != kappa::RunDefect::none) throw pending;
+    const py::tuple result = py::make_tuple(positions_array(run.positions), to_python(kappa::job_history_json(job, run)),
+                                            fields_dict(*run.fields));
+    if (pending.matches(PyExc_KeyboardInterrupt)) {
+      const py::object exc = py::reinterpret_borrow<py::object>(g_interrupted_type)(fmt::format(
+          "interrupted at iteration {}; the result (best iterate {}) is this exception's .result",
+          run.report.iterations.size(), run.report.best_iteration));
+      exc.attr("result") = result;
+      PyErr_SetObject(g_interrupted_type, exc.ptr());
+      throw py::error_already_set();
+    }
+    if (PyObject_SetAttrString(pending.value().ptr(), "kappa_result", result.ptr()) != 0) PyErr_Clear();
+    throw pending;
+  }
   warn(job.warnings);
   if (run.defect != kappa::RunDefect::none) throw std::runtime_error(run.defect_message);
   return py::make_tuple(positions_array(run.positions), to_python(kappa::job_history_json(job, run)),
@@ -303,6 +360,14 @@ PYBIND11_MODULE(kappa, m) {
   m.doc() = "kappa: discrete surfaces under curvature constraints by guided projection (docs/python.md)";
   m.attr("__version__") = kappa::version();
 
+  g_interrupted_type = PyErr_NewExceptionWithDoc(
+      "kappa.Interrupted",
+      "Ctrl-C ended kappa.optimize at an iteration boundary; .result is its (V, history, fields) with the best "
+      "iterate so far and history['termination'] == 'interrupted'.",
+      PyExc_KeyboardInterrupt, nullptr);
+  if (!g_interrupted_type) throw py::error_already_set();
+  m.attr("Interrupted") = py::reinterpret_borrow<py::object>(g_interrupted_type);
+
   // Bad input, recipes and parameters: ValueError; the rest: RuntimeError.
   py::register_exception_translator([](std::exception_ptr p) {
     try {
@@ -318,7 +383,7 @@ PYBIND11_MODULE(kappa, m) {
 
   m.def("optimize", &optimize, py::arg("V"), py::arg("F"), py::arg("cls") = py::none(),
         py::arg("params") = py::none(), py::arg("boundary") = py::none(), py::arg("iterations") = py::none(),
-        py::arg("recipe") = py::none(), py::arg("plugin_dirs") = py::none(),
+        py::arg("recipe") = py::none(), py::arg("plugin_dirs") = py::none(), py::arg("progress") = py::none(),
         R"(Optimises the mesh (V, F) to a surface class; the same run as `kappa optimize`.
 
 V: (n, 3) float array. F: (m, k) integer array or a list of polygons.
@@ -326,9 +391,15 @@ cls: surface class (default "minimal" unless `recipe` names a class or terms);
 params: dict of class or term parameters (--param); boundary: "glide", "fixed" or
 "free" for classes that take it (--boundary); iterations: maximum number of
 iterations; recipe: a recipe dict (docs/recipes.md) without "mesh" and "output";
-plugin_dirs: extra plugin folders (--plugin-dir).
+plugin_dirs: extra plugin folders (--plugin-dir); progress: True prints the CLI's
+progress line per iteration to stderr, a callable is called once per iteration with the
+iteration's entry of history["iterations"] (default: silent).
 Returns (V_result, history, fields): the best iterate as an (n, 3) array, the history
-dict of `--history`, and the per-vertex (and face) fields of `--fields` by name.)");
+dict of `--history`, and the per-vertex (and face) fields of `--fields` by name.
+Ctrl-C ends the run at the next iteration and raises kappa.Interrupted (a
+KeyboardInterrupt) whose .result is that tuple, termination "interrupted"; an exception
+of the progress callable ends the run the same way and is raised again, the tuple as its
+.kappa_result.)");
   m.def("curvature", &curvature, py::arg("V"), py::arg("F"), py::arg("method") = "both",
         py::arg("calibration") = "quadratic", py::arg("rings") = 0, py::arg("degree") = 4, py::arg("radius") = 0.0,
         R"(Per-vertex curvature fields, as `kappa curvature`: method "shape-operator", "paraboloid",

@@ -133,16 +133,11 @@ int run_job(Job& job, const RunSettings& settings) {
     // Without a terminal: every iteration, at most one line every 10 s (the first always).
     if (lines && !settings.verbose && r.iteration > 1 && now - last_line < std::chrono::seconds(10)) return;
     last_line = now;
-    const std::string line = fmt::format(
-        "iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s", r.iteration, max_it,
-        sci(r.energy.total), sci(r.energy.hard), sci(r.energy.fairness), sci(r.energy.target), r.step,
-        r.time.total);
-    std::string metrics;
-    for (const auto& m : r.metrics) metrics += fmt::format("  {} {:.3e}", m.name, m.value);
+    const std::string line = iteration_progress_line(r, max_it);
     if (live)
-      std::fprintf(stderr, "\r%s%s\033[K", line.c_str(), metrics.c_str());
+      std::fprintf(stderr, "\r%s\033[K", line.c_str());
     else
-      std::fprintf(stderr, "%s%s\n", line.c_str(), metrics.c_str());
+      std::fprintf(stderr, "%s\n", line.c_str());
     std::fflush(stderr);
   };
   // A report needs the initial state and snapshots of a few iterations.

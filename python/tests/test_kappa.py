@@ -75,19 +75,86 @@ def test_optimize_options_reach_the_recipe():
     assert np.max(np.abs(a - b)) <= 1e-12  # parallel sums may round differently from run to run
 
 
-def test_ctrl_c_ends_a_run_with_keyboard_interrupt():
+def long_run_mesh():
+    return kappa.generate("cylinder", radius=1.0, height=1.0, segments=60, rings=31, perturb=0.02)
+
+
+LONG_RUN = dict(cls="willmore", iterations=1000, recipe={"stop": {"energy_rtol": 0, "step_tol": 0}})
+
+
+def test_ctrl_c_ends_a_run_with_the_best_iterate():
     # A run of 1000 iterations (116 s uninterrupted on the 2-core test machine, loaded,
-    # 2026-12-15), interrupted after 0.2 s: it ends at the next iteration, not when the run
-    # would have ended (the bound leaves room for a machine busy with other tests).
-    V, F = kappa.generate("cylinder", radius=1.0, height=1.0, segments=60, rings=31, perturb=0.02)
+    # 2026-12-15), sent SIGINT by its own process after 0.5 s: it ends at the next
+    # iteration, not when the run would have ended (the bound leaves room for a machine
+    # busy with other tests), and raises kappa.Interrupted carrying the result.
+    V, F = long_run_mesh()
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    timer = threading.Timer(0.2, lambda: signal.raise_signal(signal.SIGINT))
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        kappa.optimize(V, F, cls="willmore", iterations=1000, recipe={"stop": {"energy_rtol": 0, "step_tol": 0}})
+    with pytest.raises(kappa.Interrupted) as caught:
+        kappa.optimize(V, F, **LONG_RUN)
     timer.join()
     assert time.monotonic() - start < 20
+    assert isinstance(caught.value, KeyboardInterrupt)  # code that catches Ctrl-C still does
+    result, history, fields = caught.value.result
+    assert history["termination"] == "interrupted" and history["converged"] is False
+    n = len(history["iterations"])
+    assert 0 < n < 1000
+    assert f"interrupted at iteration {n}" in str(caught.value)
+    # The best iterate: the positions of the best iteration, the fields of the result.
+    assert result.shape == V.shape and np.all(np.isfinite(result))
+    assert history["best_iteration"] > 0 and np.max(np.abs(result - V)) > 0
+    assert np.allclose(fields["displacement"], np.linalg.norm(result - V, axis=1), atol=1e-12)
+    # Without Ctrl-C the next run is not affected by the last one.
+    _, h, _ = kappa.optimize(*cylinder(), iterations=2)
+    assert h["termination"] != "interrupted"
+
+
+def test_progress_callable_gets_each_iterations_history_record():
+    V, F = cylinder()
+    records = []
+    _, history, _ = kappa.optimize(V, F, progress=records.append)
+    assert len(records) == len(history["iterations"]) > 1
+    assert [r["iteration"] for r in records] == list(range(1, len(records) + 1))
+    for r, h in zip(records, history["iterations"]):
+        assert r == h  # the same keys and values as the history's entries
+    assert {"energy", "step", "time", "term_energy", "metrics"} <= set(records[0])
+
+
+def test_progress_true_prints_the_cli_progress_line(capsys):
+    V, F = cylinder()
+    _, history, _ = kappa.optimize(V, F, iterations=3, progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 3
+    for i, (line, record) in enumerate(zip(lines, history["iterations"]), 1):
+        assert line.startswith(f"iter {i:>4}/3  total {record['energy']['total']:.3e}  hard ")
+        assert f"  step {record['step']:.2e}  " in line
+        assert f"  area {record['metrics']['area']:.3e}" in line  # the class's metric, as the CLI prints it
+    # Default and progress=False: silent.
+    kappa.optimize(V, F, iterations=2)
+    kappa.optimize(V, F, iterations=2, progress=False)
+    assert capsys.readouterr().err == ""
+
+
+def test_an_exception_of_the_progress_callable_stops_the_run_and_is_raised():
+    V, F = cylinder()
+
+    class Enough(Exception):
+        pass
+
+    def stop_at_two(record):
+        if record["iteration"] == 2:
+            raise Enough("two is enough")
+
+    with pytest.raises(Enough, match="two is enough") as caught:
+        kappa.optimize(V, F, progress=stop_at_two)
+    result, history, fields = caught.value.kappa_result
+    assert history["termination"] == "interrupted"
+    assert len(history["iterations"]) == 2
+    assert result.shape == V.shape and "displacement" in fields
+    with pytest.raises(TypeError, match="progress must be"):
+        kappa.optimize(V, F, progress="yes")
 
 
 def test_planar_on_quads_takes_boundary_and_params():

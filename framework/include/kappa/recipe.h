@@ -91,6 +91,12 @@ KAPPA_API Fields result_fields(const Problem& problem, const OptimizerOptions& o
 // faces}, iterations [{energy {total, hard, fairness, target}, max_target, step,
 // time {evaluate, assemble, factorize, solve, total}}], plus more).
 KAPPA_API nlohmann::json history_json(const RunReport& report, const Mesh& mesh);
+// One entry of the history's "iterations" (term_energy keyed by `term_names`, the
+// problem's terms in order): what kappa.optimize(progress=...) passes per iteration.
+KAPPA_API nlohmann::json iteration_json(const IterationRecord& record, const std::vector<std::string>& term_names);
+// The progress line of `kappa optimize` for one iteration of at most `max_iterations`
+// ("iter    3/100  total ...  step ...  0.012 s", then the metrics), no newline.
+KAPPA_API std::string iteration_progress_line(const IterationRecord& record, int max_iterations);
 KAPPA_API std::string history_csv(const RunReport& report);
 
 // The target estimate every run reports (run summary "target estimated by <method>", the

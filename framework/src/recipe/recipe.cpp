@@ -518,6 +518,46 @@ json energies_json(const Energies& e) {
 }
 }  // namespace
 
+json iteration_json(const IterationRecord& it, const std::vector<std::string>& term_names) {
+  json j;
+  j["iteration"] = it.iteration;
+  j["energy"] = energies_json(it.energy);
+  j["max_target"] = it.max_target;
+  j["step"] = it.step;
+  j["eps"] = it.eps;
+  if (it.mu > 0) j["mu"] = it.mu;
+  j["motion"] = it.normal_motion ? "normal" : "full";
+  if (it.relaxed) j["relaxed"] = true;
+  if (std::isfinite(it.gain)) j["gain"] = it.gain;
+  j["shift"] = it.shift;
+  j["retries"] = it.retries;
+  if (it.retries > 0)
+    j["rejected"] = {{"energy", it.rejected_energy},
+                     {"fold", it.rejected_fold},
+                     {"nonfinite", it.rejected_nonfinite},
+                     {"indefinite", it.rejected_indefinite},
+                     {"collapse", it.rejected_collapse}};
+  j["min_area_ratio"] = it.min_area_ratio;
+  j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
+               {"solve", it.time.solve}, {"total", it.time.total}};
+  json te = json::object();
+  for (size_t t = 0; t < it.term_energy.size() && t < term_names.size(); ++t) te[term_names[t]] = it.term_energy[t];
+  j["term_energy"] = te;
+  json mj = json::object();
+  for (const auto& m : it.metrics) mj[m.name] = m.value;
+  j["metrics"] = mj;
+  return j;
+}
+
+std::string iteration_progress_line(const IterationRecord& r, int max_iterations) {
+  const auto sci = [](double v) { return fmt::format("{:.3e}", v); };
+  std::string line = fmt::format("iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s",
+                                 r.iteration, max_iterations, sci(r.energy.total), sci(r.energy.hard),
+                                 sci(r.energy.fairness), sci(r.energy.target), r.step, r.time.total);
+  for (const auto& m : r.metrics) line += fmt::format("  {} {:.3e}", m.name, m.value);
+  return line;
+}
+
 json history_json(const RunReport& r, const Mesh& mesh) {
   json h;
   h["converged"] = r.converged;
@@ -558,36 +598,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;
   json its = json::array();
-  for (const auto& it : r.iterations) {
-    json j;
-    j["iteration"] = it.iteration;
-    j["energy"] = energies_json(it.energy);
-    j["max_target"] = it.max_target;
-    j["step"] = it.step;
-    j["eps"] = it.eps;
-    if (it.mu > 0) j["mu"] = it.mu;
-    j["motion"] = it.normal_motion ? "normal" : "full";
-    if (it.relaxed) j["relaxed"] = true;
-    if (std::isfinite(it.gain)) j["gain"] = it.gain;
-    j["shift"] = it.shift;
-    j["retries"] = it.retries;
-    if (it.retries > 0)
-      j["rejected"] = {{"energy", it.rejected_energy},
-                       {"fold", it.rejected_fold},
-                       {"nonfinite", it.rejected_nonfinite},
-                       {"indefinite", it.rejected_indefinite},
-                       {"collapse", it.rejected_collapse}};
-    j["min_area_ratio"] = it.min_area_ratio;
-    j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
-                 {"solve", it.time.solve}, {"total", it.time.total}};
-    json te = json::object();
-    for (size_t t = 0; t < it.term_energy.size() && t < r.term_names.size(); ++t) te[r.term_names[t]] = it.term_energy[t];
-    j["term_energy"] = te;
-    json mj = json::object();
-    for (const auto& m : it.metrics) mj[m.name] = m.value;
-    j["metrics"] = mj;
-    its.push_back(j);
-  }
+  for (const auto& it : r.iterations) its.push_back(iteration_json(it, r.term_names));
   h["iterations"] = its;
   return h;
 }
