@@ -12,34 +12,58 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
+#include <set>
+#include <utility>
 
 namespace kappa::cli {
 
 namespace {
+
+// What `kappa plugins --check` found for one term over the standard test meshes.
+struct TermVerdict {
+  TermCheckResult worst;           // the largest error of each measure over the meshes
+  std::set<std::string> checks;    // the measures run: gradient, quadratic, linearization, ...
+  std::vector<std::string> meshes; // the meshes it was checked on
+  std::vector<std::pair<std::string, std::string>> skipped;   // mesh, why the term rejects it
+  std::vector<std::pair<std::string, std::string>> failures;  // mesh, failed measures
+  bool checked() const { return !meshes.empty(); }
+  bool passed() const { return checked() && failures.empty(); }
+};
+
 // Checks every term of the plugin loaded from `library` on the standard test meshes
 // (kappa/test_meshes.h), with the other plugins of the search path providing the blocks
-// the terms need. One line per term: PASS with the largest errors, FAIL with the failed
-// measures and meshes, UNCHECKED if no mesh suits it. Returns true if all pass.
-bool check_plugin(const Session& s, const std::string& library) {
+// the terms need. Printed as one line per term (PASS with the largest errors, FAIL with
+// the failed measures and meshes, UNCHECKED if no mesh suits it) or, with `json`, as one
+// JSON document (docs/plugins.md). Returns true if all pass.
+bool check_plugin(const Session& s, const std::string& library, bool json) {
   const std::string plugin = s.loader.plugins().front().name;
   std::vector<std::string> terms;
   for (const auto& [name, info] : s.registry.terms())
     if (info.plugin == plugin) terms.push_back(name);
   const auto meshes = test_meshes::small_meshes();
-  std::printf("checking the %zu terms of plugin %s (%s) on %zu test meshes\n", terms.size(), plugin.c_str(),
-              library.c_str(), meshes.size());
-  std::map<std::string, TermCheckResult> worst;
-  std::map<std::string, std::string> failures;
+  if (!json)
+    std::printf("checking the %zu terms of plugin %s (%s) on %zu test meshes\n", terms.size(), plugin.c_str(),
+                library.c_str(), meshes.size());
+  std::map<std::string, TermVerdict> verdicts;
+  for (const auto& name : terms) verdicts[name].worst.term = name;
   for (const auto& m : meshes) {
     const Mesh mesh = Mesh::build(m.soup, m.name);
     const TermCheckSetup setup(s.registry, mesh);
     for (const auto& name : terms) {
+      TermVerdict& v = verdicts[name];
       std::string why;
       auto p = setup.problem_for(name, why);
-      if (!p) continue;
+      if (!p) {
+        v.skipped.emplace_back(m.name, why);
+        continue;
+      }
+      bool linearized = false;
+      for (const auto& t : p->terms())
+        if (t.name == name) linearized = t.term->linearized();
       for (const auto& r : check_terms(*p)) {
         if (r.term != name) continue;
-        auto& w = worst.try_emplace(name, TermCheckResult{name}).first->second;
+        v.meshes.push_back(m.name);
+        auto& w = v.worst;
         w.rows += r.rows;
         w.elements += r.elements;
         w.gradient_error = std::max(w.gradient_error, r.gradient_error);
@@ -47,22 +71,61 @@ bool check_plugin(const Session& s, const std::string& library) {
         w.linearization_error = std::max(w.linearization_error, r.linearization_error);
         w.element_gradient_error = std::max(w.element_gradient_error, r.element_gradient_error);
         w.element_hessian_error = std::max(w.element_hessian_error, r.element_hessian_error);
-        if (const auto f = term_check_failures(r); !f.empty())
-          failures[name] += fmt::format("{}{}: {}", failures[name].empty() ? "" : "; ", m.name, f);
+        if (r.rows > 0) v.checks.insert({"gradient", "quadratic"});
+        if (r.rows > 0 && linearized) v.checks.insert("linearization");
+        if (r.elements > 0) v.checks.insert({"element_gradient", "element_hessian"});
+        if (const auto f = term_check_failures(r); !f.empty()) v.failures.emplace_back(m.name, f);
       }
     }
   }
   bool all = true;
+  for (const auto& name : terms) all = all && verdicts[name].passed();
+  if (json) {
+    const TermCheckTolerances tol;
+    nlohmann::json j;
+    j["plugin"] = plugin;
+    j["library"] = library;
+    j["passed"] = all;
+    for (const auto& m : meshes) j["meshes"].push_back(m.name);
+    j["tolerances"] = {{"gradient", tol.gradient}, {"quadratic", tol.quadratic},
+                       {"linearization", tol.linearization}, {"element_gradient", tol.element_gradient},
+                       {"element_hessian", tol.element_hessian}};
+    j["terms"] = nlohmann::json::array();
+    for (const auto& name : terms) {
+      const TermVerdict& v = verdicts[name];
+      const auto& w = v.worst;
+      nlohmann::json t = {{"name", name},
+                          {"verdict", !v.checked() ? "UNCHECKED" : v.passed() ? "PASS" : "FAIL"},
+                          {"passed", v.passed()},
+                          {"checks", v.checks},
+                          {"meshes", v.meshes},
+                          {"rows", w.rows},
+                          {"elements", w.elements},
+                          // Relative errors as term_check.h defines them; the worst over the meshes.
+                          {"worst_gradient_error", std::max(w.gradient_error, w.element_gradient_error)},
+                          {"errors", {{"gradient", w.gradient_error}, {"quadratic", w.quadratic_error},
+                                      {"linearization", w.linearization_error},
+                                      {"element_gradient", w.element_gradient_error},
+                                      {"element_hessian", w.element_hessian_error}}}};
+      t["skipped"] = nlohmann::json::array();
+      for (const auto& [mesh, why] : v.skipped) t["skipped"].push_back({{"mesh", mesh}, {"why", why}});
+      t["failures"] = nlohmann::json::array();
+      for (const auto& [mesh, what] : v.failures) t["failures"].push_back({{"mesh", mesh}, {"failed", what}});
+      j["terms"].push_back(t);
+    }
+    std::printf("%s\n", j.dump(2).c_str());
+    return all;
+  }
   for (const auto& name : terms) {
-    auto it = worst.find(name);
-    if (it == worst.end()) {
+    const TermVerdict& v = verdicts[name];
+    if (!v.checked()) {
       std::printf("  %-32s UNCHECKED  no test mesh suits it\n", name.c_str());
-      all = false;
-    } else if (failures.count(name)) {
-      std::printf("  %-32s FAIL  %s\n", name.c_str(), failures[name].c_str());
-      all = false;
+    } else if (!v.passed()) {
+      std::string f;
+      for (const auto& [mesh, what] : v.failures) f += fmt::format("{}{}: {}", f.empty() ? "" : "; ", mesh, what);
+      std::printf("  %-32s FAIL  %s\n", name.c_str(), f.c_str());
     } else {
-      const auto& w = it->second;
+      const auto& w = v.worst;
       std::printf("  %-32s PASS  gradient %.1e, quadratic %.1e, linearization %.1e, element gradient %.1e, "
                   "element Hessian %.1e\n",
                   name.c_str(), w.gradient_error, w.quadratic_error, w.linearization_error, w.element_gradient_error,
@@ -77,17 +140,17 @@ void add_plugins(CLI::App& app, GlobalOptions& g) {
   auto json_out = std::make_shared<bool>(false);
   auto check = std::make_shared<std::string>();
   auto* c = app.add_subcommand("plugins", "list plugins, terms and surface classes with parameters");
-  auto* json_flag = c->add_flag("--json", *json_out, "machine-readable output");
+  c->add_flag("--json", *json_out, "machine-readable output");
   c->add_option("--check", *check,
                 "check the gradients (finite differences) and quadratic rows of the terms of plugin file LIB on the "
-                "standard test meshes; one PASS/FAIL line per term, exit 1 unless all pass")
-      ->type_name("LIB")
-      ->excludes(json_flag);
+                "standard test meshes; one PASS/FAIL line per term (with --json: the verdicts as JSON), exit 1 "
+                "unless all pass")
+      ->type_name("LIB");
   c->final_callback([json_out, check, &g] {
     Session s;
     s.load(g.plugin_dirs, "--plugin-dir", *check);
     if (!check->empty()) {
-      if (!check_plugin(s, *check)) throw CLI::RuntimeError(1);
+      if (!check_plugin(s, *check, *json_out)) throw CLI::RuntimeError(1);
       return;
     }
     if (*json_out) {

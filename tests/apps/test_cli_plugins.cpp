@@ -4,6 +4,13 @@
 
 #include "cli.h"
 
+#include <kappa/plugin.h>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <map>
 #include <string>
 
 using kappa::test::TempDir;
@@ -67,4 +74,52 @@ TEST_CASE("kappa plugins --check: a missing file is one line, exit 2") {
   CHECK(r.status == 2);
   CHECK(count_lines(r.err) == 1);
   CHECK(r.err.find("nowhere/libkappa_none.so") != std::string::npos);
+}
+
+TEST_CASE("kappa plugins --check LIB --json: the verdicts as JSON, the exit status as without --json") {
+  TempDir d;
+  const auto good = kappa::test::kappa(std::string("plugins --check '") + KAPPA_TEST_PLUGIN_DIR +
+                                           "/libkappa_normals.so' --json", d);
+  CAPTURE(good.out);
+  CAPTURE(good.err);
+  CHECK(good.status == 0);
+  const auto g = nlohmann::json::parse(good.out);  // stdout is the document alone
+  CHECK(g["plugin"] == "normals");
+  CHECK(g["passed"] == true);
+  CHECK(g["meshes"].size() == 4);
+  REQUIRE(!g["terms"].empty());
+  bool face_normals = false;
+  for (const auto& t : g["terms"]) {
+    CAPTURE(t.dump());
+    CHECK(t["verdict"] == "PASS");
+    CHECK(t["passed"] == true);
+    CHECK(!t["meshes"].empty());
+    CHECK(t["checks"].size() >= 2);
+    CHECK(t["worst_gradient_error"].get<double>() < 1e-6);
+    CHECK(t["failures"].empty());
+    if (t["name"] == "face_normals") face_normals = true;
+  }
+  CHECK(face_normals);
+
+  const auto bad = kappa::test::kappa("plugins --check '" + fixture("wrong_gradient") + "' --json", d);
+  CAPTURE(bad.out);
+  CHECK(bad.status == 1);
+  const auto b = nlohmann::json::parse(bad.out);
+  CHECK(b["plugin"] == "fixture_wrong_gradient");
+  CHECK(b["passed"] == false);
+  REQUIRE(b["terms"].size() == 2);
+  std::map<std::string, nlohmann::json> by_name;
+  for (const auto& t : b["terms"]) by_name[t["name"].get<std::string>()] = t;
+  const auto& ok = by_name["fixture_square_height"];
+  CHECK(ok["verdict"] == "PASS");
+  const auto& wrong = by_name["fixture_wrong_gradient"];
+  CHECK(wrong["verdict"] == "FAIL");
+  CHECK(wrong["passed"] == false);
+  CHECK(wrong["worst_gradient_error"].get<double>() >= 1e-6);
+  CHECK(wrong["errors"]["gradient"] == wrong["worst_gradient_error"]);
+  REQUIRE(!wrong["failures"].empty());
+  CHECK(wrong["failures"][0]["mesh"] == "bump_triangles");
+  CHECK(wrong["failures"][0]["failed"].get<std::string>().find("gradient error") != std::string::npos);
+  CHECK(std::find(wrong["checks"].begin(), wrong["checks"].end(), "gradient") != wrong["checks"].end());
+  CHECK(std::find(wrong["meshes"].begin(), wrong["meshes"].end(), "bump_triangles") != wrong["meshes"].end());
 }
