@@ -129,11 +129,14 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     progress_phase(settings, "setting up " + a->class_name + " on " + a->input);
     Job job = make_job(r, s.registry, ".");
     const int code = run_job(job, settings);
-    // Written with the other outputs (not after a failed run). Its mesh path is relative
-    // to the recipe's own folder, where `kappa run` looks for it.
+    // Written with the other outputs (not after a failed run). Its mesh path and file
+    // parameters (a reference surface) are relative to the recipe's own folder, where
+    // `kappa run` reads them from.
     if (!a->recipe_out.empty()) {
       nlohmann::json recipe = job.recipe;
-      recipe["mesh"] = {{"file", path_from_folder(a->input, fs::path(a->recipe_out).parent_path())}};
+      const fs::path folder = fs::path(a->recipe_out).parent_path();
+      recipe["mesh"] = {{"file", path_from_folder(a->input, folder)}};
+      map_recipe_files(recipe, s.registry, [&](const std::string& f) { return path_from_folder(f, folder); });
       write_file_atomically(a->recipe_out, recipe.dump(2) + "\n");
     }
     if (code != 0) throw CLI::RuntimeError(code);

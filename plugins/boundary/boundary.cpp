@@ -314,7 +314,7 @@ void register_boundary(Registry* r) {
                [](const nlohmann::json& p) { return std::make_unique<GlideBoundary>(p); }});
   r->add_term({"closeness_reference", RowClass::fairness,
                "strength * n_c.(v - c) = 0, c the closest point on a reference surface (thesis 4.2.1, method 4)",
-               {{"reference", "", "reference mesh file (.obj, .off, .ply, .stl, or gzip-compressed); empty: the input mesh as loaded"},
+               {{"reference", "", "reference mesh file (.obj, .off, .ply, .stl, or gzip-compressed; relative to the recipe's folder); empty: the input mesh as loaded", true},
                 {"strength", 1.0, "row factor"}},
                [](const nlohmann::json& p) { return std::make_unique<ClosenessReference>(p); }});
 }

@@ -158,7 +158,7 @@ void register_planar(Registry* r) {
                              "ordering": "metis"}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
-                 {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)"},
+                 {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)", true},
                  {"corners", nlohmann::json::array(), "boundary vertices fixed in mode glide; empty: valence 2"},
                  {"strength", 1.0, "row factor of closeness_reference"}}});
 }

@@ -217,6 +217,9 @@ def test_classes_list_the_registry():
     assert classes["cmc"]["params"]["H"]["help"]
     assert "terms" in classes["minimal"]["recipe"]
     assert "shape_operator" in kappa.terms() or len(kappa.terms()) > 5
+    # A parameter that names a file says so (read from the recipe's folder).
+    assert kappa.terms()["closeness_reference"]["params"]["reference"]["file"] is True
+    assert "file" not in kappa.terms()["closeness_reference"]["params"]["strength"]
 
 
 def test_plugin_dirs(tmp_path):

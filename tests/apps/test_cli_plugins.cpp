@@ -23,10 +23,13 @@ std::string fixture(const std::string& name) { return fixture_dir(name) + "/libk
 
 TEST_CASE("a bad plugin gives one line naming its file and the problem, exit 2") {
   TempDir d;
-  const std::pair<const char*, const char*> cases[] = {
+  // The fixture bad_abi declares KAPPA_PLUGIN_ABI_VERSION + 41.
+  const std::string bad_abi = fmt::format("was built for plugin ABI {}, this kappa has ABI {}; rebuild it",
+                                          KAPPA_PLUGIN_ABI_VERSION + 41, KAPPA_PLUGIN_ABI_VERSION);
+  const std::pair<const char*, std::string> cases[] = {
       {"throws", "failed to register: the second term cannot be built"},
       {"duplicate", "failed to register: term 'fixture_duplicate' is registered twice"},
-      {"bad_abi", "was built for plugin ABI 42, this kappa has ABI 1; rebuild it"},
+      {"bad_abi", bad_abi},
       {"no_entry", "is not a kappa plugin: no kappa_plugin_entry"}};
   for (const auto& [name, problem] : cases) {
     CAPTURE(name);

@@ -207,3 +207,33 @@ TEST_CASE("--recipe-out sub/r.json stores the mesh path from the recipe's folder
   CHECK(r.status == 0);
   CHECK(std::filesystem::exists(elsewhere / "out.obj"));  // outputs: relative to the working folder
 }
+
+TEST_CASE("--recipe-out sub/r.json stores the reference surface from the recipe's folder: kappa run gives the same result") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 10 --rings 5 --quad --perturb 0.05 -o q.obj", d).status == 0);
+  REQUIRE(test::kappa("gen cylinder --segments 10 --rings 5 --quad --radius 1.2 -o ref.obj", d).status == 0);
+  std::filesystem::create_directories(d.path / "sub");
+  const std::string planar = "optimize q.obj --class planar --iterations 3 --quiet ";
+  auto r = test::kappa(planar + "--reference ref.obj -o out.obj --recipe-out sub/r.json", d);
+  CAPTURE(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(test::read_text(d / "sub/r.json"));
+  CHECK(j["mesh"]["file"] == "../q.obj");
+  bool stored = false;
+  for (const auto& t : j["terms"])
+    if (t["term"] == "closeness_reference") {
+      CHECK(t["params"]["reference"] == "../ref.obj");
+      stored = true;
+    }
+  CHECK(stored);
+  // The reference is used: without it the result differs.
+  REQUIRE(test::kappa(planar + "-o no_ref.obj", d).status == 0);
+  CHECK(test::read_text(d / "no_ref.obj") != test::read_text(d / "out.obj"));
+  // From another folder: the mesh and the reference are read from the recipe's folder,
+  // the output is written to the working folder; the same result.
+  TempDir elsewhere;
+  r = test::kappa("run '" + (d / "sub/r.json") + "' --quiet", elsewhere);
+  CAPTURE(r.err);
+  REQUIRE(r.status == 0);
+  CHECK(test::read_text(elsewhere / "out.obj") == test::read_text(d / "out.obj"));
+}

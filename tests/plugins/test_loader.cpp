@@ -49,7 +49,7 @@ TEST_CASE("a library without the entry point is not a plugin") {
 
 TEST_CASE("a plugin of another ABI version is refused before it is called") {
   const auto e = load_error(fixture("bad_abi"));  // its register function aborts
-  CHECK(e.find("ABI 42") != std::string::npos);
+  CHECK(e.find("ABI " + std::to_string(KAPPA_PLUGIN_ABI_VERSION + 41)) != std::string::npos);  // bad_abi.cpp
   CHECK(e.find("rebuild") != std::string::npos);
 }
 

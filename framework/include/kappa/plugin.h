@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#define KAPPA_PLUGIN_ABI_VERSION 1u
+#define KAPPA_PLUGIN_ABI_VERSION 2u
 
 extern "C" {
 struct kappa_plugin_descriptor {

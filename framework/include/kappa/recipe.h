@@ -54,6 +54,13 @@ KAPPA_API ShapeSpec shape_spec_from_json(const nlohmann::json& mesh);
 // The file a recipe's "mesh" value names, joined to base_dir when relative ("" for a
 // generated shape); RecipeError for a malformed value.
 KAPPA_API std::string recipe_mesh_path(const nlohmann::json& mesh, const std::string& base_dir);
+// A path a recipe stores, as read from base_dir: joined to it when relative, normalised.
+KAPPA_API std::string recipe_file_path(const std::string& file, const std::string& base_dir);
+// Replaces every non-empty file parameter (ParamSpec::file) of a resolved recipe's terms
+// by map(value): make_job reads them from the recipe's folder, `--recipe-out` writes them
+// relative to the written recipe's folder. The mesh path is not touched.
+KAPPA_API void map_recipe_files(nlohmann::json& resolved, const Registry& registry,
+                                const std::function<std::string(const std::string&)>& map);
 // `attributes` (may be null) receives the vertex attributes of a file (none for a generated shape).
 KAPPA_API Mesh load_recipe_mesh(const nlohmann::json& mesh, const std::string& base_dir, std::string& description,
                       std::vector<std::string>& warnings, VertexAttributes* attributes = nullptr);
@@ -74,7 +81,9 @@ KAPPA_API OptimizerOptions options_from_recipe(const nlohmann::json& resolved);
 // the allowed range (OptimizerOptions::is_valid).
 KAPPA_API nlohmann::json resolve_recipe(const nlohmann::json& recipe, const Registry& registry);
 
-// Resolves, loads the mesh, instantiates the terms, sets the problem up.
+// Resolves, loads the mesh, instantiates the terms, sets the problem up. Relative paths
+// of the mesh and of file parameters are read from base_dir (job.recipe keeps them as
+// given).
 KAPPA_API Job make_job(const nlohmann::json& recipe, const Registry& registry, const std::string& base_dir = ".");
 // The same on a mesh given by the caller (the Python module's arrays, the test kit's
 // run_class): the recipe's "mesh" is not read (it may be absent; it is set to

@@ -19,10 +19,14 @@
 namespace kappa {
 
 // One parameter of a term or class: its default fixes the JSON type that is accepted.
+// `file`: the value (a string) is a file path. make_job reads a relative one from the
+// recipe's folder, as the mesh path, and `kappa optimize --recipe-out` writes it relative
+// to the written recipe's folder (map_recipe_files, kappa/recipe.h).
 struct KAPPA_API ParamSpec {
   std::string name;
   JsonValue default_value;
   std::string help;
+  bool file = false;
 };
 
 // The factory reads its parameters from JSON: a plugin source that does includes

@@ -247,7 +247,10 @@ nlohmann::json Registry::resolve_params(const std::vector<ParamSpec>& specs,
 namespace {
 nlohmann::json params_json(const std::vector<ParamSpec>& specs) {
   nlohmann::json params = nlohmann::json::object();
-  for (const auto& ps : specs) params[ps.name] = {{"default", *ps.default_value}, {"help", ps.help}};
+  for (const auto& ps : specs) {
+    params[ps.name] = {{"default", *ps.default_value}, {"help", ps.help}};
+    if (ps.file) params[ps.name]["file"] = true;  // a path, read from the recipe's folder
+  }
   return params;
 }
 }  // namespace

@@ -435,8 +435,11 @@ void set_estimate(Job& job, const json& input, const Registry& registry) {
 }
 
 // The problem and options of `job` (its recipe resolved) on `mesh`.
-Job build_job(Job job, Mesh mesh, const Registry& registry) {
-  const json& r = job.recipe;
+Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& base_dir) {
+  // The terms read file parameters as given by the recipe's folder; job.recipe keeps them.
+  json r_read = job.recipe;
+  map_recipe_files(r_read, registry, [&](const std::string& f) { return recipe_file_path(f, base_dir); });
+  const json& r = r_read;
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
   job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
                                  : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
@@ -468,12 +471,26 @@ Job build_job(Job job, Mesh mesh, const Registry& registry) {
 
 }  // namespace
 
+void map_recipe_files(json& resolved, const Registry& registry,
+                      const std::function<std::string(const std::string&)>& map) {
+  if (!resolved.contains("terms")) return;
+  for (auto& t : resolved["terms"]) {
+    const TermInfo* info = registry.find_term(t.value("term", std::string()));
+    if (!info || !t.contains("params")) continue;
+    for (const auto& spec : info->params) {
+      if (!spec.file || !t["params"].contains(spec.name)) continue;
+      json& value = t["params"][spec.name];
+      if (value.is_string() && !value.get<std::string>().empty()) value = map(value.get<std::string>());
+    }
+  }
+}
+
 Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
   Job job;
   job.recipe = resolve_recipe(recipe, registry);
   set_estimate(job, recipe, registry);
   Mesh mesh = load_recipe_mesh(job.recipe["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
-  return build_job(std::move(job), std::move(mesh), registry);
+  return build_job(std::move(job), std::move(mesh), registry, base_dir);
 }
 
 Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source) {
@@ -483,7 +500,7 @@ Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std:
   job.recipe = resolve_recipe(r, registry);
   set_estimate(job, r, registry);
   job.mesh_source = mesh_source;
-  return build_job(std::move(job), std::move(mesh), registry);
+  return build_job(std::move(job), std::move(mesh), registry, ".");
 }
 
 Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,

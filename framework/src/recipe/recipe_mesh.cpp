@@ -53,6 +53,10 @@ std::string recipe_mesh_path(const nlohmann::json& m, const std::string& base_di
     if (!m["file"].is_string()) throw RecipeError("'mesh.file' must be a path");
     file = m["file"].get<std::string>();
   }
+  return recipe_file_path(file, base_dir);
+}
+
+std::string recipe_file_path(const std::string& file, const std::string& base_dir) {
   std::filesystem::path p(file);
   if (p.is_relative() && !base_dir.empty()) p = std::filesystem::path(base_dir) / p;
   return p.lexically_normal().string();
