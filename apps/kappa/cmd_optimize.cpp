@@ -164,12 +164,18 @@ void add_run(CLI::App& app, GlobalOptions& g) {
     Session s;
     s.load(g.plugin_dirs);
     const std::string base = fs::path(*file).parent_path().string();
-    // The mesh path is relative to the recipe's folder; outputs to the working folder.
-    const nlohmann::json resolved = resolve_recipe(r, s.registry);  // recipe errors before any progress line
+    // The mesh path and file parameters are relative to the recipe's folder; outputs to
+    // the working folder. No output may be one of those inputs.
+    nlohmann::json resolved = resolve_recipe(r, s.registry);  // recipe errors before any progress line
     const nlohmann::json& out = resolved["output"];
+    std::vector<std::string> inputs{recipe_mesh_path(resolved["mesh"], base.empty() ? "." : base), *file};
+    map_recipe_files(resolved, s.registry, [&](const std::string& f) {
+      inputs.push_back(recipe_file_path(f, base));
+      return f;
+    });
     check_outputs(recipe_outputs(out.value("mesh", ""), out.value("fields", ""), out.value("history", ""),
                                  out.value("report", ""), false),
-                  {recipe_mesh_path(resolved["mesh"], base.empty() ? "." : base), *file});
+                  inputs);
     const bool named = r.is_object() && r.contains("class") && r["class"].is_string();
     progress_phase(settings, "setting up " + (named ? r["class"].get<std::string>() : "the recipe") + " from " + *file);
     Job job = make_job(r, s.registry, base.empty() ? "." : base);

@@ -236,4 +236,14 @@ TEST_CASE("--recipe-out sub/r.json stores the reference surface from the recipe'
   CAPTURE(r.err);
   REQUIRE(r.status == 0);
   CHECK(test::read_text(elsewhere / "out.obj") == test::read_text(d / "out.obj"));
+  // kappa run: an output that is the reference surface is refused before any work.
+  auto clobber = j;
+  clobber["output"] = {{"mesh", "ref.obj"}};
+  std::ofstream(d / "sub/clobber.json") << clobber.dump();
+  const std::string ref = test::read_text(d / "ref.obj");
+  r = test::kappa("run sub/clobber.json --quiet", d);
+  CHECK(r.status == 2);
+  CHECK(test::count_lines(r.err) == 1);
+  CHECK(r.err.find("it is the input") != std::string::npos);
+  CHECK(test::read_text(d / "ref.obj") == ref);
 }
