@@ -129,11 +129,14 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     progress_phase(settings, "setting up " + a->class_name + " on " + a->input);
     Job job = make_job(r, s.registry, ".");
     const int code = run_job(job, settings);
-    // Written with the other outputs (not after a failed run). Its mesh path is relative
-    // to the recipe's own folder, where `kappa run` looks for it.
+    // Written with the other outputs (not after a failed run). Its mesh path and file
+    // parameters (a reference surface) are relative to the recipe's own folder, where
+    // `kappa run` reads them from.
     if (!a->recipe_out.empty()) {
       nlohmann::json recipe = job.recipe;
-      recipe["mesh"] = {{"file", path_from_folder(a->input, fs::path(a->recipe_out).parent_path())}};
+      const fs::path folder = fs::path(a->recipe_out).parent_path();
+      recipe["mesh"] = {{"file", path_from_folder(a->input, folder)}};
+      map_recipe_files(recipe, s.registry, [&](const std::string& f) { return path_from_folder(f, folder); });
       write_file_atomically(a->recipe_out, recipe.dump(2) + "\n");
     }
     if (code != 0) throw CLI::RuntimeError(code);
@@ -161,12 +164,18 @@ void add_run(CLI::App& app, GlobalOptions& g) {
     Session s;
     s.load(g.plugin_dirs);
     const std::string base = fs::path(*file).parent_path().string();
-    // The mesh path is relative to the recipe's folder; outputs to the working folder.
-    const nlohmann::json resolved = resolve_recipe(r, s.registry);  // recipe errors before any progress line
+    // The mesh path and file parameters are relative to the recipe's folder; outputs to
+    // the working folder. No output may be one of those inputs.
+    nlohmann::json resolved = resolve_recipe(r, s.registry);  // recipe errors before any progress line
     const nlohmann::json& out = resolved["output"];
+    std::vector<std::string> inputs{recipe_mesh_path(resolved["mesh"], base.empty() ? "." : base), *file};
+    map_recipe_files(resolved, s.registry, [&](const std::string& f) {
+      inputs.push_back(recipe_file_path(f, base));
+      return f;
+    });
     check_outputs(recipe_outputs(out.value("mesh", ""), out.value("fields", ""), out.value("history", ""),
                                  out.value("report", ""), false),
-                  {recipe_mesh_path(resolved["mesh"], base.empty() ? "." : base), *file});
+                  inputs);
     const bool named = r.is_object() && r.contains("class") && r["class"].is_string();
     progress_phase(settings, "setting up " + (named ? r["class"].get<std::string>() : "the recipe") + " from " + *file);
     Job job = make_job(r, s.registry, base.empty() ? "." : base);

@@ -435,8 +435,11 @@ void set_estimate(Job& job, const json& input, const Registry& registry) {
 }
 
 // The problem and options of `job` (its recipe resolved) on `mesh`.
-Job build_job(Job job, Mesh mesh, const Registry& registry) {
-  const json& r = job.recipe;
+Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& base_dir) {
+  // The terms read file parameters as given by the recipe's folder; job.recipe keeps them.
+  json r_read = job.recipe;
+  map_recipe_files(r_read, registry, [&](const std::string& f) { return recipe_file_path(f, base_dir); });
+  const json& r = r_read;
   job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
   job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
                                  : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
@@ -468,12 +471,26 @@ Job build_job(Job job, Mesh mesh, const Registry& registry) {
 
 }  // namespace
 
+void map_recipe_files(json& resolved, const Registry& registry,
+                      const std::function<std::string(const std::string&)>& map) {
+  if (!resolved.contains("terms")) return;
+  for (auto& t : resolved["terms"]) {
+    const TermInfo* info = registry.find_term(t.value("term", std::string()));
+    if (!info || !t.contains("params")) continue;
+    for (const auto& spec : info->params) {
+      if (!spec.file || !t["params"].contains(spec.name)) continue;
+      json& value = t["params"][spec.name];
+      if (value.is_string() && !value.get<std::string>().empty()) value = map(value.get<std::string>());
+    }
+  }
+}
+
 Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
   Job job;
   job.recipe = resolve_recipe(recipe, registry);
   set_estimate(job, recipe, registry);
   Mesh mesh = load_recipe_mesh(job.recipe["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
-  return build_job(std::move(job), std::move(mesh), registry);
+  return build_job(std::move(job), std::move(mesh), registry, base_dir);
 }
 
 Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source) {
@@ -483,7 +500,7 @@ Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std:
   job.recipe = resolve_recipe(r, registry);
   set_estimate(job, r, registry);
   job.mesh_source = mesh_source;
-  return build_job(std::move(job), std::move(mesh), registry);
+  return build_job(std::move(job), std::move(mesh), registry, ".");
 }
 
 Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
@@ -517,6 +534,46 @@ json energies_json(const Energies& e) {
   return j;
 }
 }  // namespace
+
+json iteration_json(const IterationRecord& it, const std::vector<std::string>& term_names) {
+  json j;
+  j["iteration"] = it.iteration;
+  j["energy"] = energies_json(it.energy);
+  j["max_target"] = it.max_target;
+  j["step"] = it.step;
+  j["eps"] = it.eps;
+  if (it.mu > 0) j["mu"] = it.mu;
+  j["motion"] = it.normal_motion ? "normal" : "full";
+  if (it.relaxed) j["relaxed"] = true;
+  if (std::isfinite(it.gain)) j["gain"] = it.gain;
+  j["shift"] = it.shift;
+  j["retries"] = it.retries;
+  if (it.retries > 0)
+    j["rejected"] = {{"energy", it.rejected_energy},
+                     {"fold", it.rejected_fold},
+                     {"nonfinite", it.rejected_nonfinite},
+                     {"indefinite", it.rejected_indefinite},
+                     {"collapse", it.rejected_collapse}};
+  j["min_area_ratio"] = it.min_area_ratio;
+  j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
+               {"solve", it.time.solve}, {"total", it.time.total}};
+  json te = json::object();
+  for (size_t t = 0; t < it.term_energy.size() && t < term_names.size(); ++t) te[term_names[t]] = it.term_energy[t];
+  j["term_energy"] = te;
+  json mj = json::object();
+  for (const auto& m : it.metrics) mj[m.name] = m.value;
+  j["metrics"] = mj;
+  return j;
+}
+
+std::string iteration_progress_line(const IterationRecord& r, int max_iterations) {
+  const auto sci = [](double v) { return fmt::format("{:.3e}", v); };
+  std::string line = fmt::format("iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s",
+                                 r.iteration, max_iterations, sci(r.energy.total), sci(r.energy.hard),
+                                 sci(r.energy.fairness), sci(r.energy.target), r.step, r.time.total);
+  for (const auto& m : r.metrics) line += fmt::format("  {} {:.3e}", m.name, m.value);
+  return line;
+}
 
 json history_json(const RunReport& r, const Mesh& mesh) {
   json h;
@@ -558,36 +615,7 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   for (size_t t = 0; t < r.term_names.size(); ++t) terms.push_back({{"name", r.term_names[t]}, {"class", r.term_classes[t]}});
   h["terms"] = terms;
   json its = json::array();
-  for (const auto& it : r.iterations) {
-    json j;
-    j["iteration"] = it.iteration;
-    j["energy"] = energies_json(it.energy);
-    j["max_target"] = it.max_target;
-    j["step"] = it.step;
-    j["eps"] = it.eps;
-    if (it.mu > 0) j["mu"] = it.mu;
-    j["motion"] = it.normal_motion ? "normal" : "full";
-    if (it.relaxed) j["relaxed"] = true;
-    if (std::isfinite(it.gain)) j["gain"] = it.gain;
-    j["shift"] = it.shift;
-    j["retries"] = it.retries;
-    if (it.retries > 0)
-      j["rejected"] = {{"energy", it.rejected_energy},
-                       {"fold", it.rejected_fold},
-                       {"nonfinite", it.rejected_nonfinite},
-                       {"indefinite", it.rejected_indefinite},
-                       {"collapse", it.rejected_collapse}};
-    j["min_area_ratio"] = it.min_area_ratio;
-    j["time"] = {{"evaluate", it.time.evaluate}, {"assemble", it.time.assemble}, {"factorize", it.time.factorize},
-                 {"solve", it.time.solve}, {"total", it.time.total}};
-    json te = json::object();
-    for (size_t t = 0; t < it.term_energy.size() && t < r.term_names.size(); ++t) te[r.term_names[t]] = it.term_energy[t];
-    j["term_energy"] = te;
-    json mj = json::object();
-    for (const auto& m : it.metrics) mj[m.name] = m.value;
-    j["metrics"] = mj;
-    its.push_back(j);
-  }
+  for (const auto& it : r.iterations) its.push_back(iteration_json(it, r.term_names));
   h["iterations"] = its;
   return h;
 }
