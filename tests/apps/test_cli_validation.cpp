@@ -141,6 +141,10 @@ TEST_CASE("every output is checked before any work: formats, folders, distinct, 
   bad(d, "run r.json", {"output.mesh", "output.fields", "same file"});
   write(d / "r.json", R"({"mesh": "c.obj", "class": "minimal", "output": {"mesh": "c.obj"}})");
   bad(d, "run r.json", {"output.mesh", "is the input"});
+  write(d / "r.json", R"({"mesh": "c.obj", "class": "minimal", "terms": [{"term": "area", "weight": -1}]})");
+  bad(d, "run r.json", {"term 'area': weight must be finite and >= 0 at every iteration, not -1"});
+  write(d / "r.json", R"({"mesh": "c.obj", "class": "cmc", "params": {"volume": -1}})");
+  bad(d, "run r.json", {"area: param volume must be >= 0"});
   bad(d, "render c.obj -o c.png.obj", {".png"});
   bad(d, "curvature c.obj -o c.obj", {".ply"});
   if (::geteuid() != 0) {  // root may write into any folder

@@ -279,7 +279,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
     t["params"] = Registry::resolve_params(info->params, t["params"], fmt::format("term '{}'", name));
     const json w = t.value("weight", json(1.0));
     if (!Schedule::from_json(w, fmt::format("term '{}'.weight", name)).within(0, std::numeric_limits<double>::max()))
-      throw RecipeError(fmt::format("'term '{}'.weight' must be finite and >= 0 at every iteration, not {}", name,
+      throw RecipeError(fmt::format("term '{}': weight must be finite and >= 0 at every iteration, not {}", name,
                                     w.dump()));
     t["weight"] = w;
     t["class"] = to_string(info->row_class);
