@@ -73,6 +73,10 @@ function(kappa_add_test name)
       KAPPA_TEST_PLUGIN_DIR="${KAPPA_PLUGIN_OUTPUT_DIR}"
       KAPPA_BINARY_DIR="${PROJECT_BINARY_DIR}"
       KAPPA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    # The suites' own code is compiled at -O1 in Release (the last -O wins): it is a third
+    # of the build's CPU time and mostly calls into libkappa and the plugins, which stay at
+    # the Release -O3 they are tested at (docs/benchmarks.md, "Clean build").
+    target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
   endif()
   add_dependencies(${target} kappa_plugins)
   add_test(NAME ${name} COMMAND ${target})
