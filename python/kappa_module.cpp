@@ -205,6 +205,7 @@ struct ProgressHook {
   int max_iterations = 0;
   std::atomic<bool> interrupt{false};
   bool failed = false;
+  std::vector<std::string> term_names;  // the problem's, collected at the first call
 
   void operator()(const kappa::IterationRecord& record, const kappa::Problem& problem) {
     py::gil_scoped_acquire acquire;
@@ -217,9 +218,9 @@ struct ProgressHook {
           err.attr("flush")();
         }
       } else if (!progress.is_none()) {
-        std::vector<std::string> names;
-        for (const auto& t : problem.terms()) names.push_back(t.name);
-        progress(to_python(kappa::iteration_json(record, names)));
+        if (term_names.empty())
+          for (const auto& t : problem.terms()) term_names.push_back(t.name);
+        progress(to_python(kappa::iteration_json(record, term_names)));
       }
       if (PyErr_CheckSignals() != 0) throw py::error_already_set();
     } catch (py::error_already_set& e) {
