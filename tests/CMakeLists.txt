@@ -20,10 +20,11 @@ endif()
 
 # Bad and test-only plugins (tests/plugins/fixtures), each alone in its own folder of
 # test-plugins so that `kappa --plugin-dir` can load one of them: a wrong ABI version,
-# a throwing register function, a duplicate name, no entry point, a wrong gradient.
+# a throwing register function, a duplicate name, no entry point, a wrong gradient, a term
+# whose set-up aborts the process.
 set(KAPPA_FIXTURE_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 add_custom_target(kappa_fixture_plugins)
-foreach(fixture bad_abi throws duplicate no_entry wrong_gradient)
+foreach(fixture bad_abi throws duplicate no_entry wrong_gradient crash_setup)
   add_library(kappa_fixture_${fixture} MODULE plugins/fixtures/${fixture}.cpp)
   target_link_libraries(kappa_fixture_${fixture} PRIVATE kappa::framework)
   set_target_properties(kappa_fixture_${fixture} PROPERTIES

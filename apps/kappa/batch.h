@@ -17,6 +17,10 @@
 #include <string>
 #include <vector>
 
+namespace kappa {
+class Registry;
+}
+
 namespace kappa::cli::batch {
 
 // The mesh files taken from a folder: .obj, .off, .ply (any case).
@@ -37,5 +41,22 @@ bool write_thumbnail(const std::filesystem::path& fields_ply, const std::filesys
 
 // OUTDIR/batch.json, OUTDIR/batch.csv, OUTDIR/index.html from the rows (one per job).
 void write_summary(const std::filesystem::path& outdir, const std::vector<nlohmann::json>& rows);
+
+// Resident set of a process (0: this one), bytes; 0 when unknown.
+double resident_bytes(int pid);
+
+// The estimated peak memory of a run of `recipe` (docs/batch.md, "Memory"), by a pre-pass
+// in this process: the job is set up as its run would be and the optimizer runs no
+// iteration, which is its symbolic analysis and the choice of solver against the job's
+// own factorisation budget (solver "auto" takes pcg when the factor would not fit). The
+// estimate is what this process holds before (a kappa process with the plugins loaded)
+// plus 2.5 times the heap the problem took (the iterations' Hessian, right-hand sides and
+// the trial iterate are of the problem's size) plus the predicted factor of a direct
+// solver (RunReport::factor_estimate_mib). Returns {memory_estimate, process_bytes,
+// problem_bytes, factor_bytes (bytes), solver}; throws what make_job throws.
+// `kappa run RECIPE --estimate-memory OUT.json` writes it: the batch runs that as a child
+// process, so that a job's set-up never runs (or crashes) in the batch's own process.
+nlohmann::json estimate_peak_memory(const nlohmann::json& recipe, const Registry& registry,
+                                    const std::string& base_dir);
 
 }  // namespace kappa::cli::batch

@@ -70,11 +70,49 @@ std::string shell_quote(const std::string& s) {
   return r + "'";
 }
 
+// Resident set of a process, bytes (0 when unknown): the second field of /proc/PID/statm.
+double resident_bytes(int pid) {
+  std::ifstream in(pid > 0 ? fmt::format("/proc/{}/statm", pid) : std::string("/proc/self/statm"));
+  double pages = 0, resident = 0;
+  if (!(in >> pages >> resident)) return 0;
+  return resident * static_cast<double>(::sysconf(_SC_PAGESIZE));
+}
+
+namespace {
+// Bytes malloc has handed out and not taken back (its arenas and its mmap'd blocks).
+double heap_in_use() {
+  const struct mallinfo2 m = ::mallinfo2();
+  return static_cast<double>(m.uordblks) + static_cast<double>(m.hblkhd);
+}
+}  // namespace
+
+json estimate_peak_memory(const json& recipe, const Registry& registry, const std::string& base_dir) {
+  constexpr double kMiB = 1024.0 * 1024.0;
+  const double process_bytes = resident_bytes(0);
+  const double heap_before = heap_in_use();
+  double problem_bytes = 0, factor_bytes = 0;
+  std::string solver;
+  {
+    Job job = make_job(recipe, registry, base_dir);
+    job.options.max_iterations = 0;
+    const RunReport report = optimize(*job.problem, job.options);
+    problem_bytes = std::max(0.0, heap_in_use() - heap_before);
+    solver = report.solver_name;
+    if (solver == "cholmod" || solver == "ldlt") factor_bytes = report.factor_estimate_mib * kMiB;
+  }
+  return {{"memory_estimate", process_bytes + 2.5 * problem_bytes + factor_bytes},
+          {"process_bytes", process_bytes},
+          {"problem_bytes", problem_bytes},
+          {"factor_bytes", factor_bytes},
+          {"solver", solver}};
+}
+
 }  // namespace batch
 
 namespace {
 
 using batch::is_mesh_file;
+using batch::resident_bytes;
 using batch::self_executable;
 
 using Clock = std::chrono::steady_clock;
@@ -101,6 +139,9 @@ struct BatchJob {
   std::string error;  // why the job cannot be set up (recorded as failed)
   bool estimated = false;      // the memory pre-pass has run
   double memory_estimate = -1; // estimated peak memory, bytes (< 0: unknown)
+  pid_t estimate_pid = -1;     // the pre-pass's child process while it runs
+  fs::path estimate_dir;       // its folder (recipe.json, estimate.json, log.txt)
+  std::chrono::steady_clock::time_point estimate_start;
 };
 
 volatile std::sig_atomic_t g_signals = 0;
@@ -128,13 +169,33 @@ struct Fnv {
   std::string hex() const { return fmt::format("{:016x}", h); }
 };
 
+std::string absolute(const fs::path& p, const fs::path& base) {
+  return (p.is_absolute() ? p : fs::absolute(base / p)).lexically_normal().string();
+}
+
+// Names of the file parameters (ParamSpec::file) the loaded terms declare: a recipe's
+// top-level "params" forward to the terms by name, so these keys hold paths there too.
+std::set<std::string> file_param_names(const Registry& registry) {
+  std::set<std::string> names;
+  for (const auto& [name, info] : registry.terms())
+    for (const auto& spec : info.params)
+      if (spec.file) names.insert(spec.name);
+  return names;
+}
+
+// The relative file parameters of a params object made absolute from base: a manifest
+// line's from the manifest's folder, --param's from the working folder, a recipe file's
+// from the recipe's folder (as `kappa run` reads them).
+void absolute_file_params(json& params, const std::set<std::string>& names, const fs::path& base) {
+  if (!params.is_object()) return;
+  for (auto it = params.begin(); it != params.end(); ++it)
+    if (names.count(it.key()) && it->is_string() && !it->get<std::string>().empty())
+      *it = absolute(it->get<std::string>(), base);
+}
+
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-std::string absolute(const fs::path& p, const fs::path& base) {
-  return (p.is_absolute() ? p : fs::absolute(base / p)).lexically_normal().string();
 }
 
 void check_name(const std::string& name, const std::string& where) {
@@ -210,12 +271,14 @@ json parse_json_file(const fs::path& p) { return parse_recipe_text(read_bytes(p.
 
 // Manifest lines (or short-form meshes) as normalised lines: mesh/recipe absolute,
 // params merged with --param, a unique name.
-std::vector<json> job_lines(const BatchArgs& a) {
+std::vector<json> job_lines(const BatchArgs& a, const Registry& registry) {
+  const std::set<std::string> files = file_param_names(registry);
   json global_params = json::object();
   for (const auto& p : a.params) {
     auto [k, v] = parse_param(p);
     global_params[k] = v;
   }
+  absolute_file_params(global_params, files, ".");
   std::vector<json> lines;
   const bool manifest = a.class_name.empty() && a.inputs.size() == 1 && !is_mesh_file(a.inputs[0]) &&
                         !fs::is_directory(a.inputs[0]);
@@ -249,7 +312,8 @@ std::vector<json> job_lines(const BatchArgs& a) {
         n["class"] = a.class_name;
       }
       json params = global_params;
-      const json line_params = l.value("params", json::object());
+      json line_params = l.value("params", json::object());
+      absolute_file_params(line_params, files, base);
       for (const auto& [k, v] : line_params.items()) params[k] = v;
       if (!params.empty()) n["params"] = params;
       if (l.contains("name")) {
@@ -346,14 +410,17 @@ BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const S
       if (r.contains("mesh") && r["mesh"].is_string()) r["mesh"] = {{"file", absolute(r["mesh"].get<std::string>(), rbase)}};
       else if (r.contains("mesh") && r["mesh"].is_object() && r["mesh"].contains("file") && r["mesh"]["file"].is_string())
         r["mesh"]["file"] = absolute(r["mesh"]["file"].get<std::string>(), rbase);
+      // So are its file parameters, top-level and per term.
+      const std::set<std::string> files = file_param_names(session.registry);
+      if (r.contains("params")) absolute_file_params(r["params"], files, rbase);
+      if (r.contains("terms") && r["terms"].is_array())
+        for (auto& t : r["terms"])
+          if (t.is_object() && t.contains("params")) absolute_file_params(t["params"], files, rbase);
     }
     if (line.contains("mesh")) r["mesh"] = {{"file", line["mesh"]}};
     if (line.contains("class")) r["class"] = line["class"];
     const json params = line.value("params", json::object());
     for (const auto& [k, v] : params.items()) r["params"][k] = v;
-    // A reference surface (class planar) given as a relative path: relative to the working folder.
-    if (r.contains("params") && r["params"].contains("reference") && r["params"]["reference"].is_string())
-      r["params"]["reference"] = absolute(r["params"]["reference"].get<std::string>(), ".");
     if (!a.solver.empty()) r["solver"]["name"] = a.solver;
     // The job's factorisation budget too (solver "auto" takes pcg rather than exceed it).
     if (!a.max_memory.empty()) r["solver"]["max_memory"] = a.max_memory;
@@ -373,8 +440,11 @@ BatchJob make_batch_job(const json& line, int index, const BatchArgs& a, const S
       hashed.erase("mesh");  // the bytes count, not where they are
       h.add(read_bytes(j.mesh));
     }
-    if (r.contains("params") && r["params"].contains("reference") && r["params"]["reference"].is_string())
-      h.add(read_bytes(r["params"]["reference"].get<std::string>()));
+    // The bytes of every file a term reads (a planar reference surface, ...) count too.
+    map_recipe_files(hashed, session.registry, [&](const std::string& f) {
+      h.add(read_bytes(f));
+      return f;
+    });
     h.add(hashed.dump());
     j.key = h.hex();
   } catch (const std::exception& e) {
@@ -459,48 +529,6 @@ double unix_time() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-// Resident set of a process, bytes (0 when unknown): the second field of /proc/PID/statm.
-double resident_bytes(pid_t pid) {
-  std::ifstream in(pid > 0 ? fmt::format("/proc/{}/statm", pid) : std::string("/proc/self/statm"));
-  double pages = 0, resident = 0;
-  if (!(in >> pages >> resident)) return 0;
-  return resident * static_cast<double>(::sysconf(_SC_PAGESIZE));
-}
-
-// Bytes malloc has handed out and not taken back (its arenas and its mmap'd blocks).
-double heap_in_use() {
-  const struct mallinfo2 m = ::mallinfo2();
-  return static_cast<double>(m.uordblks) + static_cast<double>(m.hblkhd);
-}
-
-// The estimated peak memory of a job, bytes, from a pre-pass in this process: the job is
-// set up as its run would be (mesh, terms, problem: make_job) and the optimizer runs no
-// iteration, which is its symbolic analysis and the choice of solver against the job's
-// own factorisation budget (solver "auto" takes pcg when the factor would not fit). The
-// estimate is what a kappa process with the plugins loaded holds (`process_bytes`) plus
-// 2.5 times the heap the problem took (the iterations' Hessian, right-hand sides and the
-// trial iterate are of the problem's size) plus the predicted factor of a direct solver
-// (RunReport::factor_estimate_mib). docs/batch.md compares it with measured peaks.
-// Returns -1 when the job cannot be set up (its child then reports why).
-double estimate_peak_memory(const BatchJob& j, const Registry& registry, double process_bytes) {
-  try {
-    const double heap_before = heap_in_use();
-    double problem_bytes = 0, factor_bytes = 0;
-    {
-      Job job = make_job(j.recipe, registry);
-      job.options.max_iterations = 0;
-      const RunReport report = optimize(*job.problem, job.options);
-      problem_bytes = std::max(0.0, heap_in_use() - heap_before);
-      const bool direct = report.solver_name == "cholmod" || report.solver_name == "ldlt";
-      if (direct) factor_bytes = report.factor_estimate_mib * kMiB;
-    }
-    ::malloc_trim(0);  // the pre-pass's memory goes back to the system
-    return process_bytes + 2.5 * problem_bytes + factor_bytes;
-  } catch (const std::exception&) {
-    return -1;
-  }
-}
-
 // The memory the running jobs may take together, bytes: --memory-budget, else --max-memory,
 // else inside a Slurm job its allocation (SLURM_MEM_PER_NODE, or SLURM_MEM_PER_CPU times
 // the CPUs, MiB), else the memory available when the batch starts; 0 for "off" (no gate).
@@ -536,11 +564,12 @@ struct ChildSpec {
   std::uint64_t max_memory = 0;
 };
 
-pid_t spawn(const ChildSpec& spec, const fs::path& dir) {
+// Starts `kappa [--plugin-dir ...] COMMAND...` in `dir` (its output to dir/log.txt).
+pid_t spawn(const ChildSpec& spec, const fs::path& dir, const std::vector<std::string>& command) {
   // Everything the child needs is prepared before fork: after it only system calls.
   std::vector<std::string> args = {spec.exe};
   for (const auto& d : spec.plugin_dirs) args.insert(args.end(), {"--plugin-dir", absolute(d, ".")});
-  args.insert(args.end(), {"run", "recipe.json"});
+  args.insert(args.end(), command.begin(), command.end());
   std::vector<std::string> env;
   for (char** e = environ; *e; ++e) {
     const std::string s = *e;
@@ -578,6 +607,9 @@ pid_t spawn(const ChildSpec& spec, const fs::path& dir) {
     [[maybe_unused]] const ssize_t n = ::write(1, msg, sizeof msg - 1);
     ::_exit(127);
   }
+  // The parent sets the group too, so that it exists when spawn returns: a signal to -pid
+  // sent at once (a --timeout of milliseconds) then reaches the child, not ESRCH.
+  ::setpgid(pid, pid);
   return pid;
 }
 
@@ -753,7 +785,9 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   if (a.timeout < 0) throw InputError("--timeout must be >= 0");
   const std::uint64_t max_memory = a.max_memory.empty() ? 0 : parse_memory(a.max_memory);
   if (!a.memory_budget.empty() && a.memory_budget != "off") parse_memory(a.memory_budget, "--memory-budget");
-  const std::vector<json> lines = job_lines(a);
+  Session s;
+  s.load(g.plugin_dirs);
+  const std::vector<json> lines = job_lines(a, s.registry);
   const fs::path outdir = a.outdir;
   std::error_code ec;
   fs::create_directories(outdir / ".staging", ec);
@@ -764,8 +798,6 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   }
   const auto [shard, shards] = shard_of(a.shard);
 
-  Session s;
-  s.load(g.plugin_dirs);
   std::vector<BatchJob> jobs;
   std::map<std::string, std::string> plugin_hashes;
   for (size_t i = 0; i < lines.size(); ++i)
@@ -804,8 +836,6 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   const int n_jobs = std::max(1, a.jobs > 0 ? a.jobs : cores);
   ChildSpec spec{self_executable(), g.plugin_dirs, std::max(1, cores / n_jobs), max_memory};
   const double budget = memory_budget(a, cores);
-  // A kappa process with the plugins loaded, as this one is now: the base of every estimate.
-  const double process_bytes = resident_bytes(0);
   std::printf("kappa batch: %zu jobs%s, %d finished before, %zu to run, %d at a time (%d threads each)%s\n", jobs.size(),
               shards > 1 ? fmt::format(" (share {}/{})", shard, shards).c_str() : "", skipped, todo.size(), n_jobs,
               spec.threads,
@@ -844,9 +874,59 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   size_t next = 0;
   int forwarded = 0;
   const auto grace = std::chrono::seconds(10);
+  // A job's memory estimate comes from a child `kappa run recipe.json --estimate-memory`
+  // (batch::estimate_peak_memory), so that its set-up never blocks, or crashes, this
+  // loop. True when the estimate is known (memory_estimate < 0: none; the job's own
+  // child then reports why its set-up fails); false while the pre-pass runs.
+  BatchJob* estimating = nullptr;  // at most one pre-pass at a time
   auto estimate = [&](BatchJob& j) {
-    if (budget > 0 && !j.estimated && j.error.empty()) j.memory_estimate = estimate_peak_memory(j, s.registry, process_bytes);
-    j.estimated = true;
+    if (j.estimated) return true;
+    if (budget <= 0 || !j.error.empty()) return j.estimated = true;
+    if (j.estimate_pid < 0) {
+      if (estimating) return false;
+      j.estimate_dir = outdir / ".staging" / fmt::format("{}@{}.{}.estimate", j.name, host, ::getpid());
+      fs::remove_all(j.estimate_dir, ec);
+      fs::create_directories(j.estimate_dir, ec);
+      write_file_atomically((j.estimate_dir / "recipe.json").string(), j.recipe.dump(2) + "\n");
+      j.estimate_start = Clock::now();
+      // Without the jobs' address-space limit: a job over --max-memory is to be told by
+      // its estimate, not by a pre-pass that cannot start.
+      ChildSpec unbounded = spec;
+      unbounded.max_memory = 0;
+      j.estimate_pid =
+          spawn(unbounded, j.estimate_dir, {"run", "recipe.json", "--estimate-memory", "estimate.json", "--quiet"});
+      estimating = &j;
+      return false;
+    }
+    int st = 0;
+    const pid_t p = ::waitpid(j.estimate_pid, &st, WNOHANG);
+    if (p == 0) {
+      // A set-up that outlives the job's --timeout gets no estimate: the job's own run times out.
+      if (a.timeout > 0 && Clock::now() - j.estimate_start > std::chrono::duration<double>(a.timeout)) {
+        ::kill(-j.estimate_pid, SIGKILL);
+        ::waitpid(j.estimate_pid, &st, 0);
+      } else {
+        return false;
+      }
+    }
+    j.estimate_pid = -1;
+    estimating = nullptr;
+    if (fs::exists(j.estimate_dir / "estimate.json", ec)) {
+      const json e = json::parse(read_bytes(j.estimate_dir / "estimate.json"), nullptr, false);
+      if (e.is_object() && e.contains("memory_estimate") && e["memory_estimate"].is_number())
+        j.memory_estimate = e["memory_estimate"].get<double>();
+    }
+    fs::remove_all(j.estimate_dir, ec);
+    return j.estimated = true;
+  };
+  auto stop_estimate = [&] {
+    if (!estimating) return;
+    int st = 0;
+    ::kill(-estimating->estimate_pid, SIGKILL);
+    ::waitpid(estimating->estimate_pid, &st, 0);
+    fs::remove_all(estimating->estimate_dir, ec);
+    estimating->estimate_pid = -1;
+    estimating = nullptr;
   };
   // What the running jobs hold or may still take: each its estimate, or its resident set if larger.
   auto reserved = [&] {
@@ -858,7 +938,7 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
     const bool stopping = g_signals > 0;
     while (!stopping && running.size() < static_cast<size_t>(n_jobs) && next < todo.size()) {
       BatchJob& j = *todo[next];
-      estimate(j);
+      if (!estimate(j)) break;
       std::string refused = j.error;
       json refused_status = 2;
       if (refused.empty() && budget > 0 && j.memory_estimate > budget) {
@@ -890,13 +970,14 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
       r.staging = staging;
       r.start = Clock::now();
       r.start_time = unix_time();
-      r.pid = spawn(spec, staging);
+      r.pid = spawn(spec, staging, {"run", "recipe.json"});
       running.push_back(r);
     }
     // The next job's pre-pass runs while the started ones run.
     if (!stopping && next < todo.size()) estimate(*todo[next]);
     // Signals: the first asks the jobs to stop with their best iterates, a second kills them.
     if (g_signals > forwarded) {
+      stop_estimate();
       for (auto& r : running) {
         r.interrupted = true;
         ::kill(-r.pid, g_signals > 1 ? SIGKILL : SIGINT);
@@ -929,11 +1010,12 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
       }
       ++it;
     }
-    if (!running.empty() || (g_signals > 0 && next < todo.size())) {
+    if (!running.empty() || estimating || (g_signals > 0 && next < todo.size())) {
       if (g_signals > 0 && running.empty()) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
+  stop_estimate();
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
 

@@ -1,4 +1,5 @@
 // kappa optimize / run / demo.
+#include "batch.h"
 #include "commands.h"
 #include "interrupt.h"
 #include "run_job.h"
@@ -148,12 +149,17 @@ void add_run(CLI::App& app, GlobalOptions& g) {
   auto verbose = std::make_shared<bool>(false);
   auto strict = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
+  auto estimate = std::make_shared<std::string>();
   auto* c = app.add_subcommand("run", "run a recipe (JSON; see docs/recipes.md)");
   c->add_option("recipe", *file, "recipe file")->required()->type_name("RECIPE.json");
   auto* verbose_flag = c->add_flag("--verbose", *verbose, "one line per iteration on stderr, also on a terminal");
   c->add_flag("--quiet", *quiet, "no progress lines on stderr (warnings and errors still)")->excludes(verbose_flag);
   c->add_flag("--strict", *strict, "exit with status 3 if the run does not converge");
-  c->final_callback([file, verbose, strict, quiet, &g] {
+  c->add_option("--estimate-memory", *estimate,
+                "only set the run up and write its estimated peak memory as JSON (what kappa batch "
+                "gates job starts by; docs/batch.md)")
+      ->type_name("E.json");
+  c->final_callback([file, verbose, strict, quiet, estimate, &g] {
     install_interrupt_handlers();
     const RunSettings settings{*verbose || g.verbose, *strict, *quiet || g.quiet};
     std::ifstream in(*file);
@@ -173,11 +179,18 @@ void add_run(CLI::App& app, GlobalOptions& g) {
       inputs.push_back(recipe_file_path(f, base));
       return f;
     });
-    check_outputs(recipe_outputs(out.value("mesh", ""), out.value("fields", ""), out.value("history", ""),
-                                 out.value("report", ""), false),
+    // With --estimate-memory the estimate is the only output.
+    check_outputs(estimate->empty() ? recipe_outputs(out.value("mesh", ""), out.value("fields", ""),
+                                                     out.value("history", ""), out.value("report", ""), false)
+                                    : std::vector<OutputPath>{{*estimate, OutputPath::json, "--estimate-memory"}},
                   inputs);
     const bool named = r.is_object() && r.contains("class") && r["class"].is_string();
     progress_phase(settings, "setting up " + (named ? r["class"].get<std::string>() : "the recipe") + " from " + *file);
+    if (!estimate->empty()) {
+      const nlohmann::json e = batch::estimate_peak_memory(r, s.registry, base.empty() ? "." : base);
+      write_file_atomically(*estimate, e.dump(1) + "\n");
+      return;
+    }
     Job job = make_job(r, s.registry, base.empty() ? "." : base);
     const int code = run_job(job, settings);
     if (code != 0) throw CLI::RuntimeError(code);

@@ -343,6 +343,88 @@ TEST_CASE("batch memory gate: jobs start only while their estimated peaks fit th
   for (const auto& [n, row] : rows_by_name(d.path / "off/batch.json")) CHECK(row["memory_estimate"].is_null());
 }
 
+TEST_CASE("batch memory pre-pass: a child process, so a job whose set-up crashes is recorded and the batch goes on") {
+  TempDir d;
+  make_meshes(d, "meshes", 2);
+  {
+    std::ofstream crash(d / "meshes/crash.json");
+    crash << R"({"mesh": "c0.obj", "terms": [{"term": "fixture_crash_setup"}]})";
+    std::ofstream man(d / "meshes/jobs.jsonl");
+    man << R"({"mesh": "c0.obj", "class": "minimal", "name": "before"})" "\n"
+        << R"({"recipe": "crash.json", "name": "crash"})" "\n"
+        << R"({"mesh": "c1.obj", "class": "minimal", "name": "after"})" "\n";
+  }
+  const std::string plugins = "--plugin-dir '" + std::string(KAPPA_FIXTURE_PLUGIN_DIR) + "/crash_setup' ";
+  auto r = test::kappa(plugins + "batch meshes/jobs.jsonl -o out --jobs 1 --memory-budget 100G", d);
+  INFO(r.out, r.err);
+  CHECK(r.status == 1);  // one job failed; the batch itself ran to its end
+  auto rows = rows_by_name(d.path / "out/batch.json");
+  REQUIRE(rows.size() == 3);
+  for (const char* ok : {"before", "after"}) {
+    CAPTURE(ok);
+    CHECK(rows[ok]["status"] == "converged");
+    CHECK(rows[ok]["memory_estimate"].get<double>() > 1e6);
+  }
+  CHECK(rows["crash"]["status"] == "failed");
+  CHECK(rows["crash"]["memory_estimate"].is_null());  // its pre-pass crashed too: no estimate
+  CHECK(rows["crash"]["reason"].get<std::string>().find("signal 6") != std::string::npos);
+  // The pre-passes leave nothing behind.
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(d.path / "out/.staging", ec))
+    CHECK(e.path().filename().string().find(".estimate") == std::string::npos);
+
+  // What the batch's children run: kappa run RECIPE --estimate-memory E.json.
+  {
+    std::ofstream recipe(d / "meshes/r.json");
+    recipe << R"({"class": "minimal", "mesh": "c0.obj", "output": {"mesh": "never.obj"}})";
+  }
+  r = test::kappa("run meshes/r.json --estimate-memory e.json --quiet", d);
+  CHECK(r.status == 0);
+  const json e = read_json(d.path / "e.json");
+  CHECK(e["memory_estimate"].get<double>() > 1e6);
+  CHECK(e["memory_estimate"].get<double>() >= e["process_bytes"].get<double>() + e["factor_bytes"].get<double>());
+  CHECK(e["solver"] == "cholmod");
+  CHECK(!fs::exists(d.path / "never.obj"));  // set up only: the recipe's outputs are not written
+  r = test::kappa("run meshes/r.json --estimate-memory meshes --quiet", d);  // a folder
+  CHECK(r.status == 2);
+  CHECK(test::count_lines(r.err) == 1);
+}
+
+TEST_CASE("batch file parameters: from the recipe's folder, the manifest's or the working folder; their bytes in the key") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 10 --rings 5 --quad --perturb 0.05 -o q.obj", d).status == 0);
+  REQUIRE(test::kappa("gen cylinder --segments 10 --rings 5 --quad --radius 1.2 -o ref.obj", d).status == 0);
+  fs::create_directories(d.path / "sub");
+  {
+    std::ofstream recipe(d / "sub/r.json");
+    recipe << R"({"class": "planar", "mesh": "../q.obj", "params": {"reference": "../ref.obj"},
+                  "stop": {"max_iterations": 3}, "output": {"mesh": "run.obj"}})";
+    std::ofstream man(d / "sub/jobs.jsonl");
+    man << R"({"recipe": "r.json", "name": "from-recipe"})" "\n"
+        << R"({"mesh": "../q.obj", "class": "planar", "params": {"reference": "../ref.obj"}, "name": "from-line"})" "\n";
+  }
+  auto r = test::kappa("batch sub/jobs.jsonl -o out --iterations 3", d);
+  INFO(r.out, r.err);
+  REQUIRE(r.status == 0);
+  const std::string ref = fs::absolute(d.path / "ref.obj").lexically_normal().string();
+  for (const char* job : {"from-recipe", "from-line"}) {
+    CAPTURE(job);
+    const json recipe = read_json(d.path / "out" / job / "recipe.json");
+    CHECK(recipe["params"]["reference"] == ref);
+  }
+  // The batch job reads what kappa run reads: the same result.
+  REQUIRE(test::kappa("run sub/r.json --quiet", d).status == 0);
+  CHECK(test::read_text(d / "out/from-recipe/result.obj") == test::read_text(d / "run.obj"));
+  // --param's paths are relative to the working folder.
+  r = test::kappa("batch --class planar --param reference=ref.obj -o out2 q.obj --iterations 3", d);
+  CHECK(r.status == 0);
+  // A changed reference surface changes the jobs' key: both are redone.
+  std::ofstream(d / "ref.obj", std::ios::app) << "# changed\n";
+  r = test::kappa("batch sub/jobs.jsonl -o out --iterations 3", d);
+  CHECK(r.status == 0);
+  CHECK(r.out.find("0 finished before, 2 to run") != std::string::npos);
+}
+
 TEST_CASE("batch resume key: a changed plugin library redoes the jobs that use it, and only those") {
   TempDir d;
   make_meshes(d, "meshes", 2);
