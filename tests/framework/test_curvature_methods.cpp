@@ -334,7 +334,7 @@ TEST_CASE("the run's target estimate: jet fitting between the size limits, else 
   CHECK(e.method == "jet fitting (degree 4, 2-ring)");
   CHECK(e.value == doctest::Approx(0.5).epsilon(1e-4));
   CHECK(kappa::curvature_target_estimate(m, m.positions(), "K-c", 0.25).value < 1e-4);
-  const Mesh coarse = generated("sphere", {{"radius", 2.0}, {"subdivisions", 3}});  // 642 vertices
+  const Mesh coarse = generated("sphere", {{"radius", 2.0}, {"subdivisions", 2}});  // 162 vertices
   const auto c = kappa::curvature_target_estimate(coarse, coarse.positions(), "H");
   CHECK(c.method == "the osculating paraboloid (one-ring)");
   CHECK(c.value == kappa::paraboloid_target_estimate(coarse, coarse.positions(), "H"));

@@ -225,10 +225,11 @@ KAPPA_API double mean_curvature_quantity(const std::vector<VertexCurvature>& c, 
 // vertices by the most accurate estimator that fits the mesh's size, measured by `kappa
 // bench curvature` and docs/curvature.md: CGAL jet fitting of degree 4 on the 2-ring for
 // kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices, the one-ring
-// osculating paraboloid below (a choice, not a measurement: the benchmark starts at 2000
-// vertices) and above (where the jet's time is no longer small: 13.8 s per 100k vertices on
-// the 2-core benchmark machine, loaded, against the paraboloid's 0.31 s).
-inline constexpr int kTargetEstimateJetMinVertices = 1000;
+// osculating paraboloid below (on 250-vertex tori the 2-ring spans too much of the tube
+// for a degree-4 jet; docs/curvature.md, "Small meshes") and above (where the jet's time is
+// no longer small: 13.8 s per 100k vertices on the 2-core benchmark machine, loaded, against
+// the paraboloid's 0.31 s).
+inline constexpr int kTargetEstimateJetMinVertices = 500;
 inline constexpr int kTargetEstimateJetMaxVertices = 50000;
 struct KAPPA_API TargetEstimate {
   double value = NAN;
