@@ -451,7 +451,7 @@ void add_bench_planar(CLI::App& bench, GlobalOptions& g) {
   c->add_option("--shape", a->shape, "generated mesh: saddle (default, open) or torus (closed)");
   c->add_option("--solvers", a->solvers, "linear solvers to run each mesh with (default cholmod; e.g. cholmod,cg)")
       ->delimiter(',');
-  c->add_option("--ordering", a->ordering, "cholmod fill-reducing ordering: amd, metis (class default), nesdis");
+  c->add_option("--ordering", a->ordering, "cholmod fill-reducing ordering: auto, amd, metis (class default), nesdis");
   c->add_option("--iterations", a->iterations, "iteration limit on the given meshes (default: the class's)");
   c->add_option("--cg-tolerance", a->cg_tolerance, "cg relative residual (default: the solver's, 1e-10)");
   c->add_option("--cg-max-iterations", a->cg_max_iterations, "cg iterations per solve (default: the solver's, 2 n)");

@@ -64,11 +64,18 @@ const char* ordering_name(int ordering) {
 }
 
 const std::vector<std::string>& valid_orderings() {
-  static const std::vector<std::string> names{"amd", "metis", "nesdis"};
+  static const std::vector<std::string> names{"auto", "amd", "metis", "nesdis"};
   return names;
 }
 
+// "auto": CHOLMOD's own strategy (nmethods = 0): AMD, and where AMD's factor is dense
+// (flops / nnz(L) >= 500 and nnz(L) / nnz(A) >= 5) also METIS, keeping the better one. On
+// the curvature classes at 100k vertices METIS's factor has 24-31% fewer entries than AMD's
+// (docs/scaling.md); on small problems AMD is kept and nothing changes.
+constexpr int kAutoOrdering = -1;
+
 int parse_ordering(const std::string& name) {
+  if (name == "auto") return kAutoOrdering;
   if (name == "amd") return CHOLMOD_AMD;
   if (name == "metis") return CHOLMOD_METIS;
   if (name == "nesdis") return CHOLMOD_NESDIS;
@@ -178,8 +185,12 @@ class CholmodSolver final : public LinearSolver {
               static_cast<int*>(context_.matrix->i));
     std::fill_n(static_cast<double*>(context_.matrix->x), nnz, 0.0);
 
-    c.nmethods = 1;
-    c.method[0].ordering = ordering_;
+    if (ordering_ == kAutoOrdering) {
+      c.nmethods = 0;
+    } else {
+      c.nmethods = 1;
+      c.method[0].ordering = ordering_;
+    }
     c.postorder = 1;
     set_supernode_relaxation(c, pattern.n);
     context_.factor = cholmod_analyze(context_.matrix, &c);
@@ -188,7 +199,7 @@ class CholmodSolver final : public LinearSolver {
       const int status = c.status;
       throw SolverError(fmt::format(
           "cholmod: cholmod_analyze with ordering '{}' failed: {} (status {}){}",
-          ordering_name(ordering_), status_name(status), status,
+          ordering_ == kAutoOrdering ? "auto" : ordering_name(ordering_), status_name(status), status,
           status == CHOLMOD_NOT_INSTALLED ? "; this CHOLMOD build lacks that ordering" : ""));
     }
     stats_.ordering = ordering_name(context_.factor->ordering);

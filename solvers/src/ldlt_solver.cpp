@@ -119,11 +119,11 @@ class LdltSolver final : public LinearSolver {
 }  // namespace
 
 std::unique_ptr<LinearSolver> make_ldlt_solver(const SolverOptions& options) {
-  if (options.ordering == "amd")
+  if (options.ordering == "amd" || options.ordering == "auto")  // auto: AMD, the one fill-reducing choice here
     return std::make_unique<LdltSolver<Eigen::AMDOrdering<int>>>("amd", options.shift_on_failure);
   if (options.ordering == "natural")
     return std::make_unique<LdltSolver<Eigen::NaturalOrdering<int>>>("natural", options.shift_on_failure);
-  throw SolverError(fmt::format("ldlt: unknown ordering '{}'; valid orderings: amd, natural",
+  throw SolverError(fmt::format("ldlt: unknown ordering '{}'; valid orderings: auto, amd, natural",
                                 options.ordering));
 }
 

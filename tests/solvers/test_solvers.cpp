@@ -73,6 +73,27 @@ Sparse grid_laplacian(int nx, int ny, double eps) {
   return a;
 }
 
+// The 7-point Laplacian of an n x n x n grid plus eps I: a pattern whose AMD factor is
+// dense (fill grows as n^4), where nested dissection orders better.
+Sparse grid_laplacian_3d(int n, double eps) {
+  std::vector<Eigen::Triplet<double>> t;
+  auto id = [n](int x, int y, int z) { return (z * n + y) * n + x; };
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        t.emplace_back(id(x, y, z), id(x, y, z), 6.0 + eps);
+        const int nb[3][3] = {{x + 1, y, z}, {x, y + 1, z}, {x, y, z + 1}};
+        for (const auto& q : nb) {
+          if (q[0] >= n || q[1] >= n || q[2] >= n) continue;
+          t.emplace_back(id(x, y, z), id(q[0], q[1], q[2]), -1.0);
+          t.emplace_back(id(q[0], q[1], q[2]), id(x, y, z), -1.0);
+        }
+      }
+  Sparse a(n * n * n, n * n * n);
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
 // J^T J + damping I for the m x n matrix J given by its triplets (rows of the least
 // squares problem, as the optimizer assembles them).
 Sparse normal_matrix(int m, int n, const std::vector<Eigen::Triplet<double>>& rows, double damping) {
@@ -453,6 +474,37 @@ TEST_CASE("cholmod orderings amd, metis, nesdis") {
     CHECK(solver->stats().ordering == ordering);
     MESSAGE("cholmod " << ordering << ": nnz(L) = " << solver->stats().factor_nnz);
   }
+}
+
+TEST_CASE("cholmod ordering auto (the default): AMD where its factor is sparse, METIS too where it is dense") {
+  CHECK(kappa::SolverOptions{}.ordering == "auto");
+  auto analysed = [](const LowerMatrix& m, const std::string& ordering) {
+    auto solver = kappa::make_linear_solver(options_for("cholmod", ordering));
+    solver->analyze(m.pattern);
+    return solver;
+  };
+  // A 2D grid: AMD's factor is sparse (flops / nnz(L) < 500), so auto is AMD itself.
+  const LowerMatrix grid = lower_of(grid_laplacian(45, 45, 1e-3));
+  const auto amd2 = analysed(grid, "amd"), auto2 = analysed(grid, "auto");
+  CHECK(auto2->stats().ordering == "amd");
+  CHECK(auto2->stats().factor_nnz == amd2->stats().factor_nnz);
+  // A 3D grid of 27,000 unknowns: AMD's factor is dense enough that auto also tries METIS
+  // and keeps the cheaper factor (on a 22^3 grid flops / nnz(L) is still below 500: AMD).
+  const Sparse a3 = grid_laplacian_3d(30, 1e-3);
+  const LowerMatrix cube = lower_of(a3);
+  auto amd3 = analysed(cube, "amd"), metis3 = analysed(cube, "metis"), auto3 = analysed(cube, "auto");
+  MESSAGE("3D grid, n = " << cube.pattern.n << ": flops amd " << amd3->stats().factor_flops << ", metis "
+                          << metis3->stats().factor_flops << ", auto (" << auto3->stats().ordering << ") "
+                          << auto3->stats().factor_flops);
+  REQUIRE(metis3->stats().factor_flops < amd3->stats().factor_flops);  // the premise of the case
+  CHECK(auto3->stats().ordering == "metis");
+  CHECK(auto3->stats().factor_flops == metis3->stats().factor_flops);
+  // And it solves.
+  const auto b = random_vector(cube.pattern.n, 3);
+  std::vector<double> x(cube.pattern.n);
+  REQUIRE(auto3->factorize(cube.values).ok);
+  auto3->solve(b, x);
+  CHECK(relative_residual(a3, x, b) < 1e-10);
 }
 
 TEST_CASE("misuse is reported as SolverError") {

@@ -26,7 +26,9 @@ struct KAPPA_API SolverOptions {
   // predicts fits the memory budget, else pcg (the optimizer decides; make_linear_solver
   // gives cholmod for it).
   std::string name = "auto";
-  std::string ordering = "amd";   // cholmod: amd | metis | nesdis; ldlt: amd | natural
+  // cholmod: auto | amd | metis | nesdis (auto: AMD, and METIS too where AMD's factor is
+  // dense, the better kept; CHOLMOD's own strategy); ldlt: auto (= amd) | amd | natural.
+  std::string ordering = "auto";
   double cg_tolerance = 1e-10;    // cg: relative residual
   int cg_max_iterations = 0;      // cg: 0 means 2 n
   // make_schur_solver: "auto" eliminates when the symbolic analysis predicts a smaller
