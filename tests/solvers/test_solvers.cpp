@@ -489,7 +489,7 @@ TEST_CASE("cholmod ordering auto (the default): AMD where its factor is sparse, 
   CHECK(auto2->stats().ordering == "amd");
   CHECK(auto2->stats().factor_nnz == amd2->stats().factor_nnz);
   // A 3D grid of 27,000 unknowns: AMD's factor is dense enough that auto also tries METIS
-  // and keeps the cheaper factor (on a 22^3 grid flops / nnz(L) is still below 500: AMD).
+  // and keeps the better factor (on a 22^3 grid flops / nnz(L) is still below 500: AMD).
   const Sparse a3 = grid_laplacian_3d(30, 1e-3);
   const LowerMatrix cube = lower_of(a3);
   auto amd3 = analysed(cube, "amd"), metis3 = analysed(cube, "metis"), auto3 = analysed(cube, "auto");
