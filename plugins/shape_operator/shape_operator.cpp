@@ -159,8 +159,12 @@ class NormalCrossNormal final : public Term {
 //   quadratic surfaces at stars that see them all; equal to "area" on regular stars
 //   (M_i = A_i I). Where the star folds over in the plane of n_i, the frame is tilted until
 //   it does not; stars without such a direction fall back to "area" for that iteration.
-// Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g  with
-// per-iteration constants Cw (6 x 6) and symmetric B_j.
+//   In a direction a weak star does not see, the tangent rows take the neighbours' mean
+//   operator as their target (shape_operator_blend_target), evaluated at the refresh: a
+//   per-iteration constant b, so that at convergence W solves the same coupled rows as
+//   curvature_shape_operator() (`kappa curvature`), and the support stays the one-ring.
+// Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g - b_j  with
+// per-iteration constants Cw (6 x 6), symmetric B_j and b (0 but at weak stars).
 class ShapeOperator final : public Term {
  public:
   explicit ShapeOperator(bool quadratic) : quadratic_(quadratic) {}
@@ -175,6 +179,8 @@ class ShapeOperator final : public Term {
     offset_ = w.offset;
     cross_offset_ = c.offset;
     vertices_ = interior_vertices(m);
+    row_of_vertex_.assign(m.num_vertices(), -1);
+    for (size_t k = 0; k < vertices_.size(); ++k) row_of_vertex_[vertices_[k]] = static_cast<int>(k);
     std::vector<int> support;
     for (int v : vertices_) {
       for (int k = 0; k < 6; ++k) {
@@ -189,15 +195,21 @@ class ShapeOperator final : public Term {
         s.add_row(support, v);
       }
     }
-    rows_.assign(vertices_.size(), Rows{});
+    rows_.clear();
+    rows_.resize(vertices_.size());
     for (auto& r : rows_) set_area_rows(r, 1.0);
   }
-  void refresh(const Context& ctx) override { refresh_from(ctx, ctx.positions()); }
+  void refresh(const Context& ctx) override {
+    refresh_from(ctx, ctx.positions());
+    for (size_t k = 0; k < vertices_.size(); ++k) set_target(k, ctx.x + offset_);
+  }
+  // W from the rows: first with the targets b = 0, then the weak stars' fixed point with
+  // their neighbours (shape_operator_blend_fixed_point, as curvature_shape_operator()).
   void initialize(const Context& ctx, std::span<double> x) override {
     const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
     refresh_from(ctx, p);
     const Mesh& m = *ctx.mesh;
-    for (size_t k = 0; k < vertices_.size(); ++k) {
+    auto solve = [&](size_t k) {
       const int v = vertices_[k];
       const Rows& r = rows_[k];
       Eigen::Matrix<double, 6, 1> rhs;
@@ -207,11 +219,22 @@ class ShapeOperator final : public Term {
           const Vec3 c = cross_of(x.data(), Mesh::twin(out));
           sum += c.dot(r.b[j] * (p[v] - p[m.to(out)]));
         }
-        rhs[j] = 0.25 * sum;
+        rhs[j] = 0.25 * sum + r.target_offset[j];
       }
       const Eigen::Matrix<double, 6, 1> w = r.cw.colPivHouseholderQr().solve(rhs);
       for (int i = 0; i < 6; ++i) x[offset_ + 6 * v + i] = w[i];
+    };
+    std::vector<int> weak;
+    for (size_t k = 0; k < vertices_.size(); ++k) {
+      rows_[k].target_offset.setZero();
+      solve(k);
+      if (rows_[k].blended) weak.push_back(vertices_[k]);
     }
+    shape_operator_blend_fixed_point(m, weak, x.data() + offset_, [&](int v, const Eigen::Matrix3d& target) {
+      const size_t k = static_cast<size_t>(row_of_vertex_[v]);
+      rows_[k].target_offset = rows_[k].target_map * sym_entries(target);
+      solve(k);
+    });
   }
   void evaluate(const Context& ctx, int begin, int end, const RowOutput& out) const override {
     const Mesh& m = *ctx.mesh;
@@ -240,7 +263,7 @@ class ShapeOperator final : public Term {
         gvi -= 0.25 * bc;
         j += 6;
       }
-      out.residual(r) = value - 0.25 * sum;
+      out.residual(r) = value - 0.25 * sum - rows_[k].target_offset[row];
     }
   }
   void metrics(const Context&, std::vector<Metric>& out) const override {
@@ -285,7 +308,25 @@ class ShapeOperator final : public Term {
     Eigen::Matrix<double, 6, 6> cw;  // row j: coefficients of the 6 entries of W
     Mat3 b[6];                       // row j: N-part c^T B_j e per halfedge, B_j symmetric
     bool quadratic = false;          // this iteration uses the quadratic map
+    bool blended = false;            // a weak star: the rows have a blend target
+    Eigen::Matrix<double, 6, 6> target_map = Eigen::Matrix<double, 6, 6>::Zero();  // b = target_map T
+    Eigen::Matrix<double, 6, 1> target_offset = Eigen::Matrix<double, 6, 1>::Zero();  // b
   };
+  // The 6 entries (xx, yy, zz, xy, xz, yz) of a symmetric matrix.
+  static Eigen::Matrix<double, 6, 1> sym_entries(const Mat3& t) {
+    Eigen::Matrix<double, 6, 1> e;
+    for (int j = 0; j < 6; ++j) e[j] = t(kSymRow[j], kSymCol[j]);
+    return e;
+  }
+  // b of row set k from the neighbours' current operators (6 per vertex at w); 0 where
+  // the star is not weak or has no interior neighbour.
+  void set_target(size_t k, const double* w) {
+    Rows& r = rows_[k];
+    r.target_offset.setZero();
+    Mat3 target;
+    if (r.blended && shape_operator_blend_target(*mesh_, w, vertices_[k], target))
+      r.target_offset = r.target_map * sym_entries(target);
+  }
   // The world-entry rows A W_ab - N_ab.
   static void set_area_rows(Rows& r, double area) {
     r.cw = area * Eigen::Matrix<double, 6, 6>::Identity();
@@ -295,9 +336,12 @@ class ShapeOperator final : public Term {
       r.b[j](kSymCol[j], kSymRow[j]) += 1.0;
     }
     r.quadratic = false;
+    r.blended = false;
+    r.target_map.setZero();
   }
   void refresh_from(const Context& ctx, const Vec3* p) {
     const Mesh& m = *ctx.mesh;
+    mesh_ = &m;
     for (size_t k = 0; k < vertices_.size(); ++k) {
       const int v = vertices_[k];
       const double area = ctx.geometry->vertex_area[v];
@@ -330,14 +374,18 @@ class ShapeOperator final : public Term {
       constexpr int kTangent[3] = {0, 3, 1};
       const Mat3 b_frame[3] = {r.b[0], r.b[3], r.b[1]};
       for (int j = 0; j < 6; ++j) r.cw.row(j) = area * frame.row(j);
+      // The blend part: b = (lhs blend) T_t, T_t the target's frame entries (frame rows).
+      const Mat3 lhs_blend = cal.lhs * cal.blend;
       for (int a = 0; a < 3; ++a) {
         r.cw.row(kTangent[a]).setZero();
         r.b[kTangent[a]].setZero();
         for (int c = 0; c < 3; ++c) {
           r.cw.row(kTangent[a]) += cal.lhs(a, c) * frame.row(kTangent[c]);
           r.b[kTangent[a]] += cal.rhs(a, c) * b_frame[c];
+          r.target_map.row(kTangent[a]) += lhs_blend(a, c) * frame.row(kTangent[c]);
         }
       }
+      r.blended = !cal.blend.isZero(0);
       r.quadratic = true;
     }
   }
@@ -348,7 +396,8 @@ class ShapeOperator final : public Term {
   }
   bool quadratic_;
   int block_ = -1, offset_ = 0, cross_offset_ = 0;
-  std::vector<int> vertices_;
+  const Mesh* mesh_ = nullptr;
+  std::vector<int> vertices_, row_of_vertex_;
   std::vector<Rows> rows_;
 };
 

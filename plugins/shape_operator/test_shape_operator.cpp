@@ -2,7 +2,9 @@
 // 5.1-5.4 against their known solutions.
 #include <doctest/doctest.h>
 
+#include <kappa/analytic_surfaces.h>
 #include <kappa/curvature.h>
+#include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
 #include <kappa/term_check.h>
 
@@ -13,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 using namespace kappa;
 using test::catenoid_neck;
@@ -146,6 +149,39 @@ TEST_CASE("shape operator: the quadratic calibration is exact at the distorted s
   MESSAGE("unit sphere cap, max |K - 1|: area " << worst[0] << ", quadratic " << worst[1]);
   CHECK(worst[0] > 0.1);   // measured 0.153 (spoke vertices of ring 2)
   CHECK(worst[1] < 0.02);  // measured 0.013
+}
+
+TEST_CASE("shape operator: the term starts from the operator kappa curvature reports, weak stars included") {
+  // A random sphere of 2000 vertices has 54 weak stars (valence 3 and 4 among them), whose
+  // rows take the neighbours' operator as the blend target: the term's initialisation
+  // solves that coupling as curvature_shape_operator() does, so both give the same k1, k2.
+  kappa::AnalyticMeshSpec spec;
+  spec.surface = "sphere";
+  spec.vertices = 2000;
+  const Mesh source = Mesh::build(kappa::analytic_mesh(spec).soup, "sphere");
+  const std::string path = (std::filesystem::temp_directory_path() / "kappa_test_weak_stars.obj").string();
+  write_mesh(path, source);
+  const LoadedMesh in = read_mesh(path);
+  ShapeOperatorCalibrationStats stats;
+  const auto c = curvature_shape_operator(in.mesh, in.mesh.positions(), ShapeOperatorCalibration::quadratic, &stats);
+  const Fields f = initial_fields({{"file", path}});
+  std::filesystem::remove(path);
+  const auto& k1 = field(f, "k1");
+  const auto& k2 = field(f, "k2");
+  REQUIRE(k1.size() == c.size());
+  double worst = 0, worst_weak = 0;
+  for (size_t v = 0; v < c.size(); ++v) {
+    REQUIRE(c[v].valid);
+    const double d = std::max(std::abs(k1[v] - c[v].k1), std::abs(k2[v] - c[v].k2));
+    worst = std::max(worst, d);
+    if (in.mesh.valence(static_cast<int>(v)) <= 4)
+      worst_weak = std::max({worst_weak, std::abs(k1[v] - 1.0), std::abs(k2[v] - 1.0)});
+  }
+  MESSAGE("random sphere 2000: weak stars " << stats.weak << ", max |k_term - k_curvature| " << worst
+                                             << ", max e_k at valence <= 4 " << worst_weak);
+  CHECK(stats.weak > 20);
+  CHECK(worst < 1e-9);
+  CHECK(worst_weak < 0.01);  // with the area value as the target (the rule before), max e_k was 0.59
 }
 
 TEST_CASE("shape operator: both calibrations have exact gradients and quadratic rows on a distorted mesh") {

@@ -210,8 +210,9 @@ TEST_CASE("the classes' operators converge at order >= 1 on an irregular sphere"
   // Random-relaxed spheres of 2000 and 8000 vertices. The one-ring paraboloid (the default
   // classes' operator): measured median order 2.00, maximum order 2.03. The shape
   // operator W with the quadratic calibration (the thesis-route classes): median order
-  // 2.01; its maximum does not converge at the valence-4 vertices, whose stars cannot see
-  // one quadratic (docs/curvature.md), so the maximum is checked over valence >= 5.
+  // 2.02, maximum 7.5e-3 -> 2.0e-3 (order 1.9). With the area value as the weak stars'
+  // blend target (the rule before) the maximum stayed at 0.59 -> 1.05 at the valence-3
+  // and -4 vertices, whose stars cannot see one or two quadratics (docs/curvature.md).
   const AnalyticMesh coarse = analytic("sphere", "random", 2000), fine = analytic("sphere", "random", 8000);
   const Mesh mc = Mesh::build(coarse.soup, "coarse"), mf = Mesh::build(fine.soup, "fine");
   const double hc = mean_edge(mc), hf = mean_edge(mf);
@@ -220,22 +221,59 @@ TEST_CASE("the classes' operators converge at order >= 1 on an irregular sphere"
   const Errors wc = errors(coarse, mc, kappa::curvature_shape_operator(mc, mc.positions()));
   const Errors wf = errors(fine, mf, kappa::curvature_shape_operator(mf, mf.positions()));
   const double op = order(pc.median, pf.median, hc, hf), opx = order(pc.max, pf.max, hc, hf);
-  const double ow = order(wc.median, wf.median, hc, hf), ow5 = order(wc.max_valence5, wf.max_valence5, hc, hf);
+  const double ow = order(wc.median, wf.median, hc, hf), owx = order(wc.max, wf.max, hc, hf);
   MESSAGE("paraboloid: median " << pc.median << " -> " << pf.median << " (order " << op << "), max " << pc.max
                                 << " -> " << pf.max << " (order " << opx << ")");
-  MESSAGE("shape operator: median " << wc.median << " -> " << wf.median << " (order " << ow << "), max at valence >= 5 "
-                                    << wc.max_valence5 << " -> " << wf.max_valence5 << " (order " << ow5
-                                    << "), max " << wf.max);
+  MESSAGE("shape operator: median " << wc.median << " -> " << wf.median << " (order " << ow << "), max "
+                                    << wc.max << " -> " << wf.max << " (order " << owx << ")");
   CHECK(op >= 1.5);
   CHECK(opx >= 1.5);
   CHECK(ow >= 1.5);
-  CHECK(ow5 >= 1.0);
+  CHECK(owx >= 1.0);
   CHECK(wf.median < 1e-3);
-  CHECK(wf.max_valence5 < 0.1);
+  CHECK(wf.max < 0.01);
   // The area calibration does not converge on these stars (median about 17%).
   const Errors af = errors(fine, mf, kappa::curvature_shape_operator(mf, mf.positions(),
                                                                      kappa::ShapeOperatorCalibration::area));
   CHECK(af.median > 0.1);
+}
+
+TEST_CASE("quadratic calibration: weak stars take their neighbours' operator where they see nothing") {
+  // Random ellipsoid (semi-axes of analytic_surfaces.h), 8000 vertices: 249 stars of
+  // valence <= 4, 255 weak stars. Measured: max e_k 2.6e-2 over all vertices, 1.7e-2 at
+  // valence <= 4; with the area value as the target (the rule before) the max was 2.2.
+  const AnalyticMesh am = analytic("ellipsoid", "random", 8000);
+  const Mesh m = Mesh::build(am.soup, "ellipsoid");
+  kappa::ShapeOperatorCalibrationStats stats;
+  const auto c = kappa::curvature_shape_operator(m, m.positions(), kappa::ShapeOperatorCalibration::quadratic, &stats);
+  const Errors e = errors(am, m, c);
+  double low_valence = 0;
+  int count = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    if (m.valence(v) > 4) continue;
+    REQUIRE(c[v].valid);
+    const double scale = std::max(std::abs(am.k1[v]), std::abs(am.k2[v]));
+    low_valence = std::max(low_valence, std::max(std::abs(c[v].k1 - am.k1[v]), std::abs(c[v].k2 - am.k2[v])) / scale);
+    ++count;
+  }
+  MESSAGE("random ellipsoid 8000: weak stars " << stats.weak << ", valence <= 4: " << count << ", max e_k there "
+                                                << low_valence << ", max " << e.max << ", median " << e.median);
+  CHECK(count > 100);
+  CHECK(stats.weak >= count);
+  CHECK(low_valence < 0.05);
+  CHECK(e.max < 0.05);
+  CHECK(e.median < 5e-3);
+  // The target itself: the mean of the interior neighbours' entries.
+  std::vector<double> w(6 * static_cast<size_t>(m.num_vertices()));
+  for (size_t i = 0; i < w.size(); ++i) w[i] = static_cast<double>(i % 6 + 1);
+  Eigen::Matrix3d target;
+  REQUIRE(kappa::shape_operator_blend_target(m, w.data(), 0, target));
+  CHECK(target(0, 0) == 1.0);
+  CHECK(target(1, 1) == 2.0);
+  CHECK(target(2, 2) == 3.0);
+  CHECK(target(0, 1) == 4.0);
+  CHECK(target(2, 0) == 5.0);
+  CHECK(target(1, 2) == 6.0);
 }
 
 TEST_CASE("cotan mean curvature on the icosphere") {

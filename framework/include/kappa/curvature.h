@@ -75,25 +75,29 @@ KAPPA_API bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positi
 // How the tangent block of W is calibrated against N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T):
 //   area       A_i W = N_i (the factor 1/2 with the barycentric area, above);
 //   quadratic  the star's own response m to quadratic surfaces (shape_operator_quadratic_map),
-//              blended with the area rows where the star cannot see a quadratic (below).
+//              blended with the neighbours' operator where the star cannot see a
+//              quadratic (below).
 // The shape_operator term's parameter "calibration" (default "quadratic") chooses the same.
 enum class ShapeOperatorCalibration { area, quadratic };
 
 // Singular values of the star's response below kShapeOperatorWeakStar A_i count as weak:
-// the quadratic calibration blends towards the area rows there (docs/curvature.md).
+// the quadratic calibration blends towards the neighbours' operator there (docs/curvature.md).
 inline constexpr double kShapeOperatorWeakStar = 0.1;
 
 // The calibration rows of one vertex, in a frame (r1, r2, r3) (below): with the tangent
 // entries W_t = (W_11, W_12, W_22) of W and N_t of N_i in (r1, r2),
-//     lhs W_t = rhs N_t        (3 rows; the entries with r3 keep A_i W = N_i).
-// area: lhs = A_i I, rhs = I. quadratic: lhs = A_i I, rhs = A_i P with, in the orthonormal
+//     lhs W_t = rhs N_t + lhs blend T_t        (3 rows; the entries with r3 keep A_i W = N_i),
+// T_t the tangent entries, in (r1, r2), of the blend target T: the mean operator W_j of
+// the interior neighbours of the vertex (shape_operator_blend_target()).
+// area: lhs = A_i I, rhs = I, blend = 0. quadratic: lhs = A_i I and, in the orthonormal
 // coordinates (xx, sqrt(2) xy, yy) where m becomes mo = U diag(s) V^T and tau =
-// kShapeOperatorWeakStar A_i,
-//     P = sum_k v_k (f_k / s_k u_k^T + (1 - f_k) / A_i v_k^T),  f_k = min(1, (s_k / tau)^2)
+// kShapeOperatorWeakStar A_i, f_k = min(1, (s_k / tau)^2),
+//     rhs = A_i sum_k f_k / s_k v_k u_k^T,    blend = sum_k (1 - f_k) v_k v_k^T
 // (mapped back to the (xx, xy, yy) entries): mo^-1 where every s_k >= tau (exact on
-// quadratic surfaces), the area value in a direction the star does not see (s_k = 0: a
-// valence-4 star has one such quadratic, a valence-3 star two), continuous in between;
-// m = A_i I gives the area rows.
+// quadratic surfaces, blend = 0), the neighbours' value in a direction the star does not
+// see (s_k = 0: a valence-4 star has one such quadratic, a valence-3 star two), continuous
+// in between; m = A_i I gives the area rows. A vertex without interior neighbours takes
+// the area value N_t / A_i as its target instead: rhs + blend, blend = 0.
 // Frame: (t1, t2, n) as given, unless a face of the star has a non-positive projected
 // area on the plane of n (the star folds over there and has no quadratic map); then r3 is
 // the direction that maximises the smallest cosine with the star's unit face normals (the
@@ -105,6 +109,7 @@ inline constexpr double kShapeOperatorWeakStar = 0.1;
 // shape_operator term builds its rows from it and curvature_shape_operator() solves them.
 struct KAPPA_API ShapeOperatorCalibrationRows {
   Eigen::Matrix3d lhs, rhs;
+  Eigen::Matrix3d blend = Eigen::Matrix3d::Zero();
   Vec3 t1, t2, normal;  // the frame (r1, r2, r3) of the rows
   bool area_fallback = false;
   bool tilted = false;
@@ -113,6 +118,23 @@ struct KAPPA_API ShapeOperatorCalibrationRows {
 KAPPA_API ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
                                                         double area, const Vec3& t1, const Vec3& t2, const Vec3& n,
                                                         ShapeOperatorCalibration calibration);
+
+// The blend target of the weak-star rows at an interior `vertex`: the mean of the
+// operators W_j of its interior neighbours, `w` holding 6 entries per vertex in the
+// shape_operator block's order (xx, yy, zz, xy, xz, yz; world coordinates). False (target
+// untouched) if the vertex has no interior neighbour.
+KAPPA_API bool shape_operator_blend_target(const Mesh& mesh, const double* w, int vertex, Eigen::Matrix3d& target);
+
+// The weak-star rows couple a vertex to its neighbours' operators; their solution is the
+// fixed point of: for every vertex v of `weak` (those whose blend is not 0), solve(v,
+// target_v) rewrites the 6 entries of w at v from the current target_v
+// (shape_operator_blend_target). Gauss-Seidel sweeps in the order of `weak` until no
+// entry changes by more than 1e-12 times the largest entry, at most 200 sweeps; returns
+// the sweeps done. A contraction (|1 - f_k| <= 1 and the vertices with f_k = 0 in some
+// direction are rare and have neighbours that see it). curvature_shape_operator() and the
+// shape_operator term's initialisation both solve with it.
+KAPPA_API int shape_operator_blend_fixed_point(const Mesh& mesh, const std::vector<int>& weak, double* w,
+                                               const std::function<void(int, const Eigen::Matrix3d&)>& solve);
 
 // Counts of curvature_shape_operator's calibration: interior vertices, those that used the
 // area rows (area_fallback), those whose star is weak (smallest singular value of the
@@ -124,7 +146,8 @@ struct KAPPA_API ShapeOperatorCalibrationStats {
 
 // Principal curvatures of W, the operator the shape_operator term initialises: N_i from
 // the unit face normals, the rows of shape_operator_calibration() given the frame of the
-// area-weighted vertex normal n (tangent_basis), solved for W, and the 2x2 eigen problem
+// area-weighted vertex normal n (tangent_basis), solved for W (the weak stars together with
+// their neighbours, shape_operator_blend_fixed_point()), and the 2x2 eigen problem
 // of its projection P W P (P = I - n n^T), directions rotated by 90 degrees.
 // In parallel over vertices (TBB). `stats` (optional) receives the counts above.
 KAPPA_API std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,

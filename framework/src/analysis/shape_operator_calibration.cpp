@@ -113,26 +113,36 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
   svd.compute(mo, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d s = svd.singularValues();  // descending
   r.smallest_singular_value = s(2) / area;
-  // W = P N with P = sum_k v_k (f_k / s_k u_k^T + (1 - f_k) / A v_k^T): the exact solution
-  // mo^-1 N in every direction the star sees well (s_k >= tau A: f_k = 1) and, below
-  // that, a blend with the area calibration's value of the same component,
-  // f_k = (s_k / (tau A))^2, so that a direction the star cannot see at all (s_k = 0: a
-  // valence-4 star has one, a valence-3 star two) takes the area value. Continuous in m.
+  // W_t = P N_t + Q T_t with P = sum_k f_k / s_k v_k u_k^T and Q = sum_k (1 - f_k) v_k v_k^T:
+  // the exact solution mo^-1 N in every direction the star sees well (s_k >= tau A: f_k =
+  // 1) and, below that, a blend with the target T of the same component, f_k = (s_k / (tau
+  // A))^2, so that a direction the star cannot see at all (s_k = 0: a valence-4 star has
+  // one, a valence-3 star two) takes the target's value. Continuous in m. The target is
+  // the neighbours' mean operator: the area value N_t / A (the rule before) is off by
+  // O(1) in such a direction whatever the resolution, the neighbours' operator by O(h)
+  // (docs/curvature.md, "Weak and folded stars").
   const double tau = kShapeOperatorWeakStar * area;
-  Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d p = Eigen::Matrix3d::Zero(), q = Eigen::Matrix3d::Zero();
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d u = svd.matrixU().col(k), v = svd.matrixV().col(k);
     if (s(k) >= tau) {
       p += v * u.transpose() / s(k);
     } else {
       const double f = (s(k) / tau) * (s(k) / tau);
-      p += v * (s(k) / (tau * tau) * u.transpose() + (1 - f) / area * v.transpose());
+      p += (s(k) / (tau * tau)) * v * u.transpose();
+      q += (1 - f) * v * v.transpose();
     }
   }
-  // Rows A W_t = A P N_t, back in the (xx, xy, yy) entries: a regular star (m = A I) gives
-  // P = I / A, the area rows.
-  const Eigen::Matrix3d rhs = area * d_inv * p * d;
-  if (!rhs.allFinite()) {
+  // Rows A W_t = A P N_t + A Q T_t, back in the (xx, xy, yy) entries: a regular star
+  // (m = A I) gives P = I / A, Q = 0, the area rows.
+  Eigen::Matrix3d rhs = area * d_inv * p * d, blend = d_inv * q * d;
+  bool has_target = false;
+  for (int j : mesh.vertex_neighbors(vertex)) has_target = has_target || is_interior_vertex(mesh, j);
+  if (!has_target) {  // no neighbour operator: the area value N_t / A as the target
+    rhs += blend;
+    blend.setZero();
+  }
+  if (!rhs.allFinite() || !blend.allFinite()) {
     r.area_fallback = true;
     r.tilted = false;
     r.t1 = t1;
@@ -141,7 +151,47 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
     return r;
   }
   r.rhs = rhs;
+  r.blend = blend;
   return r;
+}
+
+bool shape_operator_blend_target(const Mesh& mesh, const double* w, int vertex, Eigen::Matrix3d& target) {
+  Eigen::Matrix<double, 6, 1> sum = Eigen::Matrix<double, 6, 1>::Zero();
+  int count = 0;
+  for (int j : mesh.vertex_neighbors(vertex)) {
+    if (!is_interior_vertex(mesh, j)) continue;
+    sum += Eigen::Map<const Eigen::Matrix<double, 6, 1>>(w + 6 * static_cast<size_t>(j));
+    ++count;
+  }
+  if (count == 0) return false;
+  sum /= count;
+  target << sum(0), sum(3), sum(4), sum(3), sum(1), sum(5), sum(4), sum(5), sum(2);
+  return true;
+}
+
+int shape_operator_blend_fixed_point(const Mesh& mesh, const std::vector<int>& weak, double* w,
+                                     const std::function<void(int, const Eigen::Matrix3d&)>& solve) {
+  constexpr int kSweeps = 200;
+  constexpr double kTolerance = 1e-12;
+  if (weak.empty()) return 0;
+  double scale = 0;
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    for (int i = 0; i < 6; ++i) scale = std::max(scale, std::abs(w[6 * static_cast<size_t>(v) + i]));
+  int sweep = 0;
+  while (sweep < kSweeps) {
+    ++sweep;
+    double change = 0;
+    for (int v : weak) {
+      Eigen::Matrix3d target;
+      if (!shape_operator_blend_target(mesh, w, v, target)) continue;
+      double* wv = w + 6 * static_cast<size_t>(v);
+      const Eigen::Matrix<double, 6, 1> before = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(wv);
+      solve(v, target);
+      change = std::max(change, (Eigen::Map<const Eigen::Matrix<double, 6, 1>>(wv) - before).cwiseAbs().maxCoeff());
+    }
+    if (!(change > kTolerance * scale)) break;
+  }
+  return sweep;
 }
 
 std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,
@@ -153,39 +203,70 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
   GeometryCache g;
   g.update(mesh, positions.data());
   std::vector<VertexCurvature> out(nv);
-  std::vector<unsigned char> fallback(nv, 0), weak(nv, 0), tilted(nv, 0);
+  std::vector<unsigned char> fallback(nv, 0), weak(nv, 0), tilted(nv, 0), estimated(nv, 0);
+  // Per vertex: the calibration rows, N_i in their frame (r1, r2, r3), and W (6 entries,
+  // the shape_operator block's order) solved from them for a given blend target.
+  std::vector<ShapeOperatorCalibrationRows> rows(nv);
+  std::vector<Eigen::Matrix3d> frames(nv), nfs(nv);
+  std::vector<double> w(6 * static_cast<size_t>(nv), 0.0);
+  // N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T) = A_i times the area-calibrated operator. In the
+  // calibration's frame: lhs W_t = rhs N_t + lhs blend T_t for the tangent entries (xx, xy,
+  // yy), A_i W = N for the entries with r3; then W back in world coordinates.
+  auto solve = [&](int v, const Eigen::Matrix3d& target_world) {
+    const ShapeOperatorCalibrationRows& r = rows[v];
+    const Eigen::Matrix3d& frame = frames[v];
+    const Eigen::Matrix3d& nf = nfs[v];
+    const double area = g.vertex_area[v];
+    const Eigen::Matrix3d tf = frame.transpose() * target_world * frame;
+    const Eigen::Vector3d nt(nf(0, 0), nf(0, 1), nf(1, 1)), tt(tf(0, 0), tf(0, 1), tf(1, 1));
+    const Eigen::Vector3d wt = r.lhs.partialPivLu().solve(r.rhs * nt + r.lhs * (r.blend * tt));
+    Eigen::Matrix3d wf = nf / area;
+    wf(0, 0) = wt(0);
+    wf(0, 1) = wf(1, 0) = wt(1);
+    wf(1, 1) = wt(2);
+    const Eigen::Matrix3d wm = frame * wf * frame.transpose();
+    double* o = w.data() + 6 * static_cast<size_t>(v);
+    o[0] = wm(0, 0), o[1] = wm(1, 1), o[2] = wm(2, 2), o[3] = wm(0, 1), o[4] = wm(0, 2), o[5] = wm(1, 2);
+  };
   tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& range) {
     for (int v = range.begin(); v != range.end(); ++v) {
-      VertexCurvature& c = out[v];
       if (!is_interior_vertex(mesh, v)) continue;
       const Vec3 n = g.vertex_normal[v];
       const double area = g.vertex_area[v];
       if (n.squaredNorm() == 0 || !(area > 0)) continue;
       Vec3 t1, t2;
       tangent_basis(n, t1, t2);
-      const ShapeOperatorCalibrationRows rows =
-          shape_operator_calibration(mesh, positions.data(), v, area, t1, t2, n, calibration);
-      fallback[v] = rows.area_fallback;
-      tilted[v] = rows.tilted;
-      weak[v] = !rows.area_fallback && calibration == ShapeOperatorCalibration::quadratic &&
-                rows.smallest_singular_value < kShapeOperatorWeakStar;
-      // N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T) = A_i times the area-calibrated operator. In
-      // the calibration's frame (r1, r2, r3): lhs W_t = rhs N_t for the tangent entries
-      // (xx, xy, yy), A_i W = N for the entries with r3; then W back in world coordinates
-      // and its tangent block in the plane of the vertex normal n.
+      rows[v] = shape_operator_calibration(mesh, positions.data(), v, area, t1, t2, n, calibration);
+      const ShapeOperatorCalibrationRows& r = rows[v];
+      fallback[v] = r.area_fallback;
+      tilted[v] = r.tilted;
+      weak[v] = !r.area_fallback && calibration == ShapeOperatorCalibration::quadratic &&
+                r.smallest_singular_value < kShapeOperatorWeakStar;
+      estimated[v] = 1;
+      frames[v] << r.t1, r.t2, r.normal;
       const Eigen::Matrix3d big_n = area * shape_operator(mesh, positions.data(), g, v);
-      Eigen::Matrix3d frame;
-      frame << rows.t1, rows.t2, rows.normal;
-      const Eigen::Matrix3d nf = frame.transpose() * big_n * frame;
-      const Eigen::Vector3d nt(nf(0, 0), nf(0, 1), nf(1, 1));
-      const Eigen::Vector3d wt = rows.lhs.partialPivLu().solve(rows.rhs * nt);
-      Eigen::Matrix3d wf = nf / area;
-      wf(0, 0) = wt(0);
-      wf(0, 1) = wf(1, 0) = wt(1);
-      wf(1, 1) = wt(2);
-      const Eigen::Matrix3d w = frame * wf * frame.transpose();
+      nfs[v] = frames[v].transpose() * big_n * frames[v];
+      solve(v, big_n / area);  // first guess: the area value as the target
+    }
+  });
+  // The weak stars' rows couple them to their neighbours' operators: solve them together.
+  std::vector<int> blended;
+  for (int v = 0; v < nv; ++v)
+    if (estimated[v] && !rows[v].blend.isZero(0)) blended.push_back(v);
+  shape_operator_blend_fixed_point(mesh, blended, w.data(), solve);
+  tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& range) {
+    for (int v = range.begin(); v != range.end(); ++v) {
+      if (!estimated[v]) continue;
+      VertexCurvature& c = out[v];
+      const Vec3 n = g.vertex_normal[v];
+      Vec3 t1, t2;
+      tangent_basis(n, t1, t2);
+      const double* o = w.data() + 6 * static_cast<size_t>(v);
+      Eigen::Matrix3d wm;
+      wm << o[0], o[3], o[4], o[3], o[1], o[5], o[4], o[5], o[2];
+      // The tangent block of W in the plane of the vertex normal n.
       Eigen::Matrix2d m;
-      m << t1.dot(w * t1), t1.dot(w * t2), t1.dot(w * t2), t2.dot(w * t2);
+      m << t1.dot(wm * t1), t1.dot(wm * t2), t1.dot(wm * t2), t2.dot(wm * t2);
       if (!m.allFinite()) continue;
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(m);
       if (es.info() != Eigen::Success) continue;
