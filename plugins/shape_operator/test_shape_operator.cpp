@@ -165,7 +165,6 @@ TEST_CASE("shape operator: the term starts from the operator kappa curvature rep
   ShapeOperatorCalibrationStats stats;
   const auto c = curvature_shape_operator(in.mesh, in.mesh.positions(), ShapeOperatorCalibration::quadratic, &stats);
   const Fields f = initial_fields({{"file", path}});
-  std::filesystem::remove(path);
   const auto& k1 = field(f, "k1");
   const auto& k2 = field(f, "k2");
   REQUIRE(k1.size() == c.size());
@@ -182,6 +181,30 @@ TEST_CASE("shape operator: the term starts from the operator kappa curvature rep
   CHECK(stats.weak > 20);
   CHECK(worst < 1e-9);
   CHECK(worst_weak < 0.01);  // with the area value as the target (the rule before), max e_k was 0.59
+  // After a refresh (the targets from the initialised neighbours) the rows hold exactly.
+  {
+    Job job = test::job({{"mesh", {{"file", path}}}, {"terms", kOperatorTerms}});
+    job.problem->refresh(0);
+    job.problem->evaluate(0);
+    std::vector<double> sums;
+    job.problem->term_sums(sums);
+    REQUIRE(sums.size() == 5);
+    MESSAGE("shape_operator rows after the refresh: sum of squares " << sums[2]);
+    CHECK(sums[2] < 1e-20);
+  }
+  // The weak stars' target is a per-iteration constant: gradients stay exact, rows quadratic.
+  spec.vertices = 300;
+  write_mesh(path, Mesh::build(kappa::analytic_mesh(spec).soup, "small sphere"));
+  const LoadedMesh small = read_mesh(path);
+  curvature_shape_operator(small.mesh, small.mesh.positions(), ShapeOperatorCalibration::quadratic, &stats);
+  CHECK(stats.weak > 0);
+  Job job = test::job({{"mesh", {{"file", path}}}, {"terms", kOperatorTerms}});
+  std::filesystem::remove(path);
+  for (const auto& r : check_terms(*job.problem)) {
+    CAPTURE(r.term);
+    CHECK(r.gradient_error < 1e-6);
+    CHECK(r.quadratic_error < 1e-9);
+  }
 }
 
 TEST_CASE("shape operator: both calibrations have exact gradients and quadratic rows on a distorted mesh") {
