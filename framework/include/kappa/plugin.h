@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#define KAPPA_PLUGIN_ABI_VERSION 2u
+#define KAPPA_PLUGIN_ABI_VERSION 3u
 
 extern "C" {
 struct kappa_plugin_descriptor {
