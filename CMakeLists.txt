@@ -18,6 +18,14 @@ if(CCACHE_PROGRAM)
 endif()
 
 option(KAPPA_BUILD_TESTS "Build the test suites" ON)
+# Unity builds (issue 16 item 3; docs/benchmarks.md, "Clean build"): libkappa, the solvers,
+# the report library, the CLI and kappa's own test suites compile their sources in batches
+# of KAPPA_UNITY_BATCH_SIZE files, one translation unit each, so that the headers (Eigen,
+# CGAL, json, CLI11, doctest) are parsed and their inline code compiled and optimised once
+# per batch instead of once per file. OFF compiles file by file (the rebuild after editing
+# one file is then shorter). kappa_unity_build() (cmake/KappaUnity.cmake) applies it.
+option(KAPPA_UNITY_BUILD "Compile the libraries, the CLI and the test suites as unity batches" ON)
+set(KAPPA_UNITY_BATCH_SIZE 8 CACHE STRING "Source files per unity batch (KAPPA_UNITY_BUILD)")
 
 # Build tree mirrors the install tree: bin/kappa finds ../lib/kappa/plugins.
 include(GNUInstallDirs)
@@ -56,6 +64,7 @@ if(KAPPA_BUILD_TESTS)
 endif()
 
 set(KAPPA_IN_TREE ON)
+include(KappaUnity)
 include(KappaPlugin)
 
 add_subdirectory(solvers)

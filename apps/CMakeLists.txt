@@ -3,6 +3,7 @@ if(NOT KAPPA_APP_SOURCES)
   return()
 endif()
 add_executable(kappa ${KAPPA_APP_SOURCES})
+kappa_unity_build(kappa)  # cmake/KappaUnity.cmake
 target_link_libraries(kappa PRIVATE kappa::framework kappa::report CLI11::CLI11 TBB::tbb)
 add_dependencies(kappa kappa_plugins)
 install(TARGETS kappa RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

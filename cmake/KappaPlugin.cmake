@@ -77,6 +77,7 @@ function(kappa_add_test name)
     # of the build's CPU time and mostly calls into libkappa and the plugins, which stay at
     # the Release -O3 they are tested at (docs/benchmarks.md, "Clean build").
     target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
+    kappa_unity_build(${target})  # cmake/KappaUnity.cmake
   endif()
   add_dependencies(${target} kappa_plugins)
   add_test(NAME ${name} COMMAND ${target})

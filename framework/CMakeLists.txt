@@ -3,6 +3,7 @@
 # src/<topic>/ (see docs/architecture.md); every .cpp below src/ is part of the library.
 file(GLOB_RECURSE KAPPA_FRAMEWORK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_framework SHARED ${KAPPA_FRAMEWORK_SOURCES})
+kappa_unity_build(kappa_framework)  # cmake/KappaUnity.cmake
 add_library(kappa::framework ALIAS kappa_framework)
 add_library(kappa::kappa ALIAS kappa_framework)  # the installed package's name (kappa::kappa)
 # A deliberate ABI (docs/plugins.md, "ABI policy"): only what the public headers mark

@@ -3,6 +3,7 @@
 # CLI and the tests of this folder link it; plugins do not (they see libkappa only).
 file(GLOB KAPPA_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_report SHARED ${KAPPA_REPORT_SOURCES})
+kappa_unity_build(kappa_report)  # cmake/KappaUnity.cmake
 add_library(kappa::report ALIAS kappa_report)
 set_target_properties(kappa_report PROPERTIES OUTPUT_NAME kappa_report EXPORT_NAME report
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)  # exports what its headers mark KAPPA_API

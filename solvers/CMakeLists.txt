@@ -1,6 +1,7 @@
 # Linear solver back ends, linked into the framework library.
 file(GLOB KAPPA_SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_solvers STATIC ${KAPPA_SOLVER_SOURCES})
+kappa_unity_build(kappa_solvers)  # cmake/KappaUnity.cmake
 # Linked into libkappa, which exports only what kappa/linear_solver.h marks KAPPA_API.
 set_target_properties(kappa_solvers PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(kappa_solvers PUBLIC

@@ -2,6 +2,7 @@
 // input, against known values and the behaviour the thesis reports on kink-and-buckle.
 #include <doctest/doctest.h>
 
+#include <kappa/geometry.h>
 #include <kappa/optimizer.h>
 
 #include <kappa/testing/analytic.h>
@@ -12,13 +13,13 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numbers>
 
 using namespace kappa;
 using test::fit_sphere;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 struct Run {
   Job job;
@@ -40,13 +41,6 @@ double metric(const std::vector<Metric>& ms, const std::string& name) {
   return 0;
 }
 
-Vec3 face_normal(const Mesh& m, const std::vector<Vec3>& p, int f) {
-  const auto fv = m.face_vertices(f);
-  Vec3 n = Vec3::Zero();
-  for (size_t i = 0; i < fv.size(); ++i) n += p[fv[i]].cross(p[fv[(i + 1) % fv.size()]]);
-  return n.normalized();
-}
-
 // Kink-and-buckle (generator defaults: width 1, length 2, n 16, crease 30.6 degrees along
 // the y axis at x = 0, bump of height 0.1 on the half x > 0 around s = 0.5).
 // Crease angle: angle between the mean normals of the faces touching a crease vertex with
@@ -61,15 +55,15 @@ double crease_angle_deg(const Mesh& m, const std::vector<Vec3>& initial, const s
       side += initial[v].x();
     }
     if (!touches) continue;
-    (side < 0 ? left : right) += face_normal(m, p, f);
+    (side < 0 ? left : right) += face_vector_area2(m, p.data(), f).normalized();
   }
-  return std::acos(std::clamp(left.normalized().dot(right.normalized()), -1.0, 1.0)) * 180 / kPi;
+  return std::acos(std::clamp(left.normalized().dot(right.normalized()), -1.0, 1.0)) * 180 / std::numbers::pi;
 }
 
 // Height of the bump: largest distance above the plane of the half x > 0 (the plane of the
 // fixed boundary of that half, through the crease line, normal (-sin b, 0, cos b)).
 double buckle_height(const std::vector<Vec3>& initial, const std::vector<Vec3>& p) {
-  const double b = 30.6 * kPi / 360;
+  const double b = 30.6 * std::numbers::pi / 360;
   const Vec3 n(-std::sin(b), 0, std::cos(b));
   double h = 0;
   for (size_t v = 0; v < p.size(); ++v)
@@ -118,14 +112,14 @@ TEST_CASE("curvature energies of a sphere of radius 2: Willmore 0, total 8 pi, t
     value[name] = metric(rep.initial_metrics, name);
   }
   MESSAGE("sphere R=2 (642 V): Willmore " << value["willmore_energy"] << ", total " << value["total_curvature"]
-                                          << " (8 pi = " << 8 * kPi << "), total absolute "
+                                          << " (8 pi = " << 8 * std::numbers::pi << "), total absolute "
                                           << value["total_absolute_curvature"] << ", on the edges "
-                                          << value["edge_total_absolute_curvature"] << " (16 pi = " << 16 * kPi
+                                          << value["edge_total_absolute_curvature"] << " (16 pi = " << 16 * std::numbers::pi
                                           << ")");
   CHECK(value["willmore_energy"] < 0.05);
-  CHECK(value["total_curvature"] == doctest::Approx(8 * kPi).epsilon(0.02));
-  CHECK(value["total_absolute_curvature"] == doctest::Approx(16 * kPi).epsilon(0.02));
-  CHECK(value["edge_total_absolute_curvature"] == doctest::Approx(16 * kPi).epsilon(0.02));
+  CHECK(value["total_curvature"] == doctest::Approx(8 * std::numbers::pi).epsilon(0.02));
+  CHECK(value["total_absolute_curvature"] == doctest::Approx(16 * std::numbers::pi).epsilon(0.02));
+  CHECK(value["edge_total_absolute_curvature"] == doctest::Approx(16 * std::numbers::pi).epsilon(0.02));
 }
 
 TEST_CASE("total-absolute-curvature on kink-and-buckle: the buckle goes, the crease stays, the L1 energy falls") {

@@ -3,6 +3,7 @@
 // vertex error. Skips with a message when the data are absent.
 #include <doctest/doctest.h>
 
+#include <kappa/geometry.h>
 #include <kappa/mesh_io.h>
 #include <kappa/optimizer.h>
 
@@ -11,21 +12,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 using namespace kappa;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
-Vec3 face_normal(const Mesh& m, const std::vector<Vec3>& p, int f) {
-  const auto fv = m.face_vertices(f);
-  Vec3 n = Vec3::Zero();
-  for (size_t i = 0; i < fv.size(); ++i) n += p[fv[i]].cross(p[fv[(i + 1) % fv.size()]]);
-  return n.normalized();
-}
-
-double angle_deg(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / kPi; }
+double angle_deg(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / std::numbers::pi; }
 
 // Faces next to an edge whose dihedral angle in the ground truth exceeds 30 degrees.
 std::vector<int> crease_faces(const Mesh& m, const std::vector<Vec3>& truth) {
@@ -33,7 +27,9 @@ std::vector<int> crease_faces(const Mesh& m, const std::vector<Vec3>& truth) {
   for (int e = 0; e < m.num_edges(); ++e) {
     if (m.is_boundary_edge(e)) continue;
     const int h = m.edge_halfedge(e), f = m.face(h), g = m.face(Mesh::twin(h));
-    if (angle_deg(face_normal(m, truth, f), face_normal(m, truth, g)) > 30) crease[f] = crease[g] = 1;
+    const Vec3 nf = face_vector_area2(m, truth.data(), f).normalized();
+    const Vec3 ng = face_vector_area2(m, truth.data(), g).normalized();
+    if (angle_deg(nf, ng) > 30) crease[f] = crease[g] = 1;
   }
   std::vector<int> out;
   for (int f = 0; f < m.num_faces(); ++f)
@@ -54,7 +50,8 @@ Errors errors(const Mesh& m, const std::vector<Vec3>& p, const std::vector<Vec3>
   e.vertex /= static_cast<double>(p.size());
   std::vector<double> a(m.num_faces());
   for (int f = 0; f < m.num_faces(); ++f) {
-    a[f] = angle_deg(face_normal(m, p, f), face_normal(m, truth, f));
+    a[f] = angle_deg(face_vector_area2(m, p.data(), f).normalized(),
+                     face_vector_area2(m, truth.data(), f).normalized());
     e.normal += a[f];
   }
   e.normal /= m.num_faces();

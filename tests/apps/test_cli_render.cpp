@@ -11,8 +11,9 @@
 #include <cmath>
 #include <numbers>
 
-using namespace kappa;
-using namespace kappa::cli_test;
+// In the namespace of cli_run.h, not `using namespace`: a unity batch of the suite also
+// holds the files of tests/support/cli.h, whose names (TempDir, read_text, ...) would clash.
+namespace kappa::cli_test {
 
 namespace {
 
@@ -166,3 +167,5 @@ TEST_CASE("kappa render: bad input is one error, a non-zero exit, and no output"
   CHECK(std::abs(h.upper[0] - h.upper[1]) < 8);
   CHECK(std::abs(h.upper[1] - h.upper[2]) < 8);
 }
+
+}  // namespace kappa::cli_test

@@ -15,8 +15,11 @@
 #include <regex>
 #include <set>
 
-using namespace kappa::cli_test;
 namespace fs = std::filesystem;
+
+// In the namespace of cli_run.h, not `using namespace`: a unity batch of the suite also
+// holds the files of tests/support/cli.h, whose names (TempDir, read_text, ...) would clash.
+namespace kappa::cli_test {
 
 namespace {
 
@@ -299,3 +302,5 @@ TEST_CASE("kappa demo writes a report and prints its path") {
   CHECK(fs::is_regular_file(index));
   CHECK(r.output.find("report: " + index.string()) != std::string::npos);
 }
+
+}  // namespace kappa::cli_test

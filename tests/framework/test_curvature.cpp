@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <functional>
 #include <map>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -25,7 +26,6 @@ using kappa::VertexCurvature;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 Mesh make(const std::string& shape, std::map<std::string, double> params) {
   kappa::ShapeSpec spec;
@@ -91,13 +91,6 @@ ErrorStats errors(const Mesh& mesh, const std::vector<VertexCurvature>& c,
   return out;
 }
 
-// Mean edge length (the h of the convergence orders).
-double mean_edge(const Mesh& m) {
-  double s = 0;
-  for (int e = 0; e < m.num_edges(); ++e) s += (m.position(m.to(2 * e)) - m.position(m.from(2 * e))).norm();
-  return s / m.num_edges();
-}
-
 struct Row {
   std::string label;
   int nv;
@@ -137,7 +130,8 @@ TEST_CASE("shape operator calibration and sign on the icosphere R = 2") {
     const auto so = kappa::curvature_shape_operator(m, m.positions());
     const auto pb = kappa::curvature_paraboloid(m, m.positions());
     auto exact = [&](const Vec3&) { return Exact{1 / radius, 1 / radius}; };
-    rows.push_back({"s=" + std::to_string(s), m.num_vertices(), mean_edge(m), errors(m, so, exact, 1 / radius),
+    const double h = kappa::mean_edge_length(m, m.positions().data());  // the h of the orders
+    rows.push_back({"s=" + std::to_string(s), m.num_vertices(), h, errors(m, so, exact, 1 / radius),
                     errors(m, pb, exact, 1 / radius)});
     // Every vertex of a closed mesh is estimated; outward normals give H > 0, K > 0.
     for (int v = 0; v < m.num_vertices(); ++v) {
@@ -209,7 +203,7 @@ TEST_CASE("open cylinder R = 0.5: k = 1/R and 0, directions along the circle and
   std::vector<Row> rows;
   for (int segments : {20, 40, 80}) {
     // Ring spacing matched to the segment length (near-equilateral triangles).
-    const double seg = 2 * radius * std::sin(kPi / segments);
+    const double seg = 2 * radius * std::sin(std::numbers::pi / segments);
     const double spacing = seg * std::sqrt(3.0) / 2;
     const int rings = std::max(5, static_cast<int>(std::lround(1.0 / spacing)) + 1);
     const Mesh m = make("cylinder", {{"radius", radius},
@@ -219,7 +213,8 @@ TEST_CASE("open cylinder R = 0.5: k = 1/R and 0, directions along the circle and
     const auto so = kappa::curvature_shape_operator(m, m.positions());
     const auto pb = kappa::curvature_paraboloid(m, m.positions());
     auto exact = [&](const Vec3&) { return Exact{1 / radius, 0}; };
-    rows.push_back({std::to_string(segments) + "x" + std::to_string(rings), m.num_vertices(), mean_edge(m),
+    const double h = kappa::mean_edge_length(m, m.positions().data());  // the h of the orders
+    rows.push_back({std::to_string(segments) + "x" + std::to_string(rings), m.num_vertices(), h,
                     errors(m, so, exact, 1 / radius), errors(m, pb, exact, 1 / radius)});
     int boundary = 0;
     double worst_so = 1, worst_pb = 1;
@@ -273,7 +268,8 @@ TEST_CASE("saddle z = a (x^2 - y^2): k = +-2a at the origin") {
     const Mesh m = make("saddle", {{"size", 1.0}, {"n", n}, {"a", a}});
     const auto so = kappa::curvature_shape_operator(m, m.positions());
     const auto pb = kappa::curvature_paraboloid(m, m.positions());
-    rows.push_back({"n=" + std::to_string(n), m.num_vertices(), mean_edge(m), errors(m, so, exact, 2 * a),
+    const double h = kappa::mean_edge_length(m, m.positions().data());  // the h of the orders
+    rows.push_back({"n=" + std::to_string(n), m.num_vertices(), h, errors(m, so, exact, 2 * a),
                     errors(m, pb, exact, 2 * a)});
     const int origin = (n / 2) * n + n / 2;
     REQUIRE(m.position(origin).norm() < 1e-12);
@@ -316,7 +312,8 @@ TEST_CASE("torus R = 1, r = 0.4") {
     const Mesh m = make("torus", {{"R", big}, {"r", small}, {"segments", segments}, {"rings", rings}});
     const auto so = kappa::curvature_shape_operator(m, m.positions());
     const auto pb = kappa::curvature_paraboloid(m, m.positions());
-    rows.push_back({std::to_string(segments) + "x" + std::to_string(rings), m.num_vertices(), mean_edge(m),
+    const double h = kappa::mean_edge_length(m, m.positions().data());  // the h of the orders
+    rows.push_back({std::to_string(segments) + "x" + std::to_string(rings), m.num_vertices(), h,
                     errors(m, so, exact, 1 / small), errors(m, pb, exact, 1 / small)});
     // Gaussian curvature sign: K > 0 outside (cos v > 0.2), K < 0 inside (cos v < -0.2).
     for (int v = 0; v < m.num_vertices(); ++v) {

@@ -86,8 +86,6 @@ double order(double e_coarse, double e_fine, double h_coarse, double h_fine) {
   return std::log(e_coarse / e_fine) / std::log(h_coarse / h_fine);
 }
 
-double mean_edge(const Mesh& m) { return kappa::mean_edge_length(m, m.positions().data()); }
-
 Mesh generated(const std::string& shape, std::map<std::string, double> params) {
   kappa::ShapeSpec spec;
   spec.shape = shape;
@@ -191,7 +189,7 @@ TEST_CASE("jet fitting of degree 4: spheres and a saddle within tight bounds") {
   CHECK(std::abs(jet2[100].k1 - 0.5) / 0.5 > 10 * median_ico);
   // A radius neighbourhood; invalid options.
   kappa::JetOptions radius;
-  radius.radius = 3 * mean_edge(ico);
+  radius.radius = 3 * kappa::mean_edge_length(ico, ico.positions().data());
   const auto jr = kappa::curvature_jet(ico, ico.positions(), radius);
   CHECK(jr[7].valid);
   CHECK(jr[7].k1 == doctest::Approx(0.5).epsilon(1e-3));
@@ -214,7 +212,8 @@ TEST_CASE("the classes' operators converge at order >= 1 on an irregular sphere"
   // one quadratic (docs/curvature.md), so the maximum is checked over valence >= 5.
   const AnalyticMesh coarse = analytic("sphere", "random", 2000), fine = analytic("sphere", "random", 8000);
   const Mesh mc = Mesh::build(coarse.soup, "coarse"), mf = Mesh::build(fine.soup, "fine");
-  const double hc = mean_edge(mc), hf = mean_edge(mf);
+  const double hc = kappa::mean_edge_length(mc, mc.positions().data());
+  const double hf = kappa::mean_edge_length(mf, mf.positions().data());
   const Errors pc = errors(coarse, mc, kappa::curvature_paraboloid(mc, mc.positions()));
   const Errors pf = errors(fine, mf, kappa::curvature_paraboloid(mf, mf.positions()));
   const Errors wc = errors(coarse, mc, kappa::curvature_shape_operator(mc, mc.positions()));

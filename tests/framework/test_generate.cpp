@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <numbers>
 #include <random>
 #include <set>
 #include <string>
@@ -22,7 +23,6 @@ using kappa::Vec3;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 GeneratedMesh gen(const std::string& shape, std::map<std::string, double> params = {}, bool quad = false) {
   ShapeSpec spec;
@@ -141,7 +141,7 @@ TEST_CASE("generate: cylinder 20x11 is the thesis's 220 vertices, 400 facets, 62
   }
   check_away_from_axis(m);
   // Odd rings are turned by half a segment: vertex 20 (ring 1, j = 0) at 9 degrees.
-  CHECK(std::atan2(m.soup.points[20].y(), m.soup.points[20].x()) == doctest::Approx(kPi / 20).epsilon(1e-14));
+  CHECK(std::atan2(m.soup.points[20].y(), m.soup.points[20].x()) == doctest::Approx(std::numbers::pi / 20).epsilon(1e-14));
   CHECK(m.soup.points[21].z() == doctest::Approx(-0.4).epsilon(1e-14));
 
   GeneratedMesh q = gen("cylinder", {{"radius", 2}, {"segments", 8}, {"rings", 3}}, true);
@@ -171,7 +171,7 @@ TEST_CASE("generate: surfaces of revolution lie on their profiles") {
     for (size_t v = 0; v < m.soup.points.size(); ++v) {
       const Vec3& p = m.soup.points[v];
       if (m.boundary[v]) CHECK(std::abs(radius_xy(p) - 1.5) < 1e-12);
-      CHECK(std::abs(radius_xy(p) - 1.5 * (1 + 0.3 * std::cos(kPi * p.z() / 2))) < 1e-12);
+      CHECK(std::abs(radius_xy(p) - 1.5 * (1 + 0.3 * std::cos(std::numbers::pi * p.z() / 2))) < 1e-12);
       widest = std::max(widest, radius_xy(p));
     }
     CHECK(widest == doctest::Approx(1.95).epsilon(1e-12));  // ring 5 is at z = 0
@@ -321,15 +321,15 @@ TEST_CASE("generate: helicoid (thesis 5.5: 209 vertices, 568 edges, 360 facets)"
   CHECK(t.euler() == 1);
   CHECK(count_boundary(m) == 2 * 11 + 2 * 19 - 4);
   for (const Vec3& p : m.soup.points) {
-    const double v = 2 * kPi * p.z() / 1.5;
+    const double v = 2 * std::numbers::pi * p.z() / 1.5;
     CHECK(std::abs(p.x() * std::sin(v) - p.y() * std::cos(v)) < 1e-12);  // on the ruling at angle v
     CHECK(std::abs(p.x() * std::cos(v) + p.y() * std::sin(v)) <= 1 + 1e-12);
-    CHECK(std::abs(v) <= kPi / 2 + 1e-12);
+    CHECK(std::abs(v) <= std::numbers::pi / 2 + 1e-12);
   }
   // Orientation: d/du x d/dv = (c sin v, -c cos v, u) at the face centre.
   for (int f = 0; f < m.soup.num_faces(); ++f) {
     Vec3 c = centroid(m.soup, f);
-    const double v = 2 * kPi * c.z() / 1.5, u = c.x() * std::cos(v) + c.y() * std::sin(v), k = 1.5 / (2 * kPi);
+    const double v = 2 * std::numbers::pi * c.z() / 1.5, u = c.x() * std::cos(v) + c.y() * std::sin(v), k = 1.5 / (2 * std::numbers::pi);
     REQUIRE(newell(m.soup, f).dot(Vec3(k * std::sin(v), -k * std::cos(v), u)) > 0);
   }
 }
@@ -356,7 +356,7 @@ TEST_CASE("generate: kink_buckle (thesis 5.17/5.18: 561 vertices, 1584 edges, 10
   CHECK(t.euler() == 1);
   CHECK(count_boundary(m) == 2 * 33 + 2 * 17 - 4);
 
-  const double beta = 30.6 * kPi / 360;
+  const double beta = 30.6 * std::numbers::pi / 360;
   const Vec3 n_minus(std::sin(beta), 0, std::cos(beta)), n_plus(-std::sin(beta), 0, std::cos(beta));
   int crease_vertices = 0;
   double highest_bump = 0;
@@ -405,7 +405,7 @@ TEST_CASE("generate: kink_buckle (thesis 5.17/5.18: 561 vertices, 1584 edges, 10
   for (const Vec3& nl : left)
     for (const Vec3& nr : right) {
       ++pairs;
-      const double angle = std::atan2(nl.cross(nr).norm(), nl.dot(nr)) * 180 / kPi;
+      const double angle = std::atan2(nl.cross(nr).norm(), nl.dot(nr)) * 180 / std::numbers::pi;
       CHECK(std::abs(angle - 30.6) < 1e-9);
     }
   CHECK(pairs > 0);
@@ -426,7 +426,7 @@ TEST_CASE("generate: cone sector and its development (thesis 5.11: 121 vertices,
   CHECK(t.F == 200);
   CHECK(t.euler() == 1);
   CHECK(cone.soup.face_vertices == flat.soup.face_vertices);
-  const double psi = kPi / 6;
+  const double psi = std::numbers::pi / 6;
   for (size_t v = 0; v < cone.soup.points.size(); ++v) {
     const Vec3 &c = cone.soup.points[v], &d = flat.soup.points[v];
     CHECK(std::abs(radius_xy(c) - c.z() * std::tan(psi)) < 1e-12);  // on the cone

@@ -6,6 +6,8 @@
 #include <doctest/doctest.h>
 #include <Eigen/Geometry>
 
+#include "mesh_topology.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -19,6 +21,8 @@ using kappa::PolygonSoup;
 using kappa::Vec3;
 
 namespace {
+
+using kappa::test::euler_characteristic;
 
 // Every halfedge invariant the header promises, checked exhaustively.
 void check_invariants(const Mesh& m) {
@@ -106,12 +110,6 @@ void check_invariants(const Mesh& m) {
   CHECK(loop_edges == boundary_halfedges);
 }
 
-int euler(const Mesh& m) {
-  int referenced = 0;
-  for (int v = 0; v < m.num_vertices(); ++v) referenced += !m.is_isolated_vertex(v);
-  return referenced - m.num_edges() + m.num_faces();
-}
-
 // Rotates `ring` so that it starts at `first` (for comparing cyclic orders).
 std::vector<int> rotated(std::span<const int> ring, int first) {
   std::vector<int> r(ring.begin(), ring.end());
@@ -171,7 +169,7 @@ TEST_CASE("a single quad") {
   CHECK(m.boundary_loops()[0].size() == 4);
   // The boundary runs against the face's winding.
   CHECK(rotated(m.boundary_loops()[0], 0) == std::vector<int>{0, 3, 2, 1});
-  CHECK(euler(m) == 1);
+  CHECK(euler_characteristic(m) == 1);
   for (int v = 0; v < 4; ++v) {
     CHECK(m.is_boundary_vertex(v));
     CHECK(m.valence(v) == 2);
@@ -195,7 +193,7 @@ TEST_CASE("two triangles") {
   const Mesh m = Mesh::build(s);
   check_invariants(m);
   CHECK(m.num_edges() == 5);
-  CHECK(euler(m) == 1);
+  CHECK(euler_characteristic(m) == 1);
   CHECK(m.boundary_loops().size() == 1);
   CHECK(m.boundary_loops()[0].size() == 4);
   int interior_edges = 0;
@@ -213,7 +211,7 @@ TEST_CASE("a tetrahedron is closed with chi = 2") {
   const Mesh m = Mesh::build(tetrahedron());
   check_invariants(m);
   CHECK(m.num_edges() == 6);
-  CHECK(euler(m) == 2);
+  CHECK(euler_characteristic(m) == 2);
   CHECK(m.boundary_loops().empty());
   CHECK(m.num_interior_vertices() == 4);
   for (int v = 0; v < 4; ++v) {
@@ -232,7 +230,7 @@ TEST_CASE("a 3 x 3 grid of quads: rings, boundary ring order, boundary loop") {
   CHECK(m.num_vertices() == 16);
   CHECK(m.num_faces() == 9);
   CHECK(m.num_edges() == 24);
-  CHECK(euler(m) == 1);
+  CHECK(euler_characteristic(m) == 1);
   CHECK(m.num_interior_vertices() == 4);
   REQUIRE(m.boundary_loops().size() == 1);
   CHECK(m.boundary_loops()[0].size() == 12);
@@ -266,7 +264,7 @@ TEST_CASE("a grid with a hole has two boundary loops, chi = 0") {
       holed.add_face(std::span<const int>(s.face_vertices.data() + s.face_offsets[f], 4));
   const Mesh m = Mesh::build(holed);
   check_invariants(m);
-  CHECK(euler(m) == 0);
+  CHECK(euler_characteristic(m) == 0);
   REQUIRE(m.boundary_loops().size() == 2);
   std::multiset<size_t> sizes{m.boundary_loops()[0].size(), m.boundary_loops()[1].size()};
   CHECK(sizes == std::multiset<size_t>{4, 12});
@@ -291,7 +289,7 @@ TEST_CASE("a mixed triangle / quad / pentagon mesh") {
   check_invariants(m);
   CHECK(m.num_vertices() == 8);
   CHECK(m.num_edges() == 10);
-  CHECK(euler(m) == 1);
+  CHECK(euler_characteristic(m) == 1);
   CHECK(m.min_face_degree() == 3);
   CHECK(m.max_face_degree() == 5);
   CHECK(m.face_degree(0) == 5);

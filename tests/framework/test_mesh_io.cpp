@@ -8,6 +8,7 @@
 #include <doctest/doctest.h>
 
 #include "mesh_files.h"
+#include "mesh_topology.h"
 
 #include <bit>
 #include <cmath>
@@ -28,6 +29,7 @@ namespace {
 
 using TempDir = kappa::test::ScratchFolder;
 using kappa::test::contains;
+using kappa::test::euler_characteristic;
 using kappa::test::put;
 using kappa::test::read_bytes;
 using kappa::test::read_error;
@@ -344,11 +346,6 @@ int boundary_edges(const Mesh& m) {
   for (const auto& loop : m.boundary_loops()) n += static_cast<int>(loop.size());
   return n;
 }
-int euler(const Mesh& m) {
-  int referenced = 0;
-  for (int v = 0; v < m.num_vertices(); ++v) referenced += !m.is_isolated_vertex(v);
-  return referenced - m.num_edges() + m.num_faces();
-}
 }  // namespace
 
 TEST_CASE("shared: QuadMesh.off is 1-based, so index 1085 is out of range" *
@@ -373,7 +370,7 @@ TEST_CASE("shared: inspired_mesh_quads_Conjugate.off (faces split over lines)" *
   CHECK(lm.mesh.max_face_degree() == 4);
   REQUIRE(lm.mesh.boundary_loops().size() == 1);
   CHECK(lm.mesh.boundary_loops()[0].size() == 230);
-  CHECK(euler(lm.mesh) == 1);
+  CHECK(euler_characteristic(lm.mesh) == 1);
   CHECK(lm.warnings.empty());
 }
 
@@ -402,7 +399,7 @@ TEST_CASE("shared: quad meshes with CRLF, i//, missing mtl, mixed degrees" * kap
     CHECK(lm.mesh.num_faces() == c.f);
     CHECK(lm.mesh.boundary_loops().size() == static_cast<size_t>(c.loops));
     CHECK(boundary_edges(lm.mesh) == c.boundary);
-    CHECK(euler(lm.mesh) == c.chi);
+    CHECK(euler_characteristic(lm.mesh) == c.chi);
     CHECK(lm.mesh.min_face_degree() == c.min_degree);
     CHECK(lm.mesh.max_face_degree() == c.max_degree);
     CHECK(lm.warnings.empty());
@@ -428,7 +425,7 @@ TEST_CASE("shared: binary OFF (little-endian, no colour count)" *
   CHECK(m.num_faces() == 9762);
   CHECK(m.boundary_loops().size() == 4);
   CHECK(boundary_edges(m) == 208);
-  CHECK(euler(m) == -2);
+  CHECK(euler_characteristic(m) == -2);
 }
 
 TEST_CASE("shared: known defects give the right error or warning" * kappa::test::needs_shared("")) {
@@ -464,7 +461,7 @@ TEST_CASE("shared: known defects give the right error or warning" * kappa::test:
     CHECK(lm.mesh.num_vertices() == 35947);
     CHECK(lm.mesh.boundary_loops().size() == 5);
     CHECK(boundary_edges(lm.mesh) == 223);
-    CHECK(euler(lm.mesh) == -3);
+    CHECK(euler_characteristic(lm.mesh) == -3);
   } else {
     MESSAGE("skipped: " << bunny << " is absent");
   }
@@ -503,7 +500,7 @@ TEST_CASE("shared: clean meshes load with the counts of SOURCES.md" * kappa::tes
     CHECK(lm.mesh.num_faces() == c.f);
     CHECK(lm.mesh.boundary_loops().size() == static_cast<size_t>(c.loops));
     CHECK(boundary_edges(lm.mesh) == c.boundary);
-    CHECK(euler(lm.mesh) == c.chi);
+    CHECK(euler_characteristic(lm.mesh) == c.chi);
     CHECK(lm.warnings.empty());
   }
 }

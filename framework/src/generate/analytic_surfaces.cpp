@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <numbers>
 #include <random>
 #include <utility>
 
@@ -31,7 +32,6 @@ std::vector<std::array<int, 3>> convex_hull_triangles(const std::vector<Vec3>& p
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 class Random {
  public:
@@ -40,7 +40,7 @@ class Random {
   double normal() {                                                   // Box-Muller
     double u = 0;
     while (u <= 0) u = uniform();
-    return std::sqrt(-2 * std::log(u)) * std::cos(2 * kPi * uniform());
+    return std::sqrt(-2 * std::log(u)) * std::cos(2 * std::numbers::pi * uniform());
   }
 
  private:
@@ -107,7 +107,7 @@ class Sphere final : public Surface {
     return radius_ * g.normalized();
   }
   Vec3 project(const Vec3& p) const override { return radius_ * p.normalized(); }
-  double area() const override { return 4 * kPi * radius_ * radius_; }
+  double area() const override { return 4 * std::numbers::pi * radius_ * radius_; }
   bool convex() const override { return true; }
   GeneratedMesh regular(int vertices) const override {
     return generated("sphere", {{"radius", radius_}, {"subdivisions", icosphere_subdivisions(vertices)}});
@@ -137,7 +137,7 @@ class Ellipsoid final : public Surface {
   Vec3 project(const Vec3& p) const override { return p / p.cwiseQuotient(axes_).norm(); }
   double area() const override {  // Thomsen's approximation (1% at most): only for spacing
     const double q = 1.6075, a = std::pow(axes_.x(), q), b = std::pow(axes_.y(), q), c = std::pow(axes_.z(), q);
-    return 4 * kPi * std::pow((a * b + a * c + b * c) / 3, 1 / q);
+    return 4 * std::numbers::pi * std::pow((a * b + a * c + b * c) / 3, 1 / q);
   }
   bool convex() const override { return true; }
   GeneratedMesh regular(int vertices) const override {
@@ -164,9 +164,9 @@ class Torus final : public Surface {
     hess(2, 2) = 2;
   }
   Vec3 sample(Random& random) const override {
-    const double u = 2 * kPi * random.uniform();
+    const double u = 2 * std::numbers::pi * random.uniform();
     double v;
-    do v = 2 * kPi * random.uniform();
+    do v = 2 * std::numbers::pi * random.uniform();
     while (random.uniform() * (big_ + small_) > big_ + small_ * std::cos(v));
     return point(u, v);
   }
@@ -175,14 +175,14 @@ class Torus final : public Surface {
     const Vec3 centre(big_ * p.x() / rho, big_ * p.y() / rho, 0);
     return centre + small_ * (p - centre).normalized();
   }
-  double area() const override { return 4 * kPi * kPi * big_ * small_; }
+  double area() const override { return 4 * std::numbers::pi * std::numbers::pi * big_ * small_; }
   // Conformal coordinates: u and w(v) = integral of r / (R + r cos v) dv, so that the
   // metric is (R + r cos v)^2 (du^2 + dw^2) and Delaunay triangles in (u, w) are well
   // shaped on the surface.
   Vec2 chart(const Vec3& p) const override {
     const double rho = std::hypot(p.x(), p.y());
     double u = std::atan2(p.y(), p.x());
-    if (u < 0) u += 2 * kPi;
+    if (u < 0) u += 2 * std::numbers::pi;
     const double v = std::atan2(p.z(), rho - big_);  // (-pi, pi]
     const double s = std::sqrt(big_ * big_ - small_ * small_);
     double w = 2 * small_ / s * std::atan(std::sqrt((big_ - small_) / (big_ + small_)) * std::tan(v / 2));
@@ -190,7 +190,7 @@ class Torus final : public Surface {
     return {u, w};
   }
   Vec2 period() const override {
-    return {2 * kPi, 2 * kPi * small_ / std::sqrt(big_ * big_ - small_ * small_)};
+    return {2 * std::numbers::pi, 2 * std::numbers::pi * small_ / std::sqrt(big_ * big_ - small_ * small_)};
   }
   GeneratedMesh regular(int vertices) const override {
     const int rings = std::max(3, static_cast<int>(std::lround(std::sqrt(vertices / 2.5))));
@@ -266,26 +266,26 @@ class Cylinder final : public Surface {
     hess = Vec3(2, 2, 0).asDiagonal();
   }
   Vec3 sample(Random& random) const override {
-    const double t = 2 * kPi * random.uniform();
+    const double t = 2 * std::numbers::pi * random.uniform();
     return {radius_ * std::cos(t), radius_ * std::sin(t), height_ * (random.uniform() - 0.5)};
   }
   Vec3 project(const Vec3& p) const override {
     const double rho = std::hypot(p.x(), p.y());
     return {radius_ * p.x() / rho, radius_ * p.y() / rho, p.z()};
   }
-  double area() const override { return 2 * kPi * radius_ * height_; }
+  double area() const override { return 2 * std::numbers::pi * radius_ * height_; }
   Vec2 chart(const Vec3& p) const override {  // (R theta, z): an isometry
     double t = std::atan2(p.y(), p.x());
-    if (t < 0) t += 2 * kPi;
+    if (t < 0) t += 2 * std::numbers::pi;
     return {radius_ * t, p.z()};
   }
-  Vec2 period() const override { return {2 * kPi * radius_, 0}; }
+  Vec2 period() const override { return {2 * std::numbers::pi * radius_, 0}; }
   std::vector<Vec3> border(double h) const override {
-    const int n = std::max(3, static_cast<int>(std::lround(2 * kPi * radius_ / h)));
+    const int n = std::max(3, static_cast<int>(std::lround(2 * std::numbers::pi * radius_ / h)));
     std::vector<Vec3> out;
     for (int end = 0; end < 2; ++end)
       for (int k = 0; k < n; ++k) {
-        const double t = 2 * kPi * (k + 0.5 * end) / n;
+        const double t = 2 * std::numbers::pi * (k + 0.5 * end) / n;
         out.emplace_back(radius_ * std::cos(t), radius_ * std::sin(t), height_ * (end - 0.5));
       }
     return out;
@@ -296,9 +296,9 @@ class Cylinder final : public Surface {
   }
   GeneratedMesh regular(int vertices) const override {
     // Staggered rings with spacing sqrt(3)/2 times the chord: near-equilateral triangles.
-    const int segments = std::max(6, static_cast<int>(std::lround(std::sqrt(vertices * 2 * kPi * radius_ /
+    const int segments = std::max(6, static_cast<int>(std::lround(std::sqrt(vertices * 2 * std::numbers::pi * radius_ /
                                                                                (height_ * std::sqrt(0.75))))));
-    const double chord = 2 * radius_ * std::sin(kPi / segments);
+    const double chord = 2 * radius_ * std::sin(std::numbers::pi / segments);
     const int rings = std::max(3, static_cast<int>(std::lround(height_ / (chord * std::sqrt(0.75)))) + 1);
     return generated("cylinder", {{"radius", radius_}, {"height", height_}, {"segments", segments}, {"rings", rings}});
   }

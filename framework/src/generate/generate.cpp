@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
+#include <numbers>
 #include <random>
 #include <unordered_map>
 
@@ -25,7 +26,6 @@ std::vector<std::array<int, 3>> delaunay_triangles(const std::vector<Eigen::Vect
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // Largest number of vertices a spec may ask for (guards against typos like rings=1e9).
 constexpr double kMaxVertices = 2e7;
 
@@ -156,7 +156,7 @@ Shape revolution(const Params& params, bool quad, const std::function<ProfilePoi
     const ProfilePoint q = profile(i, rings);
     const double offset = (stagger && i % 2 == 1) ? 0.5 : 0.0;
     for (int j = 0; j < segments; ++j) {
-      const double angle = 2 * kPi * (j + offset) / segments;
+      const double angle = 2 * std::numbers::pi * (j + offset) / segments;
       const double c = std::cos(angle), s = std::sin(angle);
       shape.add_vertex({q.rho * c, q.rho * s, q.z}, Vec3(q.dz * c, q.dz * s, -q.drho).normalized(),
                        i == 0 || i == rings - 1);
@@ -234,7 +234,7 @@ Shape radial_disc(const Params& params, int rings, const std::function<std::pair
   auto size = [](int k) { return k == 0 ? 1 : 6 * k; };
   for (int k = 1; k <= rings; ++k)
     for (int m = 0; m < 6 * k; ++m) {
-      auto [p, n] = point(k, 2 * kPi * m / (6 * k));
+      auto [p, n] = point(k, 2 * std::numbers::pi * m / (6 * k));
       shape.add_vertex(p, n, k == rings);
     }
   for (int k = 1; k <= rings; ++k) {
@@ -274,9 +274,9 @@ Shape make_bulgy_cylinder(const Params& p, const ShapeSpec& spec) {
   return revolution(p, spec.quad, [&](int i, int n) {
     const double z = ring_parameter(i, n, -height / 2, height / 2);
     const bool end = i == 0 || i == n - 1;  // cos(+-pi/2) is not exactly 0 in doubles
-    const double c = end ? 0.0 : std::cos(kPi * z / height);
-    const double s = std::sin(kPi * z / height);
-    return ProfilePoint{radius * (1 + bulge * c), z, -radius * bulge * kPi / height * s, 1.0};
+    const double c = end ? 0.0 : std::cos(std::numbers::pi * z / height);
+    const double s = std::sin(std::numbers::pi * z / height);
+    return ProfilePoint{radius * (1 + bulge * c), z, -radius * bulge * std::numbers::pi / height * s, 1.0};
   });
 }
 
@@ -327,10 +327,10 @@ Shape make_tractricoid(const Params& p, const ShapeSpec& spec) {
 Shape make_helicoid(const Params& p, const ShapeSpec& spec) {
   const double width = p.positive("width"), turns = p.positive("turns"), pitch = p.positive("pitch");
   const int nu = p.count("nu", 2), nv = p.count("nv", 2);
-  const double c = pitch / (2 * kPi);
+  const double c = pitch / (2 * std::numbers::pi);
   return grid(p, nu, nv, false, false, spec.quad, [&](int i, int j) {
     const double u = ring_parameter(i, nu, -width / 2, width / 2);
-    const double v = ring_parameter(j, nv, -kPi * turns, kPi * turns);
+    const double v = ring_parameter(j, nv, -std::numbers::pi * turns, std::numbers::pi * turns);
     const Vec3 x(u * std::cos(v), u * std::sin(v), c * v);
     const Vec3 n = Vec3(c * std::sin(v), -c * std::cos(v), u).normalized();  // d/du x d/dv
     return std::pair{x, n};
@@ -434,7 +434,7 @@ Shape make_torus(const Params& p, const ShapeSpec& spec) {
   if (r >= R) p.fail("r", fmt::format("< R ({})", R));
   const int segments = p.count("segments", 3), rings = p.count("rings", 3);
   return grid(p, segments, rings, true, true, spec.quad, [&](int i, int j) {
-    const double u = 2 * kPi * i / segments, v = 2 * kPi * j / rings;
+    const double u = 2 * std::numbers::pi * i / segments, v = 2 * std::numbers::pi * j / rings;
     const Vec3 n(std::cos(v) * std::cos(u), std::cos(v) * std::sin(u), std::sin(v));
     const Vec3 x(R * std::cos(u) + r * n.x(), R * std::sin(u) + r * n.y(), r * n.z());
     return std::pair{x, n};
@@ -456,7 +456,7 @@ Shape make_kink_buckle(const Params& p, const ShapeSpec& spec) {
   const double angle_deg = p.in_range("angle_deg", 0, 179);
   const double buckle = p.value("buckle");
   const int m = std::max(1, static_cast<int>(std::lround(n * length / (2 * width))));
-  const double beta = angle_deg * kPi / 360;  // each half tilted by angle / 2
+  const double beta = angle_deg * std::numbers::pi / 360;  // each half tilted by angle / 2
   const double cb = std::cos(beta), sb = std::sin(beta);
   const Vec3 e_plus(cb, 0, sb), n_plus(-sb, 0, cb), n_minus(sb, 0, cb);
   const double s_centre = length / 4, rho0 = 0.4 * std::min(length / 2, width);
@@ -477,12 +477,12 @@ Shape make_kink_buckle(const Params& p, const ShapeSpec& spec) {
 }
 
 Shape make_cone_sector(const Params& p, const ShapeSpec& spec) {
-  const double psi = p.value("half_angle_deg") * kPi / 180;
-  if (!(psi > 0 && psi < kPi / 2)) p.fail("half_angle_deg", "in (0, 90)");
+  const double psi = p.value("half_angle_deg") * std::numbers::pi / 180;
+  if (!(psi > 0 && psi < std::numbers::pi / 2)) p.fail("half_angle_deg", "in (0, 90)");
   const double t_min = p.positive("t_min"), t_max = p.value("t_max");
   if (t_max <= t_min) p.fail("t_max", fmt::format("> t_min ({})", t_min));
-  const double sector = p.value("sector_deg") * kPi / 180;
-  if (!(sector > 0 && sector < 2 * kPi)) p.fail("sector_deg", "in (0, 360)");
+  const double sector = p.value("sector_deg") * std::numbers::pi / 180;
+  if (!(sector > 0 && sector < 2 * std::numbers::pi)) p.fail("sector_deg", "in (0, 360)");
   const int nt = p.count("nt", 2), nphi = p.count("nphi", 2);
   const double flat = p.in_range("flat", 0, 1);
   const double sp = std::sin(psi), cp = std::cos(psi);
