@@ -22,7 +22,7 @@ template <class Ordering>
 class LdltSolver final : public LinearSolver {
  public:
   LdltSolver(std::string ordering_name, bool shift_on_failure)
-      : ordering_name_(std::move(ordering_name)), shift_on_failure_(shift_on_failure) {}
+      : shift_on_failure_(shift_on_failure), ordering_name_(std::move(ordering_name)) {}
 
   std::string name() const override { return "ldlt"; }
 
