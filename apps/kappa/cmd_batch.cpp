@@ -49,6 +49,10 @@ using nlohmann::json;
 
 namespace kappa::cli {
 
+namespace {
+constexpr double kMiB = 1024.0 * 1024.0;
+}  // namespace
+
 namespace batch {
 
 bool is_mesh_file(const fs::path& p) {
@@ -87,7 +91,6 @@ double heap_in_use() {
 }  // namespace
 
 json estimate_peak_memory(const json& recipe, const Registry& registry, const std::string& base_dir) {
-  constexpr double kMiB = 1024.0 * 1024.0;
   const double process_bytes = resident_bytes(0);
   const double heap_before = heap_in_use();
   double problem_bytes = 0, factor_bytes = 0;
@@ -521,8 +524,6 @@ json base_record(const BatchJob& j) {
 
 // ---------------------------------------------------------------------------------
 // Memory: the estimate that gates a job's start.
-
-constexpr double kMiB = 1024.0 * 1024.0;
 
 // Seconds since the epoch (the records' start_time and end_time).
 double unix_time() {
