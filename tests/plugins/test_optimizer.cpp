@@ -212,3 +212,25 @@ TEST_CASE("adaptive damping rejects a step that collapses a face and retries wit
   CHECK(rp.termination == Termination::degenerate);
   CHECK(rp.reason.find("degenerating") != std::string::npos);  // and the words say so
 }
+
+TEST_CASE("an indefinite exact model is retried after 1, 2, 4, ... convexified iterations, not every iteration") {
+  // The area alone under full motion: its exact Hessian has negative tangential curvature at
+  // every iterate, so each exact factorisation fails and the step is the modified Newton one.
+  const json r = {{"mesh", {{"generate", "cylinder"}, {"segments", 16}, {"rings", 9}, {"perturb", 0.05}, {"seed", 3}}},
+                  {"terms", {{{"term", "fixed_boundary"}}, {{"term", "area"}, {"weight", 1}}}},
+                  {"solver", {{"eps", 1e-6}, {"damping", "adaptive"}, {"motion", "full"}}},
+                  {"stop", {{"max_iterations", 12}, {"energy_rtol", 1e-14}, {"step_tol", 0}}}};
+  Job job = test::job(r);
+  const RunReport run = optimize(*job.problem, job.options);
+  REQUIRE(run.iterations.size() == 12);
+  std::vector<int> tried;  // iterations whose exact model was factorised (and failed)
+  for (const auto& it : run.iterations) {
+    CHECK(it.convex);  // every step came from the convexified model
+    CHECK(it.rejected_indefinite <= 1);
+    if (it.rejected_indefinite > 0) tried.push_back(it.iteration);
+    if (it.iteration > 1) CHECK(it.energy.total < run.iterations[it.iteration - 2].energy.total);
+  }
+  CHECK(tried == std::vector<int>{1, 3, 6, 11});
+  CHECK(run.rejected_indefinite == 4);
+  CHECK(run.solver.factorize_count == 12 + 4);
+}

@@ -122,6 +122,7 @@ struct KAPPA_API IterationRecord {
   int rejected_collapse = 0;    // steps that collapsed a face to numerical zero area
   bool normal_motion = false;   // the step moved vertices along their normals only
   bool relaxed = false;         // tangential relaxation was applied after the step
+  bool convex = false;          // the step's model convexified the element Hessians (modified Newton)
   double min_area_ratio = 0;
   PhaseTimes time;
   std::vector<double> term_energy;  // weighted, per term

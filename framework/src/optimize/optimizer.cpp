@@ -335,6 +335,12 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   std::vector<int> folds;
   int above_divergence = 0;
   double eps_state = 0;  // adaptive damping: eps carried to the next iteration
+  // After the exact Newton model was found not convex, the next iterations start from the
+  // convexified one, and the exact model is tried again after 1, 2, 4, ... of them: a failed
+  // factorisation costs as much as a successful one (the indefinite directions of a large
+  // mesh show in the last separators), so a run whose exact model stays indefinite pays
+  // log2(iterations) of them instead of one per iteration (docs/numerics.md).
+  int exact_skip = 0, exact_backoff = 1;
   bool has_damping = false;
   for (const auto& t : problem.terms()) has_damping = has_damping || t.row_class == RowClass::damping;
   double mu = has_damping ? options.damping_start : 0.0;  // damping parameter (damping-class terms)
@@ -358,6 +364,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   };
   auto switch_motion = [&](int iteration, const char* why) {
     problem.use_normal_motion();
+    exact_skip = 0;  // a new model: its exact Hessian is tried first
+    exact_backoff = 1;
     report.motion_switch_iteration = iteration;
     report.motion_switch_reason = why;
   };
@@ -383,7 +391,9 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         eps *= 10.0;
     };
     bool accepted = false;
-    bool convex = false;  // this iteration's model uses the convexified element Hessians
+    // This iteration's model uses the convexified element Hessians.
+    bool convex = options.adaptive_damping && exact_skip > 0 && problem.num_elements() > 0;
+    if (exact_skip > 0) --exact_skip;
     double predicted = 0;
     normals_before = problem.geometry().face_normal;
     for (;;) {
@@ -418,8 +428,11 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         // energy element's Hessian projected onto the positive semidefinite matrices.
         ++rec.rejected_indefinite;
         convex = true;
+        exact_skip = exact_backoff;
+        exact_backoff = std::min(2 * exact_backoff, 1 << 20);
         continue;
       }
+      if (fr.ok && !convex) exact_backoff = 1;
       if (!fr.ok && fr.not_positive_definite && options.adaptive_damping && rec.retries < 4 * options.max_retries) {
         // Rounding in a (near) null space, e.g. the rigid motions of a closed surface
         // under a shape energy: only eps reaches every direction.
@@ -503,6 +516,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
                                  : e_cur.total + (options.reject_factor - 1.0) * std::max(std::abs(e_cur.total), 1e-300);
       if (finite && e_new.total <= allowed && !degenerate && !collapsed && !folded) {
         accepted = true;
+        rec.convex = convex;
         rec.energy = e_new;
         rec.min_area_ratio = area_ratio;
         if (options.adaptive_damping) {

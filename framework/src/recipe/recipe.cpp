@@ -545,10 +545,11 @@ json iteration_json(const IterationRecord& it, const std::vector<std::string>& t
   if (it.mu > 0) j["mu"] = it.mu;
   j["motion"] = it.normal_motion ? "normal" : "full";
   if (it.relaxed) j["relaxed"] = true;
+  if (it.convex) j["convex"] = true;
   if (std::isfinite(it.gain)) j["gain"] = it.gain;
   j["shift"] = it.shift;
   j["retries"] = it.retries;
-  if (it.retries > 0)
+  if (it.retries > 0 || it.rejected_indefinite > 0)
     j["rejected"] = {{"energy", it.rejected_energy},
                      {"fold", it.rejected_fold},
                      {"nonfinite", it.rejected_nonfinite},
