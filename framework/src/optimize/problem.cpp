@@ -781,6 +781,22 @@ void Problem::vertex_energy(RowClass cls, const std::vector<double>& w, std::vec
   }
 }
 
+namespace {
+
+constexpr int kSmallElement = 12;
+using SmallElementMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kSmallElement, kSmallElement>;
+
+// Per-thread workspace of Problem::assemble's projection of element Hessians.
+template <class M>
+struct ConvexWorkspace {
+  M basis, reduced, u;
+  Eigen::SelfAdjointEigenSolver<M> es;
+  std::vector<std::pair<int, Eigen::Index>> column_of_solver;  // (solver unknown, column)
+};
+
+}  // namespace
+
 void Problem::assemble(const std::vector<double>& term_weights, double eps,
                        std::vector<double>& hx, std::vector<double>& rhs, bool convex_elements) const {
   Impl& m = *impl_;
@@ -788,51 +804,60 @@ void Problem::assemble(const std::vector<double>& term_weights, double eps,
   if (convex_elements && num_elements_ > 0) {
     element_hessian_convex_.resize(element_hessian_.size());
     const bool normal = normal_active_;
+    // Projects element e's Hessian onto the positive semidefinite matrices in its step
+    // subspace (orthonormal columns, one per solver unknown it touches), with the
+    // workspace ws of matrix type M.
+    auto project = [&]<class M>(int e, ConvexWorkspace<M>& ws) {
+      const auto k = static_cast<Eigen::Index>(element_start_[e + 1] - element_start_[e]);
+      const double* src = element_hessian_.data() + element_hessian_start_[e];
+      double* dst = element_hessian_convex_.data() + element_hessian_start_[e];
+      ws.basis.setZero(k, k);
+      ws.column_of_solver.clear();
+      Eigen::Index columns = 0;
+      for (Eigen::Index a = 0; a < k; ++a) {
+        const int f = free_of_[element_support_[element_start_[e] + a]];
+        if (f < 0) continue;
+        if (!normal || component_of_free_[f] < 0) {
+          ws.basis(a, columns++) = 1.0;
+          continue;
+        }
+        const int s = solver_of_free_[f];
+        auto it = std::find_if(ws.column_of_solver.begin(), ws.column_of_solver.end(),
+                               [s](const auto& c) { return c.first == s; });
+        Eigen::Index col;
+        if (it == ws.column_of_solver.end()) {
+          col = columns++;
+          ws.column_of_solver.emplace_back(s, col);
+        } else {
+          col = it->second;
+        }
+        ws.basis(a, col) = geometry_.vertex_normal[vertex_of_solver_[s]][component_of_free_[f]];
+      }
+      if (columns == 0) {  // every unknown of the element is fixed
+        std::copy(src, src + k * k, dst);
+        return;
+      }
+      const Eigen::Map<const Eigen::MatrixXd> h(src, k, k);
+      ws.reduced.noalias() = ws.basis.leftCols(columns).transpose() * h * ws.basis.leftCols(columns);
+      ws.es.compute(ws.reduced);
+      if (ws.es.info() != Eigen::Success || ws.es.eigenvalues().minCoeff() >= 0.0) {
+        std::copy(src, src + k * k, dst);
+        return;
+      }
+      ws.u.noalias() = ws.basis.leftCols(columns) * ws.es.eigenvectors();
+      Eigen::Map<Eigen::MatrixXd>(dst, k, k).noalias() =
+          ws.u * ws.es.eigenvalues().cwiseMax(0.0).asDiagonal() * ws.u.transpose();
+    };
     tbb::parallel_for(tbb::blocked_range<int>(0, num_elements_, 256), [&](const tbb::blocked_range<int>& r) {
-      Eigen::MatrixXd h, basis, reduced;
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
-      std::vector<std::pair<int, Eigen::Index>> column_of_solver;  // (solver unknown, column)
+      // Elements of up to kSmallElement unknowns (a triangle's 9) use matrices of fixed
+      // capacity: no heap allocation per element.
+      ConvexWorkspace<SmallElementMatrix> small;
+      ConvexWorkspace<Eigen::MatrixXd> large;
       for (int e = r.begin(); e < r.end(); ++e) {
-        const auto k = static_cast<Eigen::Index>(element_start_[e + 1] - element_start_[e]);
-        const double* src = element_hessian_.data() + element_hessian_start_[e];
-        double* dst = element_hessian_convex_.data() + element_hessian_start_[e];
-        h = Eigen::Map<const Eigen::MatrixXd>(src, k, k);
-        // The element's step subspace: orthonormal columns, one per solver unknown it touches.
-        basis.setZero(k, k);
-        column_of_solver.clear();
-        Eigen::Index columns = 0;
-        for (Eigen::Index a = 0; a < k; ++a) {
-          const int f = free_of_[element_support_[element_start_[e] + a]];
-          if (f < 0) continue;
-          if (!normal || component_of_free_[f] < 0) {
-            basis(a, columns++) = 1.0;
-            continue;
-          }
-          const int s = solver_of_free_[f];
-          auto it = std::find_if(column_of_solver.begin(), column_of_solver.end(),
-                                 [s](const auto& c) { return c.first == s; });
-          Eigen::Index col;
-          if (it == column_of_solver.end()) {
-            col = columns++;
-            column_of_solver.emplace_back(s, col);
-          } else {
-            col = it->second;
-          }
-          basis(a, col) = geometry_.vertex_normal[vertex_of_solver_[s]][component_of_free_[f]];
-        }
-        if (columns == 0) {  // every unknown of the element is fixed
-          std::copy(src, src + k * k, dst);
-          continue;
-        }
-        reduced = basis.leftCols(columns).transpose() * h * basis.leftCols(columns);
-        es.compute(reduced);
-        if (es.info() != Eigen::Success || es.eigenvalues().minCoeff() >= 0.0) {
-          std::copy(src, src + k * k, dst);
-          continue;
-        }
-        const Eigen::VectorXd lambda = es.eigenvalues().cwiseMax(0.0);
-        const Eigen::MatrixXd u = basis.leftCols(columns) * es.eigenvectors();
-        Eigen::Map<Eigen::MatrixXd>(dst, k, k) = u * lambda.asDiagonal() * u.transpose();
+        if (element_start_[e + 1] - element_start_[e] <= kSmallElement)
+          project(e, small);
+        else
+          project(e, large);
       }
     });
     element_h = element_hessian_convex_.data();
