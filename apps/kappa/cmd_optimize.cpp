@@ -27,7 +27,7 @@ struct OptimizeArgs {
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   std::optional<int> iterations;  // stop.max_iterations when given (validated with the recipe)
   std::vector<std::string> params, sets;
-  bool verbose = false, strict = false, quiet = false;
+  bool verbose = false, strict = false, quiet = false, repair = false;
 };
 
 // "solver.motion=full": sets r["solver"]["motion"] to the value (JSON if it parses, else
@@ -99,6 +99,9 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   auto* verbose = c->add_flag("--verbose", a->verbose, "one line per iteration on stderr, also on a terminal");
   c->add_flag("--quiet", a->quiet, "no progress lines on stderr (warnings and errors still)")->excludes(verbose);
   c->add_flag("--strict", a->strict, "exit with status 3 if the run does not converge");
+  c->add_flag("--repair", a->repair,
+              "drop degenerate, zero-area, duplicate and non-manifold faces, orient consistently, split "
+              "non-manifold vertices before validating the input (docs/formats.md)");
   c->final_callback([a, &g] {
     install_interrupt_handlers();
     const RunSettings settings{a->verbose || g.verbose, a->strict, a->quiet || g.quiet};
@@ -106,6 +109,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     s.load(g.plugin_dirs);
     nlohmann::json r;
     r["mesh"] = {{"file", a->input}};
+    if (a->repair) r["mesh"]["repair"] = true;
     r["class"] = a->class_name;
     for (const auto& p : a->params) {
       auto [k, v] = parse_param(p);
@@ -136,7 +140,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     if (!a->recipe_out.empty()) {
       nlohmann::json recipe = job.recipe;
       const fs::path folder = fs::path(a->recipe_out).parent_path();
-      recipe["mesh"] = {{"file", path_from_folder(a->input, folder)}};
+      recipe["mesh"]["file"] = path_from_folder(a->input, folder);
       map_recipe_files(recipe, s.registry, [&](const std::string& f) { return path_from_folder(f, folder); });
       write_file_atomically(a->recipe_out, recipe.dump(2) + "\n");
     }

@@ -251,3 +251,35 @@ TEST_CASE("--recipe-out sub/r.json stores the reference surface from the recipe'
   CHECK(r.err.find("it is the input") != std::string::npos);
   CHECK(test::read_text(d / "ref.obj") == ref);
 }
+
+TEST_CASE("--repair: a mesh with a zero-area face is refused without it and optimised with it, the repair named") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 8 --rings 4 -o c.obj", d).status == 0);
+  // A sliver: a copy of the first vertex and a face from it to the first vertex and the
+  // second (zero area; the copy's position written exactly as the first's).
+  std::ifstream in(d / "c.obj");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto v1 = text.find("v ");
+  const std::string mid = text.substr(v1, text.find('\n', v1) - v1 + 1);
+  int vertices = 0;
+  for (size_t p = text.find("\nv "); p != std::string::npos; p = text.find("\nv ", p + 1)) ++vertices;
+  if (text.rfind("v ", 0) == 0) ++vertices;
+  text.insert(text.find("\nf ") + 1, mid);
+  text += "f 1 " + std::to_string(vertices + 1) + " 2\n";
+  write(d / "sliver.obj", text);
+  bad(d, "optimize sliver.obj --class minimal -o out.obj", {"sliver.obj", "has zero area"});
+  CHECK_FALSE(std::filesystem::exists(d / "out.obj"));
+  const auto r = test::kappa("optimize sliver.obj --class minimal --repair -o out.obj --recipe-out r.json --quiet", d);
+  CAPTURE(r.err);
+  CHECK(r.status == 0);
+  CHECK(r.err.find("repaired: dropped 1 zero-area face") != std::string::npos);
+  CHECK(std::filesystem::exists(d / "out.obj"));
+  // The recipe it wrote repairs too, and a bad value of the key is one clear line.
+  std::ifstream rj(d / "r.json");
+  const auto recipe_json = nlohmann::json::parse(rj);
+  CHECK(recipe_json["mesh"]["repair"] == true);
+  write(d / "bad.json", R"({"mesh": {"file": "sliver.obj", "repair": "yes"}, "class": "minimal"})");
+  bad(d, "run bad.json", {"'mesh.repair' must be true or false"});
+  write(d / "bad2.json", R"({"mesh": {"file": "sliver.obj", "fix": true}, "class": "minimal"})");
+  bad(d, "run bad2.json", {"'mesh' with 'file' takes only 'repair' besides it, not 'fix'"});
+}

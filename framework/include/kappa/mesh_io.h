@@ -15,6 +15,7 @@
 #include <kappa/export.h>
 #include <kappa/fields.h>
 #include <kappa/mesh.h>
+#include <kappa/mesh_repair.h>
 
 #include <array>
 #include <string>
@@ -43,6 +44,13 @@ struct KAPPA_API LoadedMesh {
   Fields fields;                      // vertex/face properties found in a PLY (besides x y z)
   VertexAttributes attributes;        // colours, UVs, normals of an OBJ or PLY
   std::vector<std::string> warnings;  // e.g. unreferenced vertices kept in place
+  RepairReport repair;                // what read_mesh(path, {.repair = true}) changed
+};
+
+struct KAPPA_API ReadOptions {
+  // Repair the soup before validating it (kappa/mesh_repair.h); the attributes and
+  // vertex fields of split vertices are copied, face fields are dropped if faces were.
+  bool repair = false;
 };
 
 // Reads the polygon soup of a file without validating the mesh.
@@ -50,6 +58,7 @@ KAPPA_API PolygonSoup read_polygon_soup(const std::string& path, Fields* fields 
                               VertexAttributes* attributes = nullptr);
 // Reads and validates.
 KAPPA_API LoadedMesh read_mesh(const std::string& path);
+KAPPA_API LoadedMesh read_mesh(const std::string& path, const ReadOptions& options);
 
 // Writes `mesh` with `positions` (same count and order as the mesh's vertices),
 // optional fields and optional vertex attributes (each of the mesh's vertex count).

@@ -184,9 +184,26 @@ PolygonSoup read_polygon_soup(const std::string& path, Fields* fields,
   return {};
 }
 
-LoadedMesh read_mesh(const std::string& path) {
+LoadedMesh read_mesh(const std::string& path) { return read_mesh(path, ReadOptions{}); }
+
+LoadedMesh read_mesh(const std::string& path, const ReadOptions& options) {
   LoadedMesh out;
   PolygonSoup soup = read_polygon_soup(path, &out.fields, &out.attributes);
+  if (options.repair) {
+    const int faces_before = soup.num_faces();
+    soup = repair_polygon_soup(std::move(soup), &out.repair);
+    for (int v : out.repair.origin) {  // split vertices carry their origin's values
+      for (Field& f : out.fields.vertex) f.values.push_back(f.values[v]);
+      if (!out.attributes.colour.empty()) out.attributes.colour.push_back(out.attributes.colour[v]);
+      if (!out.attributes.uv.empty()) out.attributes.uv.push_back(out.attributes.uv[v]);
+    }
+    if (soup.num_faces() != faces_before && !out.fields.face.empty()) {
+      out.warnings.push_back(fmt::format("{}: the input's {} face properties are dropped with the repaired faces",
+                                         path, out.fields.face.size()));
+      out.fields.face.clear();
+    }
+    if (out.repair.changed()) out.warnings.push_back(path + ": repaired: " + out.repair.summary());
+  }
   out.mesh = Mesh::build(std::move(soup), path, &out.warnings);
   return out;
 }

@@ -288,6 +288,11 @@ void Problem::setup() {
   reinitialize();
   x_initial_ = x_;
 
+  // Vertices of no face are kept in place (kappa/mesh.h): no term reads them, and under
+  // normal motion they would be unknowns along a zero normal.
+  for (int v = 0; v < mesh_.num_vertices(); ++v)
+    if (mesh_.is_isolated_vertex(v))
+      for (int c = 0; c < 3; ++c) variables_.fix(3 * v + c);
   // Free unknowns.
   const int n_all = variables_.size();
   free_of_.assign(n_all, -1);

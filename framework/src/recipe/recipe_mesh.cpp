@@ -49,8 +49,11 @@ std::string recipe_mesh_path(const nlohmann::json& m, const std::string& base_di
       if (!m.contains("generate")) throw RecipeError("'mesh' needs 'file' or 'generate'; valid keys: file, generate");
       return "";
     }
-    if (m.size() != 1) throw RecipeError("'mesh' with 'file' takes no other keys");
+    for (const auto& [k, v] : m.items())
+      if (k != "file" && k != "repair")
+        throw RecipeError("'mesh' with 'file' takes only 'repair' besides it, not '" + k + "'");
     if (!m["file"].is_string()) throw RecipeError("'mesh.file' must be a path");
+    if (m.contains("repair") && !m["repair"].is_boolean()) throw RecipeError("'mesh.repair' must be true or false");
     file = m["file"].get<std::string>();
   }
   return recipe_file_path(file, base_dir);
@@ -66,7 +69,9 @@ Mesh load_recipe_mesh(const nlohmann::json& m, const std::string& base_dir, std:
                       std::vector<std::string>& warnings, VertexAttributes* attributes) {
   if (const std::string file = recipe_mesh_path(m, base_dir); !file.empty()) {
     description = file;
-    LoadedMesh lm = read_mesh(description);
+    ReadOptions read;
+    read.repair = m.is_object() && m.value("repair", false);
+    LoadedMesh lm = read_mesh(description, read);
     for (auto& w : lm.warnings) warnings.push_back(std::move(w));
     if (attributes) *attributes = std::move(lm.attributes);
     return std::move(lm.mesh);
