@@ -27,7 +27,7 @@ struct OptimizeArgs {
   std::string boundary, reference;  // class planar (params of glide_boundary / closeness_reference)
   std::optional<int> iterations;  // stop.max_iterations when given (validated with the recipe)
   std::vector<std::string> params, sets;
-  bool verbose = false, strict = false, quiet = false;
+  bool verbose = false, strict = false, quiet = false, remesh = false;
 };
 
 // "solver.motion=full": sets r["solver"]["motion"] to the value (JSON if it parses, else
@@ -99,6 +99,9 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
   auto* verbose = c->add_flag("--verbose", a->verbose, "one line per iteration on stderr, also on a terminal");
   c->add_flag("--quiet", a->quiet, "no progress lines on stderr (warnings and errors still)")->excludes(verbose);
   c->add_flag("--strict", a->strict, "exit with status 3 if the run does not converge");
+  c->add_flag("--remesh", a->remesh,
+              "remesh (split, collapse, flip, smooth) every 20 iterations; the result's vertices and faces are new "
+              "(recipe key \"remesh\", docs/recipes.md; tune with --set remesh.every=N)");
   c->final_callback([a, &g] {
     install_interrupt_handlers();
     const RunSettings settings{a->verbose || g.verbose, a->strict, a->quiet || g.quiet};
@@ -114,6 +117,7 @@ void add_optimize(CLI::App& app, GlobalOptions& g) {
     // Shorthands for parameters; a class none of whose terms declares them rejects them.
     if (!a->boundary.empty()) r["params"]["boundary"] = a->boundary;
     if (!a->reference.empty()) r["params"]["reference"] = a->reference;
+    if (a->remesh) r["remesh"] = nlohmann::json::object();
     for (const auto& set : a->sets) apply_set(r, set);
     if (!a->solver.empty()) r["solver"]["name"] = a->solver;
     if (!a->max_memory.empty()) r["solver"]["max_memory"] = a->max_memory;

@@ -120,6 +120,11 @@ int run_job(Job& job, const RunSettings& settings) {
   check_outputs(recipe_outputs(job.outputs.mesh, job.outputs.fields, job.outputs.history, job.outputs.report, false),
                 {job.mesh_source});
 
+  // A report's pictures and fields follow one connectivity from input to result.
+  if (job.recipe.contains("remesh") && !job.outputs.report.empty())
+    throw InputError("a report cannot follow a remeshing run yet (the connectivity changes); drop \"remesh\" "
+                     "(--remesh) or the report; nothing was written");
+
   // SIGINT / SIGTERM end the loop with the best iterate, which is written below.
   job.options.interrupt = install_interrupt_handlers();
 
@@ -155,6 +160,7 @@ int run_job(Job& job, const RunSettings& settings) {
     if (report_builder) report_builder->on_iteration(r, p);
   };
   const JobRun run = execute_job(job, !job.outputs.fields.empty() || report_builder.has_value(), on_iteration);
+  const Mesh& result_mesh = job.problem->mesh();  // a new mesh after remeshing
   const RunReport& report = run.report;
   const auto& positions = run.positions;
   const std::optional<Fields>& fields = run.fields;
@@ -177,7 +183,12 @@ int run_job(Job& job, const RunSettings& settings) {
   // The input's colours, UVs and normals go to the outputs (the connectivity is the
   // input's); what an output's format cannot hold, or the input had beyond them, is
   // named in one notice line each.
-  const VertexAttributes& attributes = job.attributes;
+  // After remeshing there is nothing to carry them on.
+  const VertexAttributes no_attributes;
+  const VertexAttributes& attributes = run.remesh.empty() ? job.attributes : no_attributes;
+  if (!run.remesh.empty() && !job.attributes.empty())
+    std::fprintf(stderr, "kappa: note: the input's %s were dropped: remeshing changed the vertices\n",
+                 job.attributes.names().c_str());
   std::vector<std::string> written;
   auto note_dropped = [&](const std::string& out) {
     const std::string missing = attributes_not_written(out, attributes);
@@ -186,12 +197,12 @@ int run_job(Job& job, const RunSettings& settings) {
                    missing.c_str());
   };
   if (!job.outputs.mesh.empty()) {
-    write_mesh(job.outputs.mesh, mesh, positions, {}, attributes);
+    write_mesh(job.outputs.mesh, result_mesh, positions, {}, attributes);
     note_dropped(job.outputs.mesh);
     written.push_back(job.outputs.mesh);
   }
   if (!job.outputs.fields.empty()) {
-    write_mesh(job.outputs.fields, mesh, positions, *fields, attributes);
+    write_mesh(job.outputs.fields, result_mesh, positions, *fields, attributes);
     note_dropped(job.outputs.fields);
     written.push_back(job.outputs.fields);
   }
@@ -222,7 +233,11 @@ int run_job(Job& job, const RunSettings& settings) {
 
   const std::string cls = job.recipe.value("class", std::string("custom recipe"));
   std::printf("kappa: %s on %s (|V| %d, |E| %d, |F| %d)\n", cls.c_str(), job.mesh_source.c_str(),
-              mesh.num_vertices(), mesh.num_edges(), mesh.num_faces());
+              result_mesh.num_vertices(), result_mesh.num_edges(), result_mesh.num_faces());
+  if (!run.remesh.empty())
+    std::printf("  connectivity changed: remeshed %zu times (every %d iterations); |V| %d -> %d, |F| %d -> %d\n",
+                run.remesh.size(), job.recipe["remesh"]["every"].get<int>(), run.remesh.front().vertices_before,
+                result_mesh.num_vertices(), run.remesh.front().faces_before, result_mesh.num_faces());
   std::printf("  %s%s\n", report.converged ? "" : "not converged: ", report.reason.c_str());
   std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",
               sci(report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),

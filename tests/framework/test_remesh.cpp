@@ -3,8 +3,10 @@
 #include <kappa/error.h>
 #include <kappa/generate.h>
 #include <kappa/geometry.h>
+#include <kappa/mesh_io.h>
 #include <kappa/remesh.h>
 #include <kappa/test_meshes.h>
+#include <kappa/testing/shared_data.h>
 
 #include <doctest/doctest.h>
 
@@ -129,4 +131,22 @@ TEST_CASE("remesh_isotropic: bad input is refused") {
   const Mesh quads = Mesh::build(test_meshes::bump_quads());
   CHECK_THROWS_WITH_AS(remesh_isotropic(quads, quads.positions(), {0.5}),
                        doctest::Contains("triangle mesh"), InputError);
+}
+
+// Splitting the edges a split has just made in the same pass chased a fan of slivers
+// without end here at half the mean edge length (memory grew until the process was killed).
+TEST_CASE("remesh_isotropic: decimated-knight at half, one and two mean edge lengths" *
+          kappa::test::needs_shared("closed/decimated-knight.off")) {
+  const Mesh input = read_mesh(kappa::test::shared_data("closed/decimated-knight.off")).mesh;
+  const double mean = mean_edge_length(input, input.positions().data());
+  int previous = 1 << 30;
+  for (const double scale : {0.5, 1.0, 2.0}) {
+    CAPTURE(scale);
+    const Mesh out = remesh_isotropic(input, input.positions(), {scale * mean, 5, 0.5});
+    CHECK(test::euler_characteristic(out) == 2);
+    CHECK(out.boundary_loops().empty());
+    CHECK(fraction_within(out, 0.8 * scale * mean * 0.999, 4.0 / 3.0 * scale * mean * 1.001) > 0.8);
+    CHECK(out.num_vertices() < previous);
+    previous = out.num_vertices();
+  }
 }

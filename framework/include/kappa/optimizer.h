@@ -29,6 +29,10 @@ KAPPA_API const char* to_string(Termination t);
 
 struct KAPPA_API OptimizerOptions {
   int max_iterations = 100;
+  // Every schedule (term and class weights, eps) is read at this many iterations past the
+  // loop's own count: a run that continues an earlier one on a new mesh (remeshing
+  // rounds, docs/recipes.md) keeps its ramps instead of starting them again.
+  int schedule_offset = 0;
   // Converged when the relative change of the total energy (both iterates measured with
   // the same weights) falls below this, once every schedule has settled.
   double energy_rtol = 1e-9;

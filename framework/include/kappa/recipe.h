@@ -10,6 +10,7 @@
 #include <kappa/optimizer.h>
 #include <kappa/problem.h>
 #include <kappa/registry.h>
+#include <kappa/remesh.h>
 
 #include <nlohmann/json.hpp>
 
@@ -43,6 +44,10 @@ struct KAPPA_API Job {
   TargetQuantity estimate;
   std::string estimate_source;           // "recipe" or "class"
   std::map<std::string, double> estimate_params;
+  // The same recipe's problem on another mesh (the terms created and set up again): what
+  // a remeshing run ("remesh" in the recipe) continues on. Set by make_job; it refers to
+  // the registry make_job was given, which must outlive the job.
+  std::function<std::unique_ptr<Problem>(Mesh)> rebuild_problem;
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
@@ -124,6 +129,16 @@ struct RunEstimate {
 // for and the run was neither interrupted nor converged at the start.
 enum class RunDefect { none, non_finite, solver_failure, no_progress };
 
+// One remeshing between rounds of a run with "remesh" (the history's "remesh" entries).
+struct RemeshRound {
+  int iteration = 0;                    // iterations done before it
+  int vertices_before = 0, faces_before = 0;
+  int vertices = 0, edges = 0, faces = 0;  // of the new mesh
+  double edge_length = 0;               // the target L (model units)
+  RemeshStats stats;
+  double seconds = 0;                   // remeshing and setting the problem up again
+};
+
 // One optimisation of a job (execute_job).
 struct JobRun {
   RunReport report;
@@ -133,12 +148,22 @@ struct JobRun {
   RunEstimate estimate;
   RunDefect defect = RunDefect::none;
   std::string defect_message;   // one line naming the defect, "" for none
+  // With "remesh": the remeshings, in order (empty: the connectivity is the input's). The
+  // positions and fields are then of the last mesh (job.problem->mesh()), `input` stays
+  // the input's, and the fields' displacement is measured from the last remeshed mesh.
+  std::vector<RemeshRound> remesh;
 };
 
 // Optimises the job's problem (optimize() with job.options and `on_iteration`), then
 // computes the fields (if with_fields or always when they exist), the estimate of the
 // result and the defect check above. The problem is left at the best iterate. Throws
 // RecipeError for a bad "estimate.parameter_from".
+// With the recipe's "remesh" {every, edge_length, sweeps}: rounds of at most `every`
+// iterations (schedules continued across rounds, OptimizerOptions::schedule_offset), each
+// followed by remesh_isotropic and job.rebuild_problem, until a round ends other than by
+// its iteration limit (or stalled after some progress) or stop.max_iterations are spent;
+// job.problem is then the last round's, and the report's iterations are concatenated
+// (numbered across rounds), its best iterate the last round's.
 KAPPA_API JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
 
 // The history of a run (`kappa optimize --history`): history_json plus the resolved

@@ -284,11 +284,18 @@ Mesh remesh_isotropic(const Mesh& mesh, const std::vector<Vec3>& positions, cons
   EditableMesh m = editable(mesh, positions);
   const double hi = 4.0 / 3.0 * L, lo = 4.0 / 5.0 * L;
   for (int round = 0; round < options.iterations; ++round) {
-    for (int e = 0; e < m.num_edges(); ++e)  // edges made by a split are half as long: the loop ends
-      if (!m.edge_deleted[e] && !m.boundary_edge(e) && m.length(e) > hi) {
-        split(m, e);
-        ++s.splits;
-      }
+    // Edges a split makes wait for the next pass: splitting them at once can chase a fan
+    // of slivers without end (seen on decimated-knight at L = half its mean edge length).
+    for (int pass = 0; pass < 10; ++pass) {
+      int done = 0;
+      for (int e = 0, n = m.num_edges(); e < n; ++e)
+        if (!m.edge_deleted[e] && !m.boundary_edge(e) && m.length(e) > hi) {
+          split(m, e);
+          ++done;
+        }
+      s.splits += done;
+      if (done == 0) break;
+    }
     // A speck (a region shrunk far below L) needs many collapses in a row.
     for (int pass = 0; pass < 64; ++pass) {
       int done = 0;

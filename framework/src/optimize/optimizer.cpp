@@ -35,7 +35,9 @@ double seconds_since(Clock::time_point t) {
 struct Weights {
   const Problem& problem;
   const OptimizerOptions& options;
+  // Schedules are read at options.schedule_offset + it.
   std::vector<double> at(int it) const {
+    it += options.schedule_offset;
     std::vector<double> w(problem.terms().size());
     for (size_t t = 0; t < w.size(); ++t) {
       const auto& term = problem.terms()[t];
@@ -44,6 +46,7 @@ struct Weights {
     return w;
   }
   bool settled(int it) const {
+    it += options.schedule_offset;
     if (!options.eps.settled(it)) return false;
     for (const auto& s : options.class_weight)
       if (!s.settled(it)) return false;
@@ -188,6 +191,7 @@ bool OptimizerOptions::is_valid(std::string* error) const {
       e = fmt::format("'{}' must be finite and >= 0 at every iteration (a number or a schedule in [0, inf))", key);
   };
   integer("stop.max_iterations", max_iterations, 0, std::numeric_limits<int>::max());
+  integer("schedule_offset", schedule_offset, 0, std::numeric_limits<int>::max());
   number("stop.energy_rtol", energy_rtol, 0, inf, false, true);
   number("energy_atol", energy_atol, 0, inf, false, true);
   number("stop.step_tol", step_tol, 0, inf, false, true);
@@ -375,7 +379,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     rec.iteration = it + 1;
     const auto w = weights.at(it);
     const Energies e_cur = energies(problem, sums, w);
-    double eps = std::max(options.eps.at(it), eps_state);
+    double eps = std::max(options.eps.at(options.schedule_offset + it), eps_state);
     // Raises the damping after a rejected trial: mu first while there are damping terms.
     // mu scales the damping rows' weight, so mu^2 is Levenberg-Marquardt's lambda: on a
     // rejected step lambda grows by nu, and nu doubles at every further rejection
@@ -529,7 +533,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
             mu *= std::sqrt(std::max(1.0 / 3.0, 1.0 - r * r * r));
             damping_nu = 2.0;
             if (mu < 1e-6 * options.damping_start) mu = options.damping_min;
-            eps_state = eps > options.eps.at(it) ? eps / 2.0 : 0.0;
+            eps_state = eps > options.eps.at(options.schedule_offset + it) ? eps / 2.0 : 0.0;
           } else {
             eps_state = rec.gain > 0.75 ? eps / 2.0 : (rec.gain < 0.25 ? eps * 2.0 : eps);
           }
@@ -693,7 +697,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     // Small steps or energy changes mean convergence only when the damping does not make
     // them small.
     const bool damping_settled = (!has_damping || rec.mu <= 1e-2 * options.damping_start) &&
-                                 (!options.adaptive_damping || eps <= 2.0 * options.eps.at(it));
+                                 (!options.adaptive_damping || eps <= 2.0 * options.eps.at(options.schedule_offset + it));
     const bool settled = weights.settled(it) && weights.settled(it + 1) && damping_settled;
     const double excess = rec.energy.total - best_now;
     if (rec.min_area_ratio < area_limit) {

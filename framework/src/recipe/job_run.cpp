@@ -4,8 +4,12 @@
 #include <kappa/error.h>
 #include <kappa/recipe.h>
 
+#include <kappa/geometry.h>
+
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 
 namespace kappa {
@@ -32,23 +36,140 @@ std::string first_non_finite(const std::vector<Vec3>& positions, const RunReport
   return "";
 }
 
+double surface_area(const Mesh& mesh, const std::vector<Vec3>& positions) {
+  double a = 0;
+  for (int f = 0; f < mesh.num_faces(); ++f) a += 0.5 * face_vector_area2(mesh, positions.data(), f).norm();
+  return a;
+}
+
+// Appends round `r` (which began after `done` iterations) to the run's report `total`.
+void append_round(RunReport& total, RunReport r, int done) {
+  for (auto& it : r.iterations) it.iteration += done;
+  if (done == 0 && total.iterations.empty()) {
+    total = std::move(r);
+    return;
+  }
+  total.iterations.insert(total.iterations.end(), r.iterations.begin(), r.iterations.end());
+  total.converged = r.converged;
+  total.termination = r.termination;
+  total.reason = r.reason;
+  total.rejected_energy += r.rejected_energy;
+  total.rejected_fold += r.rejected_fold;
+  total.rejected_nonfinite += r.rejected_nonfinite;
+  total.rejected_indefinite += r.rejected_indefinite;
+  total.rejected_collapse += r.rejected_collapse;
+  total.blocking_faces = r.blocking_faces;
+  if (total.motion_switch_iteration == 0 && r.motion_switch_iteration > 0) {
+    total.motion_switch_iteration = r.motion_switch_iteration + done;
+    total.motion_switch_reason = r.motion_switch_reason;
+  }
+  total.analyze_count += r.analyze_count;
+  total.best_iteration = done + r.best_iteration;
+  total.best = r.best;
+  total.best_max_target = r.best_max_target;
+  total.best_metrics = r.best_metrics;
+  total.seconds += r.seconds;
+  total.setup_seconds += r.setup_seconds;
+  total.solver = r.solver;
+  total.solver_name = r.solver_name;
+  total.solver_reason = r.solver_reason;
+  total.factor_estimate_mib = r.factor_estimate_mib;
+  total.memory_budget_mib = r.memory_budget_mib;
+  total.unknowns = r.unknowns;
+  total.free_unknowns = r.free_unknowns;
+  total.rows = r.rows;
+  total.jacobian_nnz = r.jacobian_nnz;
+  total.hessian_nnz = r.hessian_nnz;
+}
+
+// The rounds of a run with "remesh" (execute_job). `round_start`: the positions the last
+// round began from (on the last mesh).
+RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteration, std::vector<RemeshRound>& rounds,
+                                  std::vector<Vec3>& round_start) {
+  using Clock = std::chrono::steady_clock;
+  const nlohmann::json& rm = job.recipe["remesh"];
+  const int every = rm["every"].get<int>();
+  const double fixed_length = rm["edge_length"].get<double>();
+  const int sweeps = rm["sweeps"].get<int>();
+  const std::vector<Vec3> p0 = job.problem->model_positions();
+  const double area0 = surface_area(job.problem->mesh(), p0);
+  const double length0 = mean_edge_length(job.problem->mesh(), p0.data());
+  const int budget = job.options.max_iterations;
+  RunReport total;
+  int done = 0;
+  for (;;) {
+    OptimizerOptions o = job.options;
+    o.max_iterations = std::min(every, budget - done);
+    o.schedule_offset = done;
+    round_start = job.problem->model_positions();
+    IterationCallback hook;
+    if (on_iteration)
+      hook = [&on_iteration, done](const IterationRecord& r, const Problem& p) {
+        IterationRecord numbered = r;
+        numbered.iteration += done;
+        on_iteration(numbered, p);
+      };
+    RunReport r = optimize(*job.problem, o, hook);
+    const Termination t = r.termination;
+    const int n = static_cast<int>(r.iterations.size());
+    append_round(total, std::move(r), done);
+    done += n;
+    // A round that used its iterations, or stalled after some progress (a fold or a
+    // collapsing face that new connectivity may resolve), goes on after remeshing.
+    const bool go_on = done < budget && n > 0 &&
+                       (t == Termination::iteration_limit || t == Termination::stalled || t == Termination::degenerate);
+    if (!go_on) break;
+    const auto start = Clock::now();
+    const Mesh& mesh = job.problem->mesh();
+    const std::vector<Vec3> p = job.problem->model_positions();
+    RemeshRound round;
+    round.iteration = done;
+    round.vertices_before = mesh.num_vertices();
+    round.faces_before = mesh.num_faces();
+    round.edge_length = fixed_length > 0 ? fixed_length : length0 * std::sqrt(surface_area(mesh, p) / area0);
+    Mesh next;
+    try {
+      next = remesh_isotropic(mesh, p, {round.edge_length, sweeps, 0.5}, &round.stats);
+    } catch (const Error& e) {  // e.g. a face the remesher left degenerate: keep this round's result
+      total.reason += fmt::format("; remeshing at iteration {} failed ({}), the run ends there", done, e.what());
+      break;
+    }
+    round.vertices = next.num_vertices();
+    round.edges = next.num_edges();
+    round.faces = next.num_faces();
+    job.problem = job.rebuild_problem(std::move(next));
+    round.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    total.seconds += round.seconds;
+    rounds.push_back(round);
+  }
+  if (!rounds.empty())
+    total.reason += fmt::format(" (remeshed {} times, the last at iteration {}: |V| {} -> {})", rounds.size(),
+                                rounds.back().iteration, rounds.front().vertices_before, rounds.back().vertices);
+  return total;
+}
+
 }  // namespace
 
 JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration) {
-  Problem& problem = *job.problem;
-  const Mesh& mesh = problem.mesh();
   JobRun run;
   // The quantity is chosen once, by make_job (Job::estimate).
   run.estimate.quantity = job.estimate.name;
   run.estimate.parameter = job.estimate.parameter;
-  run.input = mesh.positions();
-  const TargetEstimate initial = curvature_target_estimate(mesh, problem.model_positions(), job.estimate);
+  run.input = job.problem->mesh().positions();
+  const TargetEstimate initial =
+      curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate);
   run.estimate.initial = initial.value;
   run.estimate.method = initial.method;
-  run.report = optimize(problem, job.options, on_iteration);
+  std::vector<Vec3> round_start;
+  if (job.recipe.contains("remesh"))
+    run.report = optimize_with_remeshing(job, on_iteration, run.remesh, round_start);
+  else
+    run.report = optimize(*job.problem, job.options, on_iteration);
+  Problem& problem = *job.problem;  // the last round's with "remesh"
+  const Mesh& mesh = problem.mesh();
   const RunReport& report = run.report;
   run.positions = problem.model_positions();
-  if (with_fields) run.fields = result_fields(problem, job.options, report, run.input);
+  if (with_fields) run.fields = result_fields(problem, job.options, report, run.remesh.empty() ? run.input : round_start);
 
   const bool interrupted = report.termination == Termination::interrupted;
   if (const std::string bad = first_non_finite(run.positions, report, run.fields ? &*run.fields : nullptr);
@@ -78,6 +199,15 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   h["paraboloid"] = {{"quantity", e.quantity}, {"parameter", e.parameter}, {"initial", e.initial},
                      {"result", e.result}, {"method", e.method}, {"source", job.estimate_source}};
   if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
+  if (job.recipe.contains("remesh")) {
+    nlohmann::json rounds = nlohmann::json::array();
+    for (const RemeshRound& r : run.remesh)
+      rounds.push_back({{"iteration", r.iteration}, {"vertices_before", r.vertices_before},
+                        {"faces_before", r.faces_before}, {"vertices", r.vertices}, {"edges", r.edges},
+                        {"faces", r.faces}, {"edge_length", r.edge_length}, {"splits", r.stats.splits},
+                        {"collapses", r.stats.collapses}, {"flips", r.stats.flips}, {"seconds", r.seconds}});
+    h["remesh"] = rounds;
+  }
   return h;
 }
 

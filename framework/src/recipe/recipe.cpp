@@ -52,7 +52,8 @@ json overlay(json base, const json& over) {
 }
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
-                                           "stop", "output", "normalize", "description", "estimate"};
+                                           "stop", "output", "normalize", "description", "estimate",
+                                           "remesh"};
 constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 
 // solver.max_memory: MiB as a number, or a size string "512M", "4G", "1.5GiB", "2T" (binary
@@ -90,6 +91,26 @@ const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "st
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target", "damping"};
+const std::vector<std::string> kRemeshKeys = {"every", "edge_length", "sweeps"};
+
+// "remesh": {"every": iterations per round (>= 1, default 20), "edge_length": L in model
+// units (0, the default: the input's mean edge length times sqrt(area / input area)),
+// "sweeps": split-collapse-flip-smooth sweeps per remeshing (1-100, default 5)}.
+json resolve_remesh(const json& in) {
+  json rm = in;
+  check_keys(rm, "remesh", kRemeshKeys);
+  check_type(rm, "every", "remesh", [](const json& j) { return detail::fits_int(j, 1); }, "an integer >= 1");
+  check_type(rm, "sweeps", "remesh",
+             [](const json& j) { return detail::fits_int(j, 1, 100); },
+             "an integer in [1, 100]");
+  check_type(rm, "edge_length", "remesh",
+             [](const json& j) { return j.is_number() && j.get<double>() >= 0 && std::isfinite(j.get<double>()); },
+             "a finite number >= 0 (0: the input's mean edge length scaled with the area)");
+  if (!rm.contains("every")) rm["every"] = 20;
+  if (!rm.contains("edge_length")) rm["edge_length"] = 0.0;
+  if (!rm.contains("sweeps")) rm["sweeps"] = 5;
+  return rm;
+}
 
 }  // namespace
 
@@ -205,6 +226,7 @@ json resolve_recipe(const json& in, const Registry& registry) {
                                     estimate["quantity"].get<std::string>(), join(q)));
   }
   if (!estimate.empty()) out["estimate"] = estimate;
+  if (in.contains("remesh")) out["remesh"] = resolve_remesh(in["remesh"]);
 
   // Terms: the class's, then the recipe's entries override by name or are appended.
   json terms = base.value("terms", json::array());
@@ -440,25 +462,31 @@ Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& b
   json r_read = job.recipe;
   map_recipe_files(r_read, registry, [&](const std::string& f) { return recipe_file_path(f, base_dir); });
   const json& r = r_read;
-  job.problem = std::make_unique<Problem>(std::move(mesh), r["normalize"].get<bool>());
-  job.problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
-                                 : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
-                                                                               : VertexMotion::full);
-  for (const auto& t : r["terms"]) {
-    const auto name = t["term"].get<std::string>();
-    const TermInfo* info = registry.find_term(name);
-    std::unique_ptr<Term> term;
-    try {
-      term = info->create(t["params"]);
-    } catch (const RecipeError&) {
-      throw;
-    } catch (const std::exception& e) {
-      throw RecipeError(fmt::format("term '{}': {}", name, e.what()));
+  auto setup = [r_read, &registry](Mesh m) {
+    const json& r = r_read;
+    auto problem = std::make_unique<Problem>(std::move(m), r["normalize"].get<bool>());
+    problem->set_vertex_motion(r["solver"]["motion"] == "normal"             ? VertexMotion::normal
+                               : r["solver"]["motion"] == "full-then-normal" ? VertexMotion::full_then_normal
+                                                                             : VertexMotion::full);
+    for (const auto& t : r["terms"]) {
+      const auto name = t["term"].get<std::string>();
+      const TermInfo* info = registry.find_term(name);
+      std::unique_ptr<Term> term;
+      try {
+        term = info->create(t["params"]);
+      } catch (const RecipeError&) {
+        throw;
+      } catch (const std::exception& e) {
+        throw RecipeError(fmt::format("term '{}': {}", name, e.what()));
+      }
+      problem->add_term(name, info->row_class, std::move(term),
+                        Schedule::from_json(t["weight"], "term '" + name + "'.weight"));
     }
-    job.problem->add_term(name, info->row_class, std::move(term),
-                          Schedule::from_json(t["weight"], "term '" + name + "'.weight"));
-  }
-  job.problem->setup();
+    problem->setup();
+    return problem;
+  };
+  job.problem = setup(std::move(mesh));
+  if (r.contains("remesh")) job.rebuild_problem = setup;
 
   job.options = options_from_recipe(r);
   const json& out = r["output"];
