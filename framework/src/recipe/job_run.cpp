@@ -96,10 +96,10 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   const double length0 = mean_edge_length(job.problem->mesh(), p0.data());
   const int budget = job.options.max_iterations;
   RunReport total;
-  int done = 0;
+  int done = 0, last_round_limit = 0;
   for (;;) {
     OptimizerOptions o = job.options;
-    o.max_iterations = std::min(every, budget - done);
+    o.max_iterations = last_round_limit = std::min(every, budget - done);
     o.schedule_offset = done;
     round_start = job.problem->model_positions();
     IterationCallback hook;
@@ -142,6 +142,10 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
     total.seconds += round.seconds;
     rounds.push_back(round);
   }
+  // The last round's limit is its share of the run's; the run's is stop.max_iterations.
+  const std::string round_limit = fmt::format("iteration limit {} reached", last_round_limit);
+  if (total.termination == Termination::iteration_limit && total.reason.starts_with(round_limit))
+    total.reason = fmt::format("iteration limit {} reached", budget) + total.reason.substr(round_limit.size());
   if (!rounds.empty())
     total.reason += fmt::format(" (remeshed {} times, the last at iteration {}: |V| {} -> {})", rounds.size(),
                                 rounds.back().iteration, rounds.front().vertices_before, rounds.back().vertices);
