@@ -246,6 +246,9 @@ py::tuple optimize(const py::object& V, const py::object& F, const py::object& c
     throw py::value_error("recipe: 'output' is not used by kappa.optimize (it returns the results; write them "
                           "with kappa.write_mesh)");
   if (r.contains("mesh")) throw py::value_error("recipe: 'mesh' is not used by kappa.optimize (the mesh is V, F)");
+  if (r.contains("remesh"))
+    throw py::value_error("recipe: 'remesh' is not available from kappa.optimize yet (it returns positions for the "
+                          "input's faces; remeshing makes new ones); use `kappa optimize --remesh`");
   if (!cls.is_none())
     r["class"] = cls.cast<std::string>();
   else if (!r.contains("class") && !r.contains("terms"))

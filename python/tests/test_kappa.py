@@ -265,6 +265,8 @@ def test_bad_input_raises():
         kappa.optimize(V, np.zeros((0, 3), dtype=int))
     with pytest.raises(ValueError, match="'output' is not used"):
         kappa.optimize(V, F, recipe={"output": {"mesh": "x.obj"}})
+    with pytest.raises(ValueError, match="'remesh' is not available from kappa.optimize"):
+        kappa.optimize(V, F, recipe={"remesh": {"every": 5}})
     with pytest.raises(ValueError, match="unknown method 'nope'"):
         kappa.curvature(V, F, method="nope")
     with pytest.raises(ValueError, match="no such file|cannot"):
