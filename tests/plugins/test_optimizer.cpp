@@ -234,3 +234,23 @@ TEST_CASE("an indefinite exact model is retried after 1, 2, 4, ... convexified i
   CHECK(run.rejected_indefinite == 4);
   CHECK(run.solver.factorize_count == 12 + 4);
 }
+
+TEST_CASE("schedule_offset: a continued run reads its schedules that many iterations on") {
+  const json eps = {{"piecewise", {{0, 1e-3}, {50, 0.5}}}};
+  for (const int offset : {0, 49, 50, 60}) {
+    CAPTURE(offset);
+    Job job = test::job(planar_saddle({{"eps", eps}, {"damping", "schedule"}}));
+    job.options.max_iterations = 2;
+    job.options.schedule_offset = offset;
+    const RunReport r = optimize(*job.problem, job.options);
+    REQUIRE(r.iterations.size() == 2);
+    CHECK(r.iterations[0].iteration == 1);  // the loop's own numbering is kept
+    CHECK(r.iterations[0].eps == doctest::Approx(offset >= 50 ? 0.5 : 1e-3));
+    CHECK(r.iterations[1].eps == doctest::Approx(offset + 1 >= 50 ? 0.5 : 1e-3));
+  }
+  OptimizerOptions bad;
+  bad.schedule_offset = -1;
+  std::string why;
+  CHECK_FALSE(bad.is_valid(&why));
+  CHECK(why.find("schedule_offset") != std::string::npos);
+}
