@@ -94,6 +94,7 @@ TEST_CASE("bad remesh values: one line naming the key, exit 2, nothing written")
       {"--set remesh=3", "'remesh' must be an object"},
       {"--remesh --report rep", "a report cannot follow a remeshing run"},
   };
+  REQUIRE(test::kappa("gen cylinder --quad -o q.obj", d).status == 0);
   for (const auto& [args, expect] : cases) {
     CAPTURE(args);
     const auto r = test::kappa("optimize t.obj --class willmore -o keep.obj --quiet " + args, d);
@@ -104,4 +105,11 @@ TEST_CASE("bad remesh values: one line naming the key, exit 2, nothing written")
     CHECK(test::read_text(d / "keep.obj") == "precious\n");
     CHECK_FALSE(std::filesystem::exists(d / "rep"));
   }
+  const auto q = test::kappa("optimize q.obj --class willmore --remesh -o keep.obj --history h.json --quiet", d);
+  CAPTURE(q.err);
+  CHECK(q.status == 2);
+  CHECK(count_lines(q.err) == 1);
+  CHECK(q.err.find("'remesh' needs a triangle mesh; face 0 of q.obj has 4 vertices") != std::string::npos);
+  CHECK(test::read_text(d / "keep.obj") == "precious\n");
+  CHECK_FALSE(std::filesystem::exists(d / "h.json"));
 }

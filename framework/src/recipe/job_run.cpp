@@ -91,6 +91,10 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   const int every = rm["every"].get<int>();
   const double fixed_length = rm["edge_length"].get<double>();
   const int sweeps = rm["sweeps"].get<int>();
+  for (int f = 0; f < job.problem->mesh().num_faces(); ++f)
+    if (job.problem->mesh().face_degree(f) != 3)
+      throw InputError(fmt::format("'remesh' needs a triangle mesh; face {} of {} has {} vertices", f,
+                                   job.mesh_source, job.problem->mesh().face_degree(f)));
   const std::vector<Vec3> p0 = job.problem->model_positions();
   const double area0 = surface_area(job.problem->mesh(), p0);
   const double length0 = mean_edge_length(job.problem->mesh(), p0.data());
