@@ -192,7 +192,8 @@ double order(double e_coarse, double e_fine, double h_coarse, double h_fine) {
   return std::log(e_coarse / e_fine) / std::log(h_coarse / h_fine);
 }
 
-std::string sci(double v) {
+// A table cell in scientific notation; "-" for NaN (no value), "inf" for infinity.
+std::string sci_cell(double v) {
   if (std::isnan(v)) return "-";
   if (std::isinf(v)) return "inf";
   return fmt::format("{:.2e}", v);
@@ -394,7 +395,7 @@ void add_bench_curvature(CLI::App& bench, GlobalOptions&) {
       for (size_t m = 0; m < methods.size(); ++m) {
         const auto& rs = rows[m];
         std::string line = "| " + methods[m].name + (methods[m].kind == Method::Kind::cotan ? " (e_H)" : "") + " |";
-        for (const auto& r : rs) line += " " + sci(r.stats.median) + " | " + sci(r.stats.max) + " |";
+        for (const auto& r : rs) line += " " + sci_cell(r.stats.median) + " | " + sci_cell(r.stats.max) + " |";
         std::string om = "-", ox = "-";
         if (rs.size() >= 2) {
           const Row &c0 = rs[rs.size() - 2], &c1 = rs.back();
@@ -405,8 +406,8 @@ void add_bench_curvature(CLI::App& bench, GlobalOptions&) {
             om = fixed2(order(cm.stats.median, c0.stats.median, cm.h, c0.h)) + ", " + om;
           }
         }
-        line += " " + om + " | " + ox + " | " + sci(rs.back().stats.max_valence5) + " | " +
-                sci(rs.back().stats.median_h) + " | " +
+        line += " " + om + " | " + ox + " | " + sci_cell(rs.back().stats.max_valence5) + " | " +
+                sci_cell(rs.back().stats.median_h) + " | " +
                 fmt::format("{:.3f}", rs.back().seconds * 1e5 / rs.back().vertices) + " |";
         if (rs.back().stats.invalid) line += fmt::format(" ({} invalid)", rs.back().stats.invalid);
         std::printf("%s\n", line.c_str());
