@@ -5,5 +5,5 @@ endif()
 add_executable(kappa ${KAPPA_APP_SOURCES})
 kappa_unity_build(kappa)  # cmake/KappaUnity.cmake
 target_link_libraries(kappa PRIVATE kappa::framework kappa::report CLI11::CLI11 TBB::tbb)
-add_dependencies(kappa kappa_plugins)
+kappa_needs_plugins(kappa)  # cmake/KappaPlugin.cmake
 install(TARGETS kappa RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -51,9 +51,30 @@ function(kappa_add_plugin name)
     # Installed in <prefix>/lib/kappa/plugins: libkappa is two folders up.
     INSTALL_RPATH "$ORIGIN/../..")
   add_dependencies(kappa_plugins ${target})
+  set_property(GLOBAL APPEND PROPERTY KAPPA_PLUGIN_TARGETS ${target})
+  get_property(users GLOBAL PROPERTY KAPPA_PLUGIN_USERS)
+  foreach(user IN LISTS users)
+    add_dependencies(${user} ${target})
+  endforeach()
   install(TARGETS ${target} LIBRARY DESTINATION ${KAPPA_PLUGIN_SUBDIR})
   if(KAPPA_BUILD_TESTS AND ARG_TESTS)
     kappa_add_test(plugin_${name} ${ARG_TESTS})
+  endif()
+endfunction()
+
+# kappa_needs_plugins(TARGET): TARGET loads the plugins of this project at run time (a
+# test suite, the CLI, the Python module), so building it builds them, whether they are
+# added before or after this call. It depends on each plugin target rather than on the
+# custom target kappa_plugins: with Ninja, a custom target holds back every compile of
+# the targets that depend on it until it is complete, that is until every plugin, and
+# before them libkappa, is linked; a library target holds back only TARGET's link. So in
+# a clean build the compiles of the CLI and of the suites run while libkappa and the
+# plugins are still being built (docs/benchmarks.md, "Clean build").
+function(kappa_needs_plugins target)
+  set_property(GLOBAL APPEND PROPERTY KAPPA_PLUGIN_USERS ${target})
+  get_property(plugins GLOBAL PROPERTY KAPPA_PLUGIN_TARGETS)
+  if(plugins)
+    add_dependencies(${target} ${plugins})
   endif()
 endfunction()
 
@@ -79,6 +100,6 @@ function(kappa_add_test name)
     target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
     kappa_unity_build(${target})  # cmake/KappaUnity.cmake
   endif()
-  add_dependencies(${target} kappa_plugins)
+  kappa_needs_plugins(${target})
   add_test(NAME ${name} COMMAND ${target})
 endfunction()

@@ -34,7 +34,7 @@ set_target_properties(kappa_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${module_dir}
   INSTALL_RPATH "$ORIGIN/${lib_from_module}")
 target_link_libraries(kappa_python PRIVATE kappa::framework)
-add_dependencies(kappa_python kappa_plugins)
+kappa_needs_plugins(kappa_python)  # cmake/KappaPlugin.cmake
 install(TARGETS kappa_python LIBRARY DESTINATION ${KAPPA_PYTHON_INSTALL_DIR})
 set(KAPPA_PYTHON_MODULE_DIR ${module_dir} PARENT_SCOPE)
 set(KAPPA_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} PARENT_SCOPE)

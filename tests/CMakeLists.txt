@@ -24,6 +24,7 @@ endif()
 # whose set-up aborts the process.
 set(KAPPA_FIXTURE_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 add_custom_target(kappa_fixture_plugins)
+set(fixture_targets "")
 foreach(fixture bad_abi throws duplicate no_entry wrong_gradient crash_setup)
   add_library(kappa_fixture_${fixture} MODULE plugins/fixtures/${fixture}.cpp)
   target_link_libraries(kappa_fixture_${fixture} PRIVATE kappa::framework)
@@ -31,15 +32,34 @@ foreach(fixture bad_abi throws duplicate no_entry wrong_gradient crash_setup)
     OUTPUT_NAME kappa_fixture_${fixture} PREFIX "lib"
     LIBRARY_OUTPUT_DIRECTORY ${KAPPA_FIXTURE_PLUGIN_DIR}/${fixture})
   add_dependencies(kappa_fixture_plugins kappa_fixture_${fixture})
+  list(APPEND fixture_targets kappa_fixture_${fixture})
 endforeach()
 foreach(suite plugins apps)
   if(TARGET kappa_test_${suite})
-    add_dependencies(kappa_test_${suite} kappa_fixture_plugins)
+    # On the fixture targets themselves, not on kappa_fixture_plugins: the suite's compiles
+    # need not wait for them (kappa_needs_plugins in cmake/KappaPlugin.cmake says why).
+    add_dependencies(kappa_test_${suite} ${fixture_targets})
     target_compile_definitions(kappa_test_${suite} PRIVATE
       KAPPA_FIXTURE_PLUGIN_DIR="${KAPPA_FIXTURE_PLUGIN_DIR}"
       KAPPA_FRAMEWORK_LIBRARY="$<TARGET_FILE:kappa_framework>")
   endif()
 endforeach()
+
+# The build order of kappa_needs_plugins (cmake/KappaPlugin.cmake), checked in build.ninja:
+# the compiles of the CLI, the Python module and the suites start without waiting for the
+# plugins; their links wait for every plugin (tests/build/plugin_dependencies.cmake).
+if(CMAKE_GENERATOR MATCHES "Ninja")
+  get_property(plugin_users GLOBAL PROPERTY KAPPA_PLUGIN_USERS)
+  get_property(plugin_targets GLOBAL PROPERTY KAPPA_PLUGIN_TARGETS)
+  set(plugin_files "")
+  foreach(plugin IN LISTS plugin_targets)
+    list(APPEND plugin_files "$<TARGET_FILE:${plugin}>")
+  endforeach()
+  add_test(NAME build_order
+           COMMAND ${CMAKE_COMMAND} -DNINJA=${CMAKE_MAKE_PROGRAM} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   "-DUSERS=${plugin_users}" "-DPLUGINS=${plugin_files}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/build/plugin_dependencies.cmake)
+endif()
 
 # `cmake --install` to a temporary prefix, then the installed kappa runs its demo from
 # an unrelated folder and every installed header compiles on its own in a project that
