@@ -67,13 +67,17 @@ set(KAPPA_IN_TREE ON)
 include(KappaUnity)
 include(KappaPlugin)
 
+# The order of the folders is the order of build.ninja, in which Ninja 1.11 starts the steps
+# that are ready (seen in .ninja_log): in a clean build the CLI's and the Python module's
+# long translation units start before the plugins' shorter ones and the suites, so that no
+# long step runs alone at the end (docs/benchmarks.md, "Clean build").
 add_subdirectory(solvers)
 add_subdirectory(framework)
 add_subdirectory(testing)
 add_subdirectory(report)
-add_subdirectory(plugins)
 add_subdirectory(apps)
 add_subdirectory(python)
+add_subdirectory(plugins)
 if(KAPPA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
