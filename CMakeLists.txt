@@ -25,7 +25,7 @@ option(KAPPA_BUILD_TESTS "Build the test suites" ON)
 # per batch instead of once per file. OFF compiles file by file (the rebuild after editing
 # one file is then shorter). kappa_unity_build() (cmake/KappaUnity.cmake) applies it.
 option(KAPPA_UNITY_BUILD "Compile the libraries, the CLI and the test suites as unity batches" ON)
-set(KAPPA_UNITY_BATCH_SIZE 8 CACHE STRING "Source files per unity batch (KAPPA_UNITY_BUILD)")
+set(KAPPA_UNITY_BATCH_SIZE 16 CACHE STRING "Source files per unity batch (KAPPA_UNITY_BUILD)")
 
 # Build tree mirrors the install tree: bin/kappa finds ../lib/kappa/plugins.
 include(GNUInstallDirs)
