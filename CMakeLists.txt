@@ -53,6 +53,10 @@ find_package(CLI11 REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+# Release optimises at -O2 instead of CMake's -O3 (the last -O wins): 2-7% less compile
+# time for the optimised code, and the same results bit for bit (kappa optimize's meshes
+# and histories under seven classes; docs/benchmarks.md, "Clean build").
+add_compile_options($<$<CONFIG:Release>:-O2>)
 
 # The test kit (kappa::testing, testing/) is built and installed either way: out-of-tree
 # plugin projects link it (docs/plugins.md, "Out of tree").
