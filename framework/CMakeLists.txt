@@ -3,7 +3,9 @@
 # src/<topic>/ (see docs/architecture.md); every .cpp below src/ is part of the library.
 file(GLOB_RECURSE KAPPA_FRAMEWORK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(kappa_framework SHARED ${KAPPA_FRAMEWORK_SOURCES})
-kappa_unity_build(kappa_framework)  # cmake/KappaUnity.cmake
+# Batches of 8, not KAPPA_UNITY_BATCH_SIZE (16): libkappa's batches of 16 took a larger share
+# of a clean build's CPU (28% instead of 22%; docs/benchmarks.md, "Clean build").
+kappa_unity_build(kappa_framework BATCH 8)  # cmake/KappaUnity.cmake
 add_library(kappa::framework ALIAS kappa_framework)
 add_library(kappa::kappa ALIAS kappa_framework)  # the installed package's name (kappa::kappa)
 # A deliberate ABI (docs/plugins.md, "ABI policy"): only what the public headers mark
