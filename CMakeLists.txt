@@ -25,7 +25,7 @@ option(KAPPA_BUILD_TESTS "Build the test suites" ON)
 # per batch instead of once per file. OFF compiles file by file (the rebuild after editing
 # one file is then shorter). kappa_unity_build() (cmake/KappaUnity.cmake) applies it.
 option(KAPPA_UNITY_BUILD "Compile the libraries, the CLI and the test suites as unity batches" ON)
-set(KAPPA_UNITY_BATCH_SIZE 8 CACHE STRING "Source files per unity batch (KAPPA_UNITY_BUILD)")
+set(KAPPA_UNITY_BATCH_SIZE 16 CACHE STRING "Source files per unity batch (KAPPA_UNITY_BUILD)")
 
 # Build tree mirrors the install tree: bin/kappa finds ../lib/kappa/plugins.
 include(GNUInstallDirs)
@@ -53,6 +53,10 @@ find_package(CLI11 REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+# Release optimises at -O2 instead of CMake's -O3 (the last -O wins): 2-7% less compile
+# time for the optimised code, and the same results bit for bit (kappa optimize's meshes
+# and histories under seven classes; docs/benchmarks.md, "Clean build").
+add_compile_options($<$<CONFIG:Release>:-O2>)
 
 # The test kit (kappa::testing, testing/) is built and installed either way: out-of-tree
 # plugin projects link it (docs/plugins.md, "Out of tree").
@@ -67,13 +71,17 @@ set(KAPPA_IN_TREE ON)
 include(KappaUnity)
 include(KappaPlugin)
 
+# The order of the folders is the order of build.ninja, in which Ninja 1.11 starts the steps
+# that are ready (seen in .ninja_log): in a clean build the CLI's and the Python module's
+# long translation units start before the plugins' shorter ones and the suites, so that no
+# long step runs alone at the end (docs/benchmarks.md, "Clean build").
 add_subdirectory(solvers)
 add_subdirectory(framework)
 add_subdirectory(testing)
 add_subdirectory(report)
-add_subdirectory(plugins)
 add_subdirectory(apps)
 add_subdirectory(python)
+add_subdirectory(plugins)
 if(KAPPA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
