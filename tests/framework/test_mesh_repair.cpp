@@ -22,7 +22,7 @@ using kappa::Vec3;
 namespace {
 
 // A 3 x 3 grid of vertices (2 x 2 squares, 8 triangles), consistently oriented.
-PolygonSoup grid() {
+PolygonSoup repair_grid() {
   PolygonSoup s;
   for (int j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) s.points.emplace_back(i, j, 0.1 * i * j);
@@ -35,7 +35,7 @@ PolygonSoup grid() {
   return s;
 }
 
-std::string build_error(const PolygonSoup& s) {
+std::string soup_build_error(const PolygonSoup& s) {
   try {
     Mesh::build(s, "soup");
   } catch (const kappa::InputError& e) {
@@ -44,16 +44,16 @@ std::string build_error(const PolygonSoup& s) {
   return "(no error)";
 }
 
-PolygonSoup repaired(const PolygonSoup& s, RepairReport& r) {
+PolygonSoup repaired_soup(const PolygonSoup& s, RepairReport& r) {
   PolygonSoup out = kappa::repair_polygon_soup(s, &r);
-  CHECK(build_error(out) == "(no error)");
+  CHECK(soup_build_error(out) == "(no error)");
   return out;
 }
 
 }  // namespace
 
 TEST_CASE("repair: a clean mesh is unchanged") {
-  const PolygonSoup s = grid();
+  const PolygonSoup s = repair_grid();
   RepairReport r;
   const PolygonSoup out = kappa::repair_polygon_soup(s, &r);
   CHECK_FALSE(r.changed());
@@ -66,14 +66,14 @@ TEST_CASE("repair: a clean mesh is unchanged") {
 TEST_CASE("repair: zero-area, degenerate and duplicate faces are dropped") {
   RepairReport r;
   PolygonSoup s;
-  s = grid();
+  s = repair_grid();
   s.points.emplace_back(0.5, 0, 0);
   s.add_face({0, 9, 1});
   s.add_face({4, 5, 5});
   s.add_face({0, 1, 4});  // face 0 again
   s.add_face({4, 0, 1});  // face 0 again, rotated
-  CHECK(build_error(s).find("soup:") == 0);
-  const PolygonSoup out = repaired(s, r);
+  CHECK(soup_build_error(s).find("soup:") == 0);
+  const PolygonSoup out = repaired_soup(s, r);
   CHECK(r.dropped_zero_area == 1);
   CHECK(r.dropped_degenerate == 1);
   CHECK(r.dropped_duplicate == 2);
@@ -83,38 +83,38 @@ TEST_CASE("repair: zero-area, degenerate and duplicate faces are dropped") {
 }
 
 TEST_CASE("repair: a vertex repeated in a row is one corner") {
-  PolygonSoup s = grid();
+  PolygonSoup s = repair_grid();
   s.face_vertices.clear();
   s.face_offsets = {0};
   s.add_face({0, 1, 1, 4});  // "a b b c": the triangle 0 1 4
   s.add_face({0, 4, 3, 0});  // closing repeat: the triangle 0 4 3
   RepairReport r;
-  const PolygonSoup out = repaired(s, r);
+  const PolygonSoup out = repaired_soup(s, r);
   CHECK_FALSE(r.changed());  // nothing dropped: the corners were merged
   CHECK(out.num_faces() == 2);
   CHECK(out.face_vertices == std::vector<int>{0, 1, 4, 0, 4, 3});
 }
 
 TEST_CASE("repair: the faces beyond two at an edge are dropped") {
-  PolygonSoup s = grid();
+  PolygonSoup s = repair_grid();
   s.points.emplace_back(0.5, 0.5, 1.0);  // vertex 9: a fin on the edge 0-4
   s.add_face({0, 4, 9});
-  CHECK(build_error(s).find("non-manifold edge between vertices 0 and 4") != std::string::npos);
+  CHECK(soup_build_error(s).find("non-manifold edge between vertices 0 and 4") != std::string::npos);
   RepairReport r;
-  const PolygonSoup out = repaired(s, r);
+  const PolygonSoup out = repaired_soup(s, r);
   CHECK(r.dropped_nonmanifold == 1);
   CHECK(out.num_faces() == 8);
 }
 
 TEST_CASE("repair: faces are reversed to a consistent orientation, the first face of each part kept") {
-  PolygonSoup s = grid();
+  PolygonSoup s = repair_grid();
   std::reverse(s.face_vertices.begin() + 6, s.face_vertices.begin() + 9);  // face 2
   std::reverse(s.face_vertices.begin() + 21, s.face_vertices.begin() + 24);  // face 7
-  CHECK(build_error(s).find("inconsistent orientation") != std::string::npos);
+  CHECK(soup_build_error(s).find("inconsistent orientation") != std::string::npos);
   RepairReport r;
-  const PolygonSoup out = repaired(s, r);
+  const PolygonSoup out = repaired_soup(s, r);
   CHECK(r.flipped == 2);
-  CHECK(out.face_vertices == grid().face_vertices);
+  CHECK(out.face_vertices == repair_grid().face_vertices);
   CHECK(r.summary() == "reversed 2 faces for a consistent orientation");
 }
 
@@ -140,7 +140,7 @@ TEST_CASE("repair: a non-orientable part is left for Mesh::build to report") {
   RepairReport r;
   const PolygonSoup out = kappa::repair_polygon_soup(s, &r);
   CHECK(r.flipped == 0);
-  CHECK(build_error(out).find("inconsistent orientation") != std::string::npos);
+  CHECK(soup_build_error(out).find("inconsistent orientation") != std::string::npos);
 }
 
 TEST_CASE("repair: a vertex whose faces form two fans is split, one copy per extra fan") {
@@ -148,9 +148,9 @@ TEST_CASE("repair: a vertex whose faces form two fans is split, one copy per ext
   s.points = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(-1, 0, 0), Vec3(-1, -1, 0)};
   s.add_face({0, 1, 2});
   s.add_face({0, 3, 4});
-  CHECK(build_error(s).find("non-manifold vertex 0") != std::string::npos);
+  CHECK(soup_build_error(s).find("non-manifold vertex 0") != std::string::npos);
   RepairReport r;
-  const PolygonSoup out = repaired(s, r);
+  const PolygonSoup out = repaired_soup(s, r);
   CHECK(r.split_vertices == 1);
   REQUIRE(r.origin == std::vector<int>{0});
   REQUIRE(out.points.size() == 6);
