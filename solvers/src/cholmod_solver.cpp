@@ -163,7 +163,7 @@ void set_supernode_relaxation(cholmod_common& c, int n) {
 class CholmodSolver final : public LinearSolver {
  public:
   explicit CholmodSolver(const SolverOptions& options)
-      : ordering_(parse_ordering(options.ordering)), shift_on_failure_(options.shift_on_failure) {}
+      : shift_on_failure_(options.shift_on_failure), ordering_(parse_ordering(options.ordering)) {}
 
   std::string name() const override { return "cholmod"; }
 
