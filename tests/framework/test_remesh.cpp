@@ -6,6 +6,7 @@
 #include <kappa/mesh_io.h>
 #include <kappa/remesh.h>
 #include <kappa/test_meshes.h>
+#include <kappa/testing/meshes.h>
 #include <kappa/testing/shared_data.h>
 
 #include <doctest/doctest.h>
@@ -21,13 +22,7 @@ using namespace kappa;
 namespace {
 
 Mesh perturbed_sphere(int subdivisions, double perturb) {
-  ShapeSpec spec;
-  spec.shape = "sphere";
-  spec.params["subdivisions"] = subdivisions;
-  spec.perturb = perturb;
-  spec.perturb_mode = "random";
-  spec.seed = 7;
-  return Mesh::build(generate(spec).soup);
+  return test::generated("sphere", {{"subdivisions", subdivisions}}, perturb, false, "random", 7);
 }
 
 // Faces whose normal points inwards on a star-shaped closed surface about the origin.

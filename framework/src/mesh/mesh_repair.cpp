@@ -223,9 +223,7 @@ PolygonSoup repair_polygon_soup(PolygonSoup soup, RepairReport* report) {
     return s.size() >= 3 && std::adjacent_find(s.begin(), s.end()) == s.end();
   });
   if (!faces.empty()) {
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    for (const Vec3& p : soup.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-    const double threshold = 1e-14 * (hi - lo).squaredNorm();  // as validate_polygon_soup
+    const double threshold = detail::zero_area_threshold(soup);  // as validate_polygon_soup
     filter(faces, r.dropped_zero_area, [&](const Face& f) {
       if (!in_range(f)) return true;
       return 0.5 * detail::newell_vector(soup.points.data(), f.data(), static_cast<int>(f.size())).norm() > threshold;

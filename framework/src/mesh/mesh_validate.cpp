@@ -14,6 +14,15 @@
 
 namespace kappa::detail {
 
+double zero_area_threshold(const PolygonSoup& soup) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec3& p : soup.points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return soup.points.empty() ? 0.0 : 1e-14 * (hi - lo).squaredNorm();
+}
+
 Vec3 newell_vector(const Vec3* points, const int* idx, int n) {
   Vec3 sum = Vec3::Zero();
   if (n < 3) return sum;
@@ -198,13 +207,7 @@ void validate_polygon_soup(const PolygonSoup& soup, const std::string& source) {
   check_vertex_fans(soup, source);
 
   if (nf > 0) {
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    for (const Vec3& p : soup.points) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    const double diag2 = (hi - lo).squaredNorm();
-    const double threshold = 1e-14 * diag2;
+    const double threshold = zero_area_threshold(soup);
     for (int f = 0; f < nf; ++f) {
       const int b = soup.face_offsets[f];
       const double area = 0.5 * newell_vector(soup.points.data(), soup.face_vertices.data() + b,

@@ -15,6 +15,10 @@ namespace kappa::detail {
 // one fan of faces), zero-area faces (|Newell vector| / 2 <= 1e-14 * bbox_diagonal^2).
 void validate_polygon_soup(const PolygonSoup& soup, const std::string& source);
 
+// The area at or below which a face of `soup` counts as zero-area: 1e-14 x the squared
+// diagonal of the bounding box of its points (validate_polygon_soup, repair_polygon_soup).
+double zero_area_threshold(const PolygonSoup& soup);
+
 // Newell's vector (twice the vector area) of the polygon p[idx[0]], p[idx[1]], ...;
 // computed relative to the first corner for accuracy far from the origin.
 Vec3 newell_vector(const Vec3* points, const int* idx, int n);
