@@ -306,7 +306,7 @@ PolygonSoup read_ply(const std::string& path, const std::string& bytes, Fields* 
               if (!is_integer(p.type) && x != std::floor(x))
                 throw InputError(fmt::format("{}: {}: face {} has a non-integer vertex index {}",
                                              path, in.where(), i, x));
-              soup.face_vertices.push_back(x > INT32_MAX ? INT32_MAX : static_cast<int>(x));
+              soup.face_vertices.push_back(x > INT32_MAX ? INT32_MAX : x < INT32_MIN ? INT32_MIN : static_cast<int>(x));
             }
           }
           if (role[k] == 3) soup.face_offsets.push_back(static_cast<int>(soup.face_vertices.size()));
