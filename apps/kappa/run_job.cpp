@@ -172,6 +172,8 @@ int run_job(Job& job, const RunSettings& settings) {
     case RunDefect::non_finite: throw RunFailure(kExitNonFinite, run.defect_message + "; nothing was written");
     case RunDefect::solver_failure: throw RunFailure(kExitSolverFailure, run.defect_message + "; nothing was written");
     case RunDefect::no_progress: throw RunFailure(kExitNoProgress, run.defect_message + "; nothing was written");
+    case RunDefect::no_improvement:
+      throw RunFailure(kExitNoImprovement, run.defect_message + "; nothing was written");
   }
   if (report.best_iteration == 0 && !report.iterations.empty() && report.termination != Termination::converged)
     std::fprintf(stderr,

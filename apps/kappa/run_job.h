@@ -19,6 +19,7 @@ enum ExitStatus : int {
   kExitSolverFailure = 5,   // the linear solver could not factorise or solve
   kExitNonFinite = 6,       // non-finite coordinates, energies or fields in the result
   kExitNoProgress = 7,      // no step was accepted: the result would be the input
+  kExitNoImprovement = 8,   // not converged, and the target (TargetCheck) no better than the input's
   kExitInterrupted = 130,   // SIGINT or SIGTERM: the best iterate so far was written
 };
 

@@ -159,8 +159,20 @@ TEST_CASE("bad input: one line, exit status 2, nothing clobbered") {
 TEST_CASE("a boundary no minimal surface spans ends with a statement and a sane result" *
           test::needs_shared("open/Cylinder.off")) {
   TempDir d;
+  // The neck pinches, faces collapse, the run stalls with |H| higher than the input's: no
+  // result (exit 8), one line saying so.
+  const auto no = test::kappa("optimize '" + test::shared_data("open/Cylinder.off") +
+                                  "' --class minimal -o out.obj --history h.json --quiet",
+                              d);
+  CAPTURE(no.err);
+  CHECK(no.status == 8);
+  CHECK(count_lines(no.err) == 1);
+  CHECK(no.err.find("the target did not improve: H estimated by") != std::string::npos);
+  CHECK(!std::filesystem::exists(d / "out.obj"));
+  // Asked for whatever the run reached: a sane mesh and the statement.
   const auto r = test::kappa("optimize '" + test::shared_data("open/Cylinder.off") +
-                                 "' --class minimal -o out.obj --history h.json --strict",
+                                 "' --class minimal -o out.obj --history h.json --strict "
+                                 "--set stop.require_improvement=false",
                              d);
   CAPTURE(r.out);
   CAPTURE(r.err);

@@ -28,7 +28,10 @@ const char* kTorus = "gen torus --param segments=20 --param rings=10 -o t.obj";
 TEST_CASE("optimize --remesh: rounds in the history, iterations numbered across them, new connectivity") {
   TempDir d;
   REQUIRE(test::kappa(kTorus, d).status == 0);
+  // Ten iterations are too few to improve the target here (its per-vertex mean H^2 rises
+  // 1.65 -> 2.13 as the remeshing moves vertices): the check is off, the history is the point.
   const auto r = test::kappa("optimize t.obj --class willmore --remesh --set remesh.every=4 --iterations 10 "
+                             "--set stop.require_improvement=false "
                              "-o out.obj --history h.json --fields f.ply --recipe-out r.json --quiet",
                              d);
   CAPTURE(r.err);

@@ -196,6 +196,34 @@ TEST_CASE("a run whose every step was rejected is no success: exit 7, nothing wr
   CHECK(test::kappa("optimize c.obj --class minimal --iterations 0 -o zero.obj --quiet", d).status == 0);
 }
 
+TEST_CASE("a run that neither converges nor improves its target: exit 8, nothing written") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 12 --rings 5 -o c.obj", d).status == 0);
+  std::ofstream(d / "keep.obj") << "precious\n";
+  // Two minimal steps head for the catenoid (K < 0): measured by |K| (about zero on the
+  // cylinder), the target got worse.
+  const auto r = test::kappa(
+      "optimize c.obj --class minimal --iterations 2 --set estimate.quantity=K -o keep.obj --history h.json --quiet",
+      d);
+  CAPTURE(r.err);
+  CHECK(r.status == 8);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find("the target did not improve: K estimated by") != std::string::npos);
+  CHECK(r.err.find("nothing was written") != std::string::npos);
+  CHECK(test::read_text(d / "keep.obj") == "precious\n");
+  CHECK(!std::filesystem::exists(d / "h.json"));
+  // By |H|, the class's own target, the same two steps improve it: exit 0, the check in the history.
+  const auto h = test::kappa("optimize c.obj --class minimal --iterations 2 -o out.obj --history h.json --quiet", d);
+  CAPTURE(h.err);
+  REQUIRE(h.status == 0);
+  const auto hist = nlohmann::json::parse(test::read_text(d / "h.json"));
+  CHECK(hist["converged"] == false);
+  CHECK(hist["target_check"]["source"] == "estimate");
+  CHECK(hist["target_check"]["name"] == "H");
+  CHECK(hist["target_check"]["improved"] == true);
+  CHECK(hist["target_check"]["result"].get<double>() < hist["target_check"]["initial"].get<double>());
+}
+
 TEST_CASE("without a terminal a run prints progress lines on stderr; --quiet silences them") {
   TempDir d;
   REQUIRE(test::kappa("gen cylinder --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.obj", d).status == 0);

@@ -21,6 +21,10 @@ TEST_CASE("every recipe in docs/recipes runs (3 iterations)") {
     ++count;
     nlohmann::json recipe = nlohmann::json::parse(kappa::test::read_text(entry.path()));
     recipe["stop"]["max_iterations"] = 3;
+    // Three iterations are this test's budget, not the recipe's: the thesis classes ramp
+    // their weights and need their full budget to improve their target (docs/recipes.md,
+    // "When a run does not converge"), so the check is off here.
+    recipe["stop"]["require_improvement"] = false;
     // A mesh file is relative to the recipe's folder (e.g. ../shared/data beside the
     // repository); the copy runs elsewhere, so make it absolute, and skip when absent.
     if (recipe["mesh"].is_string()) recipe["mesh"] = {{"file", recipe["mesh"]}};

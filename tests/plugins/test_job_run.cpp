@@ -80,3 +80,51 @@ TEST_CASE("estimate_curvatures: the methods of kappa curvature by name, as field
   CHECK_THROWS_WITH_AS(estimate_curvatures(mesh, mesh.positions(), r, cotan),
                        doctest::Contains("--radius is for --method jet"), InputError);
 }
+
+TEST_CASE("execute_job: a run that does not converge must improve its target") {
+  // Two iterations of minimal on the cylinder: not converged, |H| lower (the default target).
+  Job h = test::job({{"mesh", kCylinder}, {"class", "minimal"}, {"stop", {{"max_iterations", 2}}}});
+  const JobRun a = execute_job(h, false);
+  REQUIRE_FALSE(a.report.converged);
+  CHECK(a.defect == RunDefect::none);
+  CHECK(a.target.source == "estimate");
+  CHECK(a.target.name == "H");
+  CHECK(a.target.initial == a.estimate.initial);
+  CHECK(a.target.result == a.estimate.result);
+  CHECK(a.target.improved);
+  const json hist = job_history_json(h, a);
+  CHECK(hist["target_check"]["improved"] == true);
+  CHECK(hist["target_check"]["source"] == "estimate");
+
+  // The same run measured by |K|: the cylinder's is about zero, the catenoid it heads
+  // for has K < 0, so the target got worse: no result.
+  Job k = test::job({{"mesh", kCylinder},
+                     {"class", "minimal"},
+                     {"estimate", {{"quantity", "K"}}},
+                     {"stop", {{"max_iterations", 2}}}});
+  const JobRun b = execute_job(k, false);
+  CHECK(b.defect == RunDefect::no_improvement);
+  CHECK_FALSE(b.target.improved);
+  CHECK(b.target.result >= b.target.initial);
+  CHECK(b.defect_message.find("not converged: iteration limit 2 reached") == 0);
+  CHECK(b.defect_message.find("the target did not improve: K estimated by") != std::string::npos);
+  // Converged runs are not checked; the same |K| recipe with its full budget converges.
+  Job full = test::job({{"mesh", kCylinder}, {"class", "minimal"}, {"estimate", {{"quantity", "K"}}}});
+  const JobRun c = execute_job(full, false);
+  CHECK(c.report.converged);
+  CHECK(c.defect == RunDefect::none);
+  CHECK_FALSE(c.target.improved);
+}
+
+TEST_CASE("execute_job: the stop metrics are the target where the recipe has them") {
+  // planar converges on planarity_max; one iteration on the perturbed saddle lowers it.
+  const json saddle = {{"generate", "saddle"}, {"n", 9}, {"quad", true}, {"perturb", 0.05}, {"seed", 2}};
+  Job p = test::job({{"mesh", saddle}, {"class", "planar"}, {"stop", {{"max_iterations", 1}}}});
+  const JobRun r = execute_job(p, false);
+  REQUIRE_FALSE(r.report.converged);
+  CHECK(r.defect == RunDefect::none);
+  CHECK(r.target.source == "metric");
+  CHECK(r.target.name == "planarity_max");
+  CHECK(r.target.result < r.target.initial);
+  CHECK(r.target.improved);
+}

@@ -123,11 +123,28 @@ struct RunEstimate {
   std::string method;                  // the estimator used (target_estimate_method)
 };
 
-// Why a finished run has no result to give (the CLI's exit statuses 6, 5 and 7), in the
+// Why a finished run has no result to give (the CLI's exit statuses 6, 5, 7 and 8), in the
 // order they are checked: a non-finite coordinate, energy, metric or field; the linear
 // solver failed; no step was accepted (every one rejected) although iterations were asked
-// for and the run was neither interrupted nor converged at the start.
-enum class RunDefect { none, non_finite, solver_failure, no_progress };
+// for and the run was neither interrupted nor converged at the start; the run ended
+// without converging (iteration limit, stalled, degenerate, diverged) and its target
+// (TargetCheck) is no better than the input's.
+enum class RunDefect { none, non_finite, solver_failure, no_progress, no_improvement };
+
+// What a run's target is and whether the result improved it (the history's
+// "target_check"; docs/recipes.md, "When a run does not converge"), in this order:
+// - "metric": the recipe's convergence metrics (stop.metrics, e.g. planar's
+//   planarity_max), as the terms report them; improved when every one is lower than the
+//   input's or at its tolerance;
+// - "estimate": the run's target estimate (RunEstimate, e.g. |H| for minimal); improved
+//   when the result's is lower than the input's (or zero);
+// - "energy": the total energy, where neither exists (no valid vertex to estimate at).
+struct TargetCheck {
+  std::string source;                   // "metric", "estimate" or "energy"
+  std::string name;                     // the metric's name, the estimate's quantity, "energy"
+  double initial = NAN, result = NAN;   // of the input and of the result
+  bool improved = false;
+};
 
 // One remeshing between rounds of a run with "remesh" (the history's "remesh" entries).
 struct RemeshRound {
@@ -146,6 +163,7 @@ struct JobRun {
   std::vector<Vec3> positions;  // model positions of the best iterate
   std::optional<Fields> fields; // result_fields, when asked for
   RunEstimate estimate;
+  TargetCheck target;
   RunDefect defect = RunDefect::none;
   std::string defect_message;   // one line naming the defect, "" for none
   // With "remesh": the remeshings, in order (empty: the connectivity is the input's). The

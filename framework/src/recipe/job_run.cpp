@@ -156,6 +156,51 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   return total;
 }
 
+// The value of metric `name` in `list` (NaN if it is not there).
+double metric_value(const std::vector<Metric>& list, const std::string& name) {
+  for (const Metric& m : list)
+    if (m.name == name) return m.value;
+  return NAN;
+}
+
+// TargetCheck (kappa/recipe.h) of a finished run.
+TargetCheck check_target(const Job& job, const JobRun& run) {
+  TargetCheck t;
+  const RunReport& report = run.report;
+  if (!job.options.metric_tolerance.empty()) {
+    t.source = "metric";
+    t.improved = true;
+    for (const Metric& tol : job.options.metric_tolerance) {
+      const double before = metric_value(report.initial_metrics, tol.name);
+      const double after = metric_value(report.best_metrics, tol.name);
+      const bool better = after < before || after <= tol.value;
+      // The first metric that did not improve, else the first one, names the check.
+      if (t.name.empty() || (t.improved && !better)) {
+        t.name = tol.name;
+        t.initial = before;
+        t.result = after;
+      }
+      t.improved = t.improved && better;
+    }
+    return t;
+  }
+  const RunEstimate& e = run.estimate;
+  if (std::isfinite(e.initial) && std::isfinite(e.result)) {
+    t.source = "estimate";
+    t.name = e.quantity;
+    t.initial = e.initial;
+    t.result = e.result;
+    t.improved = e.result < e.initial || e.result <= 0;
+    return t;
+  }
+  t.source = "energy";
+  t.name = "energy";
+  t.initial = report.initial.total;
+  t.result = report.best.total;
+  t.improved = report.best.total < report.initial.total;
+  return t;
+}
+
 }  // namespace
 
 JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration) {
@@ -194,8 +239,26 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
     run.defect = RunDefect::no_progress;
     run.defect_message = fmt::format("no step improved the input ({})", report.reason);
   }
-  if (run.defect == RunDefect::none)
-    run.estimate.result = curvature_target_estimate(mesh, run.positions, job.estimate).value;
+  if (run.defect != RunDefect::none) return run;
+  run.estimate.result = curvature_target_estimate(mesh, run.positions, job.estimate).value;
+  run.target = check_target(job, run);
+  // A run that cannot converge in its budget gives a result only where it got closer to
+  // its target than the input was (docs/recipes.md, "When a run does not converge").
+  // Zero iterations asked for, or "stop": {"require_improvement": false}, is not checked.
+  const auto stop = job.recipe.find("stop");
+  const bool required = job.options.max_iterations > 0 &&
+                        (stop == job.recipe.end() || stop->value("require_improvement", true));
+  if (required && !report.converged && !interrupted && !run.target.improved) {
+    const TargetCheck& t = run.target;
+    run.defect = RunDefect::no_improvement;
+    const std::string what = t.source == "estimate" ? fmt::format("{} estimated by {}", t.name, run.estimate.method)
+                             : t.source == "metric" ? "the metric " + t.name
+                                                    : std::string("the total energy");
+    run.defect_message =
+        fmt::format("not converged: {}; and the target did not improve: {} {:.4g} -> {:.4g} (input -> best "
+                    "iterate {})",
+                    report.reason, what, t.initial, t.result, report.best_iteration);
+  }
   return run;
 }
 
@@ -207,6 +270,9 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   h["paraboloid"] = {{"quantity", e.quantity}, {"parameter", e.parameter}, {"initial", e.initial},
                      {"result", e.result}, {"method", e.method}, {"source", job.estimate_source}};
   if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
+  if (!run.target.source.empty())
+    h["target_check"] = {{"source", run.target.source}, {"name", run.target.name}, {"initial", run.target.initial},
+                         {"result", run.target.result}, {"improved", run.target.improved}};
   if (job.recipe.contains("remesh")) {
     nlohmann::json rounds = nlohmann::json::array();
     for (const RemeshRound& r : run.remesh)

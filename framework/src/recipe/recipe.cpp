@@ -88,7 +88,8 @@ const std::vector<std::string> kSolverKeys = {"name",         "ordering",       
                                               "relax",        "motion_switch",     "max_memory"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
-                                            "divergence_factor", "divergence_patience", "metrics", "fold_angle"};
+                                            "divergence_factor", "divergence_patience", "metrics", "fold_angle",
+                                            "require_improvement"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target", "damping"};
 const std::vector<std::string> kRemeshKeys = {"every", "edge_length", "sweeps"};
@@ -394,6 +395,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["divergence_factor"] = stop.value("divergence_factor", oo.divergence_factor);
   stop["divergence_patience"] = stop.value("divergence_patience", oo.divergence_patience);
   stop["fold_angle"] = stop.value("fold_angle", oo.fold_angle);
+  stop["require_improvement"] = stop.value("require_improvement", true);
+  check_type(stop, "require_improvement", "stop", [](const json& j) { return j.is_boolean(); }, "true or false");
   stop["metrics"] = stop.value("metrics", json::object());
   check_type(stop, "metrics", "stop",
              [](const json& j) {
