@@ -89,8 +89,11 @@ TEST_CASE("execute_job: a run that does not converge must improve its target") {
   CHECK(a.defect == RunDefect::none);
   CHECK(a.target.source == "estimate");
   CHECK(a.target.name == "H");
-  CHECK(a.target.initial == a.estimate.initial);
-  CHECK(a.target.result == a.estimate.result);
+  CHECK(a.target.statistic == "area-weighted mean");
+  CHECK(a.target.initial == a.estimate.initial_area_weighted);
+  CHECK(a.target.result == a.estimate.result_area_weighted);
+  // On the cylinder's uniform cells the weighted mean is the plain one, nearly.
+  CHECK(a.estimate.initial_area_weighted == doctest::Approx(a.estimate.initial).epsilon(0.02));
   CHECK(a.target.improved);
   const json hist = job_history_json(h, a);
   CHECK(hist["target_check"]["improved"] == true);

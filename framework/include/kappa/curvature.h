@@ -256,6 +256,11 @@ inline constexpr int kTargetEstimateJetMinVertices = 500;
 inline constexpr int kTargetEstimateJetMaxVertices = 50000;
 struct KAPPA_API TargetEstimate {
   double value = NAN;
+  // The same per-vertex values weighted by the vertices' barycentric areas
+  // (GeometryCache::vertex_area): the integral of the quantity over the valid vertices'
+  // cells divided by their area. Vertices with small cells, where the fits are least
+  // reliable, weigh less (the run's target check uses it; docs/recipes.md).
+  double area_weighted = NAN;
   std::string method;  // "jet fitting (degree 4, 2-ring)" or "the osculating paraboloid (one-ring)"
 };
 // The method curvature_target_estimate uses on a mesh of `vertices` vertices.

@@ -120,6 +120,7 @@ struct RunEstimate {
   std::string quantity = "H";
   double parameter = 0.0;
   double initial = NAN, result = NAN;  // of the input and of the result (model units)
+  double initial_area_weighted = NAN, result_area_weighted = NAN;  // TargetEstimate::area_weighted
   std::string method;                  // the estimator used (target_estimate_method)
 };
 
@@ -136,12 +137,14 @@ enum class RunDefect { none, non_finite, solver_failure, no_progress, no_improve
 // - "metric": the recipe's convergence metrics (stop.metrics, e.g. planar's
 //   planarity_max), as the terms report them; improved when every one is lower than the
 //   input's or at its tolerance;
-// - "estimate": the run's target estimate (RunEstimate, e.g. |H| for minimal); improved
-//   when the result's is lower than the input's (or zero);
+// - "estimate": the run's target estimate (RunEstimate, e.g. |H| for minimal) weighted by
+//   the vertex areas (TargetEstimate::area_weighted); improved when the result's is lower
+//   than the input's (or zero);
 // - "energy": the total energy, where neither exists (no valid vertex to estimate at).
 struct TargetCheck {
   std::string source;                   // "metric", "estimate" or "energy"
   std::string name;                     // the metric's name, the estimate's quantity, "energy"
+  std::string statistic;                // "value", "area-weighted mean" or "total"
   double initial = NAN, result = NAN;   // of the input and of the result
   bool improved = false;
 };

@@ -2,6 +2,7 @@
 // the mesh's size (curvature_target_estimate in kappa/curvature.h; the choice is measured
 // in docs/curvature.md).
 #include <kappa/curvature.h>
+#include <kappa/geometry.h>
 
 namespace kappa {
 
@@ -25,14 +26,25 @@ TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec
                                          const TargetQuantity& quantity) {
   TargetEstimate out;
   out.method = target_estimate_method(mesh.num_vertices());
+  std::vector<VertexCurvature> c;
   if (use_jet(mesh.num_vertices())) {
     JetOptions o;
     o.degree = kJetDegree;
     o.rings = kJetRings;
-    out.value = mean_curvature_quantity(curvature_jet(mesh, positions, o), quantity);
+    c = curvature_jet(mesh, positions, o);
   } else {
-    out.value = mean_curvature_quantity(curvature_paraboloid(mesh, positions, 1), quantity);
+    c = curvature_paraboloid(mesh, positions, 1);
   }
+  out.value = mean_curvature_quantity(c, quantity);
+  GeometryCache g;
+  g.update(mesh, positions.data());
+  double sum = 0, area = 0;
+  for (size_t v = 0; v < c.size(); ++v) {
+    if (!c[v].valid) continue;
+    sum += quantity.value(c[v]) * g.vertex_area[v];
+    area += g.vertex_area[v];
+  }
+  if (area > 0) out.area_weighted = sum / area;
   return out;
 }
 

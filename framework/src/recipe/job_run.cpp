@@ -169,6 +169,7 @@ TargetCheck check_target(const Job& job, const JobRun& run) {
   const RunReport& report = run.report;
   if (!job.options.metric_tolerance.empty()) {
     t.source = "metric";
+    t.statistic = "value";
     t.improved = true;
     for (const Metric& tol : job.options.metric_tolerance) {
       const double before = metric_value(report.initial_metrics, tol.name);
@@ -185,15 +186,20 @@ TargetCheck check_target(const Job& job, const JobRun& run) {
     return t;
   }
   const RunEstimate& e = run.estimate;
-  if (std::isfinite(e.initial) && std::isfinite(e.result)) {
+  // The area-weighted mean, not the plain one: on irregular real meshes a few vertices
+  // with tiny cells carry most of the plain mean (docs/recipes.md, "When a run does not
+  // converge").
+  if (std::isfinite(e.initial_area_weighted) && std::isfinite(e.result_area_weighted)) {
     t.source = "estimate";
+    t.statistic = "area-weighted mean";
     t.name = e.quantity;
-    t.initial = e.initial;
-    t.result = e.result;
-    t.improved = e.result < e.initial || e.result <= 0;
+    t.initial = e.initial_area_weighted;
+    t.result = e.result_area_weighted;
+    t.improved = t.result < t.initial || t.result <= 0;
     return t;
   }
   t.source = "energy";
+  t.statistic = "total";
   t.name = "energy";
   t.initial = report.initial.total;
   t.result = report.best.total;
@@ -212,6 +218,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   const TargetEstimate initial =
       curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate);
   run.estimate.initial = initial.value;
+  run.estimate.initial_area_weighted = initial.area_weighted;
   run.estimate.method = initial.method;
   std::vector<Vec3> round_start;
   if (job.recipe.contains("remesh"))
@@ -240,7 +247,9 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
     run.defect_message = fmt::format("no step improved the input ({})", report.reason);
   }
   if (run.defect != RunDefect::none) return run;
-  run.estimate.result = curvature_target_estimate(mesh, run.positions, job.estimate).value;
+  const TargetEstimate result = curvature_target_estimate(mesh, run.positions, job.estimate);
+  run.estimate.result = result.value;
+  run.estimate.result_area_weighted = result.area_weighted;
   run.target = check_target(job, run);
   // A run that cannot converge in its budget gives a result only where it got closer to
   // its target than the input was (docs/recipes.md, "When a run does not converge").
@@ -251,7 +260,8 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   if (required && !report.converged && !interrupted && !run.target.improved) {
     const TargetCheck& t = run.target;
     run.defect = RunDefect::no_improvement;
-    const std::string what = t.source == "estimate" ? fmt::format("{} estimated by {}", t.name, run.estimate.method)
+    const std::string what = t.source == "estimate"
+                                 ? fmt::format("{} estimated by {} (area-weighted mean)", t.name, run.estimate.method)
                              : t.source == "metric" ? "the metric " + t.name
                                                     : std::string("the total energy");
     run.defect_message =
@@ -268,11 +278,14 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   h["mesh_source"] = job.mesh_source;
   const RunEstimate& e = run.estimate;
   h["paraboloid"] = {{"quantity", e.quantity}, {"parameter", e.parameter}, {"initial", e.initial},
-                     {"result", e.result}, {"method", e.method}, {"source", job.estimate_source}};
+                     {"result", e.result}, {"method", e.method}, {"source", job.estimate_source},
+                     {"initial_area_weighted", e.initial_area_weighted},
+                     {"result_area_weighted", e.result_area_weighted}};
   if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
   if (!run.target.source.empty())
-    h["target_check"] = {{"source", run.target.source}, {"name", run.target.name}, {"initial", run.target.initial},
-                         {"result", run.target.result}, {"improved", run.target.improved}};
+    h["target_check"] = {{"source", run.target.source},   {"name", run.target.name},
+                         {"statistic", run.target.statistic}, {"initial", run.target.initial},
+                         {"result", run.target.result},   {"improved", run.target.improved}};
   if (job.recipe.contains("remesh")) {
     nlohmann::json rounds = nlohmann::json::array();
     for (const RemeshRound& r : run.remesh)
