@@ -96,7 +96,7 @@ function(kappa_add_test name)
       KAPPA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     # The suites' own code is compiled at -O1 in Release (the last -O wins): it is a third
     # of the build's CPU time and mostly calls into libkappa and the plugins, which stay at
-    # the Release -O3 they are tested at (docs/benchmarks.md, "Clean build").
+    # the Release -O2 they are tested at (docs/benchmarks.md, "Clean build").
     target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
     kappa_unity_build(${target})  # cmake/KappaUnity.cmake
   endif()

@@ -34,6 +34,9 @@ set_target_properties(kappa_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${module_dir}
   INSTALL_RPATH "$ORIGIN/${lib_from_module}")
 target_link_libraries(kappa_python PRIVATE kappa::framework)
+# The bindings are compiled at -O1 in Release, like the CLI (apps/CMakeLists.txt): they
+# convert arguments and call libkappa, which does the work at -O2.
+target_compile_options(kappa_python PRIVATE $<$<CONFIG:Release>:-O1>)
 kappa_needs_plugins(kappa_python)  # cmake/KappaPlugin.cmake
 install(TARGETS kappa_python LIBRARY DESTINATION ${KAPPA_PYTHON_INSTALL_DIR})
 set(KAPPA_PYTHON_MODULE_DIR ${module_dir} PARENT_SCOPE)

@@ -15,6 +15,10 @@ endif()
 if(TARGET kappa_test_apps AND TARGET kappa)
   target_compile_definitions(kappa_test_apps PRIVATE KAPPA_EXECUTABLE="$<TARGET_FILE:kappa>")
   add_dependencies(kappa_test_apps kappa)
+  # -O0 instead of the suites' -O1 (the last -O wins): this suite runs bin/kappa and reads
+  # what it writes, its own code does no numerical work; about a quarter less CPU to compile
+  # (docs/benchmarks.md, "Clean build", round 3).
+  target_compile_options(kappa_test_apps PRIVATE $<$<CONFIG:Release>:-O0>)
   target_include_directories(kappa_test_apps PRIVATE ${STB_INCLUDE_DIR})
 endif()
 
