@@ -1,6 +1,8 @@
 # One doctest suite per folder, mirroring the source tree; plugin suites are declared
-# by each plugin's kappa_add_plugin(... TESTS ...).
-foreach(suite framework report solvers plugins apps)
+# by each plugin's kappa_add_plugin(... TESTS ...). The largest suite first: Ninja starts
+# ready steps in the order of build.ninja, so the apps suite's long batch no longer runs
+# alone at the end of a clean build (docs/benchmarks.md, "Clean build", round 3).
+foreach(suite apps framework plugins report solvers)
   file(GLOB suite_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
   if(suite_sources)
     kappa_add_test(${suite} ${suite_sources})
