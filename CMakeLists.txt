@@ -57,6 +57,12 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initi
 # time for the optimised code, and the same results bit for bit (kappa optimize's meshes
 # and histories under seven classes; docs/benchmarks.md, "Clean build").
 add_compile_options($<$<CONFIG:Release>:-O2>)
+# GCC's garbage collector of its own memory is not run (a minimum heap of 4 GiB before the
+# first collection): the same object files byte for byte (GCC documents these parameters as
+# having no effect on code generation), 3-6% less CPU for a large unit, for up to about
+# 0.5 GB more memory per compile (libkappa's analysis batch: 2.4 instead of 1.9 GB at
+# most; docs/benchmarks.md, "Clean build", round 3).
+add_compile_options("$<$<CXX_COMPILER_ID:GNU>:--param=ggc-min-expand=100;--param=ggc-min-heapsize=4194304>")
 
 # The test kit (kappa::testing, testing/) is built and installed either way: out-of-tree
 # plugin projects link it (docs/plugins.md, "Out of tree").
