@@ -1,6 +1,8 @@
 # One doctest suite per folder, mirroring the source tree; plugin suites are declared
-# by each plugin's kappa_add_plugin(... TESTS ...).
-foreach(suite framework report solvers plugins apps)
+# by each plugin's kappa_add_plugin(... TESTS ...). The largest suite first: Ninja starts
+# ready steps in the order of build.ninja, so the apps suite's long batch no longer runs
+# alone at the end of a clean build (docs/benchmarks.md, "Clean build", round 3).
+foreach(suite apps framework plugins report solvers)
   file(GLOB suite_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
   if(suite_sources)
     kappa_add_test(${suite} ${suite_sources})
@@ -15,6 +17,10 @@ endif()
 if(TARGET kappa_test_apps AND TARGET kappa)
   target_compile_definitions(kappa_test_apps PRIVATE KAPPA_EXECUTABLE="$<TARGET_FILE:kappa>")
   add_dependencies(kappa_test_apps kappa)
+  # -O0 instead of the suites' -O1 (the last -O wins): this suite runs bin/kappa and reads
+  # what it writes, its own code does no numerical work; about a quarter less CPU to compile
+  # (docs/benchmarks.md, "Clean build", round 3).
+  target_compile_options(kappa_test_apps PRIVATE $<$<CONFIG:Release>:-O0>)
   target_include_directories(kappa_test_apps PRIVATE ${STB_INCLUDE_DIR})
 endif()
 
