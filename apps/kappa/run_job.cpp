@@ -252,6 +252,9 @@ int run_job(Job& job, const RunSettings& settings) {
   }
   std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate.method.c_str(),
               estimate.quantity.c_str(), sci(estimate.initial).c_str(), sci(estimate.result).c_str());
+  if (const TargetCheck& t = run.target; !t.source.empty() && !report.converged)
+    std::printf("  target check (%s): %s %s %s -> %s, %s\n", t.source.c_str(), t.name.c_str(), t.statistic.c_str(),
+                sci(t.initial).c_str(), sci(t.result).c_str(), t.improved ? "improved" : "not improved");
   const int n_it = static_cast<int>(report.iterations.size());
   std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,

@@ -222,6 +222,7 @@ TEST_CASE("a run that neither converges nor improves its target: exit 8, nothing
   CHECK(hist["target_check"]["name"] == "H");
   CHECK(hist["target_check"]["improved"] == true);
   CHECK(hist["target_check"]["result"].get<double>() < hist["target_check"]["initial"].get<double>());
+  CHECK(h.out.find("  target check (estimate): H area-weighted mean ") != std::string::npos);
 }
 
 TEST_CASE("without a terminal a run prints progress lines on stderr; --quiet silences them") {
