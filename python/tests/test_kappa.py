@@ -75,6 +75,23 @@ def test_optimize_options_reach_the_recipe():
     assert np.max(np.abs(a - b)) <= 1e-12  # parallel sums may round differently from run to run
 
 
+def test_a_run_that_neither_converges_nor_improves_its_target_raises():
+    V, F = cylinder()
+    # Two minimal steps head for the catenoid (K < 0): by |K|, about zero on the cylinder,
+    # the target got worse (the CLI's exit 8; docs/recipes.md, "When a run does not converge").
+    with pytest.raises(RuntimeError, match="the target did not improve: K estimated by"):
+        kappa.optimize(V, F, iterations=2, recipe={"estimate": {"quantity": "K"}})
+    # By the class's own |H| the same steps improve it; the check is in the history.
+    _, history, _ = kappa.optimize(V, F, iterations=2)
+    assert history["converged"] is False
+    assert history["target_check"]["improved"] is True
+    assert history["target_check"]["statistic"] == "area-weighted mean"
+    # Turned off, the run gives its result whatever the target did.
+    _, history, _ = kappa.optimize(
+        V, F, iterations=2, recipe={"estimate": {"quantity": "K"}, "stop": {"require_improvement": False}})
+    assert history["target_check"]["improved"] is False
+
+
 def long_run_mesh():
     return kappa.generate("cylinder", radius=1.0, height=1.0, segments=60, rings=31, perturb=0.02)
 
