@@ -56,7 +56,27 @@ TEST_CASE("optimize --remesh: rounds in the history, iterations numbered across 
   CHECK(read_mesh(d / "f.ply").mesh.num_vertices() == out.mesh.num_vertices());
   // The resolved recipe carries the defaults, and runs again.
   const auto recipe = nlohmann::json::parse(test::read_text(d / "r.json"));
-  CHECK(recipe["remesh"] == nlohmann::json({{"every", 4}, {"edge_length", 0.0}, {"sweeps", 5}}));
+  CHECK(recipe["remesh"] == nlohmann::json({{"every", 4}, {"edge_length", 0.0}, {"sweeps", 5}, {"settle", 1e-3}}));
+}
+
+TEST_CASE("optimize --remesh: once the rounds' energies settle, the rest of the budget is one last round") {
+  TempDir d;
+  REQUIRE(test::kappa("gen sphere --param subdivisions=2 --perturb 0.05 --seed 1 -o s.obj", d).status == 0);
+  const std::string run = "optimize s.obj --class willmore --remesh --set remesh.every=5 --iterations 60 -o out.obj "
+                          "--history h.json --quiet";
+  // A round's best energy within 1e-3 of the one before: no more remeshing.
+  const auto r = test::kappa(run, d);
+  CAPTURE(r.out);
+  REQUIRE(r.status == 0);
+  const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
+  CHECK(h["remesh"].size() < 11);
+  CHECK(r.out.find("; settled at iteration ") != std::string::npos);
+  CHECK(h["iterations"].size() == 60);
+  // settle = 0: remeshing every 5 iterations to the end, 11 times.
+  const auto all = test::kappa(run + " --set remesh.settle=0", d);
+  REQUIRE(all.status == 0);
+  CHECK(nlohmann::json::parse(test::read_text(d / "h.json"))["remesh"].size() == 11);
+  CHECK(all.out.find("settled") == std::string::npos);
 }
 
 TEST_CASE("without --remesh nothing changes: no rounds, the input's connectivity, no remesh key") {
@@ -93,6 +113,7 @@ TEST_CASE("bad remesh values: one line naming the key, exit 2, nothing written")
       {"--set remesh.edge_length=-1", "'remesh.edge_length' must be a finite number >= 0"},
       {"--set remesh.edge_length=fast", "'remesh.edge_length'"},
       {"--set remesh.sweeps=101", "'remesh.sweeps' must be an integer in [1, 100]"},
+      {"--set remesh.settle=-1", "'remesh.settle' must be a finite number >= 0"},
       {"--set remesh.often=3", "unknown key 'remesh.often'"},
       {"--set remesh=3", "'remesh' must be an object"},
       {"--remesh --report rep", "a report cannot follow a remeshing run"},

@@ -91,6 +91,7 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   const int every = rm["every"].get<int>();
   const double fixed_length = rm["edge_length"].get<double>();
   const int sweeps = rm["sweeps"].get<int>();
+  const double settle = rm["settle"].get<double>();
   for (int f = 0; f < job.problem->mesh().num_faces(); ++f)
     if (job.problem->mesh().face_degree(f) != 3)
       throw InputError(fmt::format("'remesh' needs a triangle mesh; face {} of {} has {} vertices", f,
@@ -101,9 +102,16 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   const int budget = job.options.max_iterations;
   RunReport total;
   int done = 0, last_round_limit = 0;
+  // Once remeshing has settled (a round's best energy within `settle` of the previous
+  // round's), the rest of the budget is one last round on the current mesh: the remesher
+  // keeps flipping and collapsing a few edges every time, and a run that restarts every
+  // `every` iterations cannot meet its convergence tolerances.
+  bool last_round = false;
+  double previous_energy = NAN;
+  int settled_at = 0;
   for (;;) {
     OptimizerOptions o = job.options;
-    o.max_iterations = last_round_limit = std::min(every, budget - done);
+    o.max_iterations = last_round_limit = last_round ? budget - done : std::min(every, budget - done);
     o.schedule_offset = done;
     round_start = job.problem->model_positions();
     IterationCallback hook;
@@ -122,7 +130,15 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
     // collapsing face that new connectivity may resolve), goes on after remeshing.
     const bool go_on = done < budget && n > 0 &&
                        (t == Termination::iteration_limit || t == Termination::stalled || t == Termination::degenerate);
-    if (!go_on) break;
+    if (!go_on || last_round) break;
+    const double energy = total.best.total;
+    if (settle > 0 && t == Termination::iteration_limit && std::isfinite(previous_energy) &&
+        std::abs(energy - previous_energy) <= settle * std::abs(previous_energy)) {
+      last_round = true;
+      settled_at = done;
+      continue;
+    }
+    previous_energy = energy;
     const auto start = Clock::now();
     const Mesh& mesh = job.problem->mesh();
     const std::vector<Vec3> p = job.problem->model_positions();
@@ -151,8 +167,9 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   if (total.termination == Termination::iteration_limit && total.reason.starts_with(round_limit))
     total.reason = fmt::format("iteration limit {} reached", budget) + total.reason.substr(round_limit.size());
   if (!rounds.empty())
-    total.reason += fmt::format(" (remeshed {} times, the last at iteration {}: |V| {} -> {})", rounds.size(),
-                                rounds.back().iteration, rounds.front().vertices_before, rounds.back().vertices);
+    total.reason += fmt::format(" (remeshed {} times, the last at iteration {}: |V| {} -> {}{})", rounds.size(),
+                                rounds.back().iteration, rounds.front().vertices_before, rounds.back().vertices,
+                                settled_at > 0 ? fmt::format("; settled at iteration {}", settled_at) : "");
   return total;
 }
 

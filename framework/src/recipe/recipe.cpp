@@ -92,11 +92,14 @@ const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "st
                                             "require_improvement"};
 const std::vector<std::string> kOutputKeys = {"mesh", "fields", "history", "report"};
 const std::vector<std::string> kWeightKeys = {"hard", "fairness", "target", "damping"};
-const std::vector<std::string> kRemeshKeys = {"every", "edge_length", "sweeps"};
+const std::vector<std::string> kRemeshKeys = {"every", "edge_length", "sweeps", "settle"};
 
 // "remesh": {"every": iterations per round (>= 1, default 20), "edge_length": L in model
 // units (0, the default: the input's mean edge length times sqrt(area / input area)),
-// "sweeps": split-collapse-flip-smooth sweeps per remeshing (1-100, default 5)}.
+// "sweeps": split-collapse-flip-smooth sweeps per remeshing (1-100, default 5),
+// "settle": the relative change of the best energy from one round to the next below which
+// remeshing stops and the rest of the budget is one last round (>= 0, default 1e-3; 0:
+// remesh to the end)}.
 json resolve_remesh(const json& in) {
   json rm = in;
   check_keys(rm, "remesh", kRemeshKeys);
@@ -109,7 +112,11 @@ json resolve_remesh(const json& in) {
              "a finite number >= 0 (0: the input's mean edge length scaled with the area)");
   if (!rm.contains("every")) rm["every"] = 20;
   if (!rm.contains("edge_length")) rm["edge_length"] = 0.0;
+  check_type(rm, "settle", "remesh",
+             [](const json& j) { return j.is_number() && j.get<double>() >= 0 && std::isfinite(j.get<double>()); },
+             "a finite number >= 0 (0: remesh to the end of the budget)");
   if (!rm.contains("sweeps")) rm["sweeps"] = 5;
+  if (!rm.contains("settle")) rm["settle"] = 1e-3;
   return rm;
 }
 
