@@ -107,14 +107,14 @@ json resolve_remesh(const json& in) {
   check_type(rm, "sweeps", "remesh",
              [](const json& j) { return detail::fits_int(j, 1, 100); },
              "an integer in [1, 100]");
-  check_type(rm, "edge_length", "remesh",
-             [](const json& j) { return j.is_number() && j.get<double>() >= 0 && std::isfinite(j.get<double>()); },
+  auto finite_non_negative = [](const json& j) {
+    return j.is_number() && j.get<double>() >= 0 && std::isfinite(j.get<double>());
+  };
+  check_type(rm, "edge_length", "remesh", finite_non_negative,
              "a finite number >= 0 (0: the input's mean edge length scaled with the area)");
   if (!rm.contains("every")) rm["every"] = 20;
   if (!rm.contains("edge_length")) rm["edge_length"] = 0.0;
-  check_type(rm, "settle", "remesh",
-             [](const json& j) { return j.is_number() && j.get<double>() >= 0 && std::isfinite(j.get<double>()); },
-             "a finite number >= 0 (0: remesh to the end of the budget)");
+  check_type(rm, "settle", "remesh", finite_non_negative, "a finite number >= 0 (0: remesh to the end of the budget)");
   if (!rm.contains("sweeps")) rm["sweeps"] = 5;
   if (!rm.contains("settle")) rm["settle"] = 1e-3;
   return rm;
