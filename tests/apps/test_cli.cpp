@@ -34,7 +34,11 @@ TEST_CASE("gen and optimize: outputs, history contract, vertex order kept") {
 
   const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
   for (const char* k : {"converged", "reason", "analyze_count", "mesh", "iterations"}) CHECK(h.contains(k));
-  // One symbolic analysis per motion the run used (full-then-normal: two patterns).
+  // One symbolic analysis per motion the run used (full-then-normal: two patterns). The
+  // perturbed interior is not at rest along the surface: the run starts with full motion.
+  REQUIRE(h.contains("iterations"));
+  REQUIRE(!h["iterations"].empty());
+  CHECK(h["iterations"][0]["motion"] == "full");
   CHECK(h["analyze_count"] == (h.contains("motion_switch") && !h["motion_switch"].is_null() ? 2 : 1));
   CHECK(h["mesh"]["vertices"] == 16 * 9);
   CHECK(h["mesh"]["faces"] == 16 * 8 * 2);
@@ -66,6 +70,45 @@ TEST_CASE("gen and optimize: outputs, history contract, vertex order kept") {
   const auto f = read_mesh(d / "f.ply");
   for (const char* name : {"target_energy", "quality", "fairness_energy", "hard_energy", "displacement"})
     CHECK(f.fields.find_vertex(name) != nullptr);
+}
+
+TEST_CASE("minimal on an input at rest along the surface starts in normal motion, to the same catenoid") {
+  TempDir d;
+  REQUIRE(test::kappa("gen cylinder --segments 40 --rings 21 -o c.obj", d).status == 0);
+  auto r = test::kappa("optimize c.obj --class minimal -o a.obj --history a.json --quiet", d);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto a = nlohmann::json::parse(test::read_text(d / "a.json"));
+  CHECK(a["converged"] == true);
+  REQUIRE(a.contains("motion_switch"));
+  CHECK(a["motion_switch"]["iteration"] == 1);
+  CHECK(a["motion_switch"]["reason"].get<std::string>().find("at rest along the surface") != std::string::npos);
+  CHECK(a["analyze_count"] == 1);  // the full pattern is never analysed
+  for (const auto& it : a["iterations"]) CHECK(it["motion"] == "normal");
+  CHECK(a["iterations"].size() <= 10);
+  // With the rule off, the same recipe starts with full motion and reaches the same
+  // catenoid: radii within 1% of the normal-motion run's distance from the exact one.
+  r = test::kappa("optimize c.obj --class minimal -o b.obj --history b.json --quiet --set solver.normal_start=0", d);
+  REQUIRE(r.status == 0);
+  const auto b = nlohmann::json::parse(test::read_text(d / "b.json"));
+  CHECK(b["iterations"][0]["motion"] == "full");
+  CHECK(b["analyze_count"] == 2);
+  const auto ma = read_mesh(d / "a.obj"), mb = read_mesh(d / "b.obj");
+  // The catenoid r(z) = c cosh(z / c) through the unit circles at z = -1/2 and 1/2.
+  double c = 0.8;
+  for (int k = 0; k < 60; ++k) c = 1.0 / std::cosh(0.5 / c);
+  double err_a = 0, err_b = 0;
+  for (int v = 0; v < ma.mesh.num_vertices(); ++v) {
+    const auto pa = ma.mesh.position(v), pb = mb.mesh.position(v);
+    const double ra = std::hypot(pa.x(), pa.y()), rb = std::hypot(pb.x(), pb.y());
+    err_a = std::max(err_a, std::abs(ra - c * std::cosh(pa.z() / c)) / (c * std::cosh(pa.z() / c)));
+    err_b = std::max(err_b, std::abs(rb - c * std::cosh(pb.z() / c)) / (c * std::cosh(pb.z() / c)));
+  }
+  CAPTURE(err_a);
+  CAPTURE(err_b);
+  CHECK(err_a > 1e-4);  // the discretisation's error, not zero
+  CHECK(err_a < 5e-3);
+  CHECK(std::abs(err_a - err_b) <= 0.02 * err_b);
 }
 
 TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals carried or noted") {

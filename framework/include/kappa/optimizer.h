@@ -91,6 +91,12 @@ struct KAPPA_API OptimizerOptions {
   // one (the shape has settled, vertices slide), or that no longer lowers the energy, or
   // when no full step is acceptable.
   double motion_switch_rtol = 0.1;
+  // VertexMotion::full_then_normal: start in normal motion when the input is at rest
+  // along the surface, i.e. the largest tangential part of the energy gradient at an
+  // unconstrained vertex is below this fraction of the largest normal part (surfaces of
+  // revolution and other symmetric inputs, where full steps move no vertex along the
+  // surface and only cost a factor nine times larger). 0: always start with full motion.
+  double normal_start_rtol = 1e-4;
   // Tangential relaxation after each accepted step (Problem::relax_tangentially), kept
   // only where the relaxed iterate's energy is still below the previous iterate's (0: off).
   double relax = 0.0;

@@ -89,6 +89,24 @@ double min_area_ratio(const Problem& p) {
   return sum > 0 ? lo / (sum / a.size()) : 0.0;
 }
 
+// The largest normal and the largest tangential part, over the vertices whose three
+// coordinates are free, of a vector over the free unknowns in full motion (a step, a
+// gradient), against the current vertex normals.
+std::pair<double, double> normal_and_tangential_parts(const Problem& p, const std::vector<double>& d_free) {
+  double normal_part = 0.0, tangential_part = 0.0;
+  const auto& fi = p.free_index();
+  const auto& nrm = p.geometry().vertex_normal;
+  for (int v = 0; v < p.mesh().num_vertices(); ++v) {
+    const int a = fi[3 * v], b = fi[3 * v + 1], c = fi[3 * v + 2];
+    if (a < 0 || b < 0 || c < 0) continue;
+    const Vec3 d(d_free[a], d_free[b], d_free[c]);
+    const double dn = d.dot(nrm[v]);
+    normal_part = std::max(normal_part, std::abs(dn));
+    tangential_part = std::max(tangential_part, (d - dn * nrm[v]).norm());
+  }
+  return {normal_part, tangential_part};
+}
+
 // "" when no tolerance is given or one is not met; otherwise the reason text.
 // Throws when a tolerance names a metric no term reports.
 std::string metrics_met(const std::vector<Metric>& tolerances, const std::vector<Metric>& metrics) {
@@ -217,6 +235,7 @@ bool OptimizerOptions::is_valid(std::string* error) const {
   number("damping_start", damping_start, damping_min, damping_max);
   number("damping_max", damping_max, 0, inf, false, true);
   number("solver.motion_switch", motion_switch_rtol, 0, 1);
+  number("solver.normal_start", normal_start_rtol, 0, 1);
   number("solver.relax", relax, 0, 1);
   if (error) *error = e;
   return e.empty();
@@ -287,7 +306,6 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     }
     return *solvers[k];
   };
-  active_solver();
 
   const Weights weights{problem, options};
   std::vector<double> sums, new_sums, best_sums, vertex_scratch, hx, rhs, dx(problem.num_free());
@@ -318,7 +336,6 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   // of the mean, or a tenth of the input's smallest ratio) is rejected, never accepted; the
   // run does not end for it (connectivity stays valid: no zero-area face is ever written).
   const double collapse_limit = std::min(1e-10, 0.1 * min_area_ratio(problem));
-  report.setup_seconds = seconds_since(t_start);
 
   bool stopped = false;
   if (const std::string met = metrics_met(options.metric_tolerance, report.initial_metrics); !met.empty()) {
@@ -373,6 +390,19 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     report.motion_switch_iteration = iteration;
     report.motion_switch_reason = why;
   };
+  if (can_switch() && options.normal_start_rtol > 0 && !stopped) {
+    // An input at rest along the surface (a surface of revolution, a symmetric patch):
+    // the energy gradient has no tangential part, so full steps would move the vertices
+    // along their normals only, at the cost of a factor about nine times larger.
+    problem.assemble(weights.at(0), 0.0, hx, rhs);
+    const auto [normal_part, tangential_part] = normal_and_tangential_parts(problem, rhs);
+    if (normal_part > 0 && tangential_part < options.normal_start_rtol * normal_part)
+      switch_motion(1, "the input is at rest along the surface (the energy gradient's tangential part below "
+                       "solver.normal_start of its normal part)");
+  }
+  active_solver();  // the first motion's pattern is analysed as part of the set-up
+  report.setup_seconds = seconds_since(t_start);
+
   for (int it = 0; it < options.max_iterations && !stopped; ++it) {
     const auto t_it = Clock::now();
     IterationRecord rec;
@@ -658,17 +688,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       // Switch when the full steps mostly slide vertices along the surface: the shape has
       // settled and only tangential drift, which the normal steps leave out, remains (or
       // when a step no longer pays).
-      double normal_part = 0.0, tangential_part = 0.0;
-      const auto& fi = problem.free_index();
-      const auto& nrm = problem.geometry().vertex_normal;
-      for (int v = 0; v < problem.mesh().num_vertices(); ++v) {
-        const int a = fi[3 * v], b = fi[3 * v + 1], c = fi[3 * v + 2];
-        if (a < 0 || b < 0 || c < 0) continue;
-        const Vec3 d(dx[a], dx[b], dx[c]);
-        const double dn = d.dot(nrm[v]);
-        normal_part = std::max(normal_part, std::abs(dn));
-        tangential_part = std::max(tangential_part, (d - dn * nrm[v]).norm());
-      }
+      const auto [normal_part, tangential_part] = normal_and_tangential_parts(problem, dx);
       const double decrease = std::abs(e_cur.total - rec.energy.total) / std::max(std::abs(e_cur.total), 1e-300);
       if (normal_part < options.motion_switch_rtol * tangential_part)
         switch_motion(it + 1, "full steps slide vertices along the surface (normal part below solver.motion_switch "

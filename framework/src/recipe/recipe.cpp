@@ -85,7 +85,7 @@ double memory_mib(const json& v) {
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",       "damping",
                                               "cg_tolerance", "cg_max_iterations", "eliminate", "motion",
-                                              "relax",        "motion_switch",     "max_memory"};
+                                              "relax",        "motion_switch",     "normal_start",     "max_memory"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle",
@@ -175,6 +175,7 @@ OptimizerOptions options_from_recipe(const json& r) {
   o.adaptive_damping = s["damping"] == "adaptive";
   o.relax = s["relax"].get<double>();
   o.motion_switch_rtol = s["motion_switch"].get<double>();
+  o.normal_start_rtol = s["normal_start"].get<double>();
   const json& st = r["stop"];
   o.max_iterations = st["max_iterations"].get<int>();
   o.energy_rtol = st["energy_rtol"].get<double>();
@@ -366,7 +367,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
                                   solver["motion"].dump()));
   fill("relax", 0.0);
   fill("motion_switch", 0.1);
-  for (const char* k : {"relax", "motion_switch"})
+  fill("normal_start", 1e-4);
+  for (const char* k : {"relax", "motion_switch", "normal_start"})
     if (!solver[k].is_number() || solver[k].get<double>() < 0 || solver[k].get<double>() > 1)
       throw RecipeError(fmt::format("solver.{} must be a number in [0, 1], not {}", k, solver[k].dump()));
   check_type(solver, "ordering", "solver", [](const json& j) { return j.is_string(); }, "a string");
