@@ -89,6 +89,22 @@ double min_area_ratio(const Problem& p) {
   return sum > 0 ? lo / (sum / a.size()) : 0.0;
 }
 
+// The smallest face area over the squared diagonal of the bounding box, the measure by
+// which a mesh reader refuses a face as degenerate (at most 1e-14; mesh_validate.h).
+double smallest_area_of_diagonal(const Problem& p) {
+  const auto& a = p.geometry().face_area;
+  const int n = p.mesh().num_vertices();
+  if (a.empty() || n == 0) return 1.0;
+  const Vec3* x = reinterpret_cast<const Vec3*>(p.x().data());
+  Vec3 lo = x[0], hi = x[0];
+  for (int v = 1; v < n; ++v) {
+    lo = lo.cwiseMin(x[v]);
+    hi = hi.cwiseMax(x[v]);
+  }
+  const double d2 = (hi - lo).squaredNorm();
+  return d2 > 0 ? *std::min_element(a.begin(), a.end()) / d2 : 0.0;
+}
+
 // The largest normal and the largest tangential part, over the vertices whose three
 // coordinates are free, of a vector over the free unknowns in full motion (a step, a
 // gradient), against the current vertex normals.
@@ -336,6 +352,9 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   // of the mean, or a tenth of the input's smallest ratio) is rejected, never accepted; the
   // run does not end for it (connectivity stays valid: no zero-area face is ever written).
   const double collapse_limit = std::min(1e-10, 0.1 * min_area_ratio(problem));
+  // A face the written mesh could not be read back with (the reader's 1e-14 of the squared
+  // diagonal, with a margin of 10, or a tenth of the input's smallest) is a collapse too.
+  const double readable_limit = std::min(1e-13, 0.1 * smallest_area_of_diagonal(problem));
 
   bool stopped = false;
   if (const std::string met = metrics_met(options.metric_tolerance, report.initial_metrics); !met.empty()) {
@@ -538,7 +557,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         // is rejected like one that raises the energy.
         area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
         degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
-        collapsed = options.adaptive_damping && step_ok && area_ratio < collapse_limit;
+        collapsed = options.adaptive_damping && step_ok &&
+                    (area_ratio < collapse_limit || smallest_area_of_diagonal(problem) < readable_limit);
         if (!(folded && options.adaptive_damping && backtrack < 3)) break;
         ++rec.retries;
         ++rec.rejected_fold;
