@@ -79,6 +79,29 @@ TEST_CASE("optimize --remesh: once the rounds' energies settle, the rest of the 
   CHECK(all.out.find("settled") == std::string::npos);
 }
 
+TEST_CASE("optimize --remesh: a remeshing that fails leaves the run going on the current mesh" *
+          test::needs_shared("open/mannequin-devil.off")) {
+  // The soap film of the mannequin's boundary: the first round's iterate has faces of
+  // 1e-11 of the mean area in crumpled specks, which the remesher cannot clear.
+  TempDir d;
+  const auto r = test::kappa("optimize '" + test::shared_data("open/mannequin-devil.off") +
+                                 "' --class minimal --remesh --iterations 30 -o out.obj --history h.json --quiet",
+                             d);
+  CAPTURE(r.out);
+  CAPTURE(r.err);
+  REQUIRE(r.status == 0);  // the area fell: the target check passes
+  const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
+  const auto reason = h["reason"].get<std::string>();
+  CAPTURE(reason);
+  const auto at = reason.find("; remeshing at iteration ");
+  REQUIRE(at != std::string::npos);
+  CHECK(reason.find("the run went on without remeshing") != std::string::npos);
+  const int failed_at = std::stoi(reason.substr(at + std::string("; remeshing at iteration ").size()));
+  CHECK(static_cast<int>(h["iterations"].size()) > failed_at);  // iterations after the failure
+  CHECK(h["remesh"].empty());
+  CHECK(read_mesh(d / "out.obj").mesh.num_vertices() == 12977);  // the input's connectivity
+}
+
 TEST_CASE("without --remesh nothing changes: no rounds, the input's connectivity, no remesh key") {
   TempDir d;
   REQUIRE(test::kappa(kTorus, d).status == 0);

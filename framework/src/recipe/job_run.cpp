@@ -109,6 +109,7 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
   bool last_round = false;
   double previous_energy = NAN;
   int settled_at = 0;
+  std::string remesh_failure;
   for (;;) {
     OptimizerOptions o = job.options;
     o.max_iterations = last_round_limit = last_round ? budget - done : std::min(every, budget - done);
@@ -150,9 +151,13 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
     Mesh next;
     try {
       next = remesh_isotropic(mesh, p, {round.edge_length, sweeps, 0.5}, &round.stats);
-    } catch (const Error& e) {  // e.g. a face the remesher left degenerate: keep this round's result
-      total.reason += fmt::format("; remeshing at iteration {} failed ({}), the run ends there", done, e.what());
-      break;
+    } catch (const Error& e) {
+      // E.g. a face the remesher left degenerate: the rest of the budget is one last
+      // round on the current mesh, as after settling.
+      remesh_failure = fmt::format("; remeshing at iteration {} failed ({}), the run went on without remeshing", done,
+                                   e.what());
+      last_round = true;
+      continue;
     }
     round.vertices = next.num_vertices();
     round.edges = next.num_edges();
@@ -170,6 +175,7 @@ RunReport optimize_with_remeshing(Job& job, const IterationCallback& on_iteratio
     total.reason += fmt::format(" (remeshed {} times, the last at iteration {}: |V| {} -> {}{})", rounds.size(),
                                 rounds.back().iteration, rounds.front().vertices_before, rounds.back().vertices,
                                 settled_at > 0 ? fmt::format("; settled at iteration {}", settled_at) : "");
+  total.reason += remesh_failure;
   return total;
 }
 
