@@ -11,6 +11,9 @@
 #
 # Each run is `kappa optimize --iterations 3` under `/usr/bin/time -v` (peak RSS of the
 # process); the time per iteration is the mean of the history's iterations[].time.total.
+# Three iterations measure the cost, not the result, so the target check is off
+# (`stop.require_improvement=false`: a run cut short before its target improves would
+# otherwise exit 8 and write no history).
 # Prints the table and writes OUTDIR/scaling.csv; then fits time and memory against |V|
 # (a least-squares line in log-log) per class. Needs python3 for reading the histories.
 set -euo pipefail
@@ -34,7 +37,8 @@ for cls in $classes; do
     kind=tri; [ "$cls" = planar ] && kind=quad
     base=$out/$cls-$size
     /usr/bin/time -v -o "$base.time" "$kappa" optimize "$out/cyl-$size-$kind.obj" --class "$cls" --iterations 3 \
-      --quiet -o "$base.obj" --history "$base.json" >"$base.log" 2>&1 || echo "scaling: $cls $size: exit $?" >&2
+      --set stop.require_improvement=false --quiet -o "$base.obj" --history "$base.json" >"$base.log" 2>&1 ||
+      { echo "scaling: $cls $size: exit $? ($(tail -n 1 "$base.log"))" >&2; continue; }
     python3 - "$cls" "$base.json" "$base.time" >>"$csv" <<'EOF'
 import json, re, sys
 cls, hist, timef = sys.argv[1:4]
