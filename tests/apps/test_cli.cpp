@@ -111,6 +111,24 @@ TEST_CASE("minimal on an input at rest along the surface starts in normal motion
   CHECK(std::abs(err_a - err_b) <= 0.02 * err_b);
 }
 
+TEST_CASE("a run whose steps the damping holds back has stalled, not converged") {
+  // total-curvature on the kink-and-buckle sheet (thesis 5.17): from iteration 50 on the
+  // damping mu climbs past 1e8 while the steps shrink to 1e-16 and the energy stops
+  // changing; that is no evidence of a minimiser (docs/numerics.md, F3).
+  TempDir d;
+  REQUIRE(test::kappa("gen kink_buckle -o k.obj", d).status == 0);
+  const auto r = test::kappa("optimize k.obj --class total-curvature -o out.obj --history h.json --quiet", d);
+  CAPTURE(r.out);
+  REQUIRE(r.status == 0);  // its target improved: the result is written
+  const auto h = nlohmann::json::parse(test::read_text(d / "h.json"));
+  CHECK(h["converged"] == false);
+  CHECK(h["termination"] == "stalled");
+  CHECK(h["reason"].get<std::string>().find("the damping holds the step") != std::string::npos);
+  REQUIRE(!h["iterations"].empty());
+  CHECK(h["iterations"].back()["mu"].get<double>() > 100.0);
+  CHECK(h["target_check"]["improved"] == true);
+}
+
 TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals carried or noted") {
   TempDir d;
   auto r = test::kappa("gen cylinder --radius 1 --height 1 --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.stl", d);

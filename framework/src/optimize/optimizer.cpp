@@ -398,6 +398,13 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   // Energy changes below this are rounding: the relative tolerance, or the absolute one
   // for energies that reached zero (zero-residual problems).
   auto tolerance = [&](double energy) { return std::max(options.energy_rtol * std::abs(energy), options.energy_atol); };
+  // A change of the energy or of the step's model below the tolerance means convergence
+  // only while the damping mu does not hold the step back (at most 100 times its start);
+  // above, the run has stalled.
+  // Measured on the shared open and closed meshes (docs/numerics.md, F3): runs that end at
+  // a minimiser have mu of at most 6; runs that ended "converged" with mu of 2.6e3 to 2.2e8
+  // were ballooning (cmc on boundaries no surface of its H spans) or crawling on specks.
+  auto damping_small = [&](double m) { return !has_damping || m <= 1e2 * options.damping_start; };
   auto interrupted = [&] { return options.interrupt && options.interrupt->load(std::memory_order_relaxed); };
   auto can_switch = [&] {
     return problem.vertex_motion() == VertexMotion::full_then_normal && !problem.normal_motion_active();
@@ -594,14 +601,21 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       if (finite && !folded && !degenerate && !collapsed && options.adaptive_damping &&
           std::abs(e_cur.total - predicted) <= tolerance(e_cur.total) && weights.settled(it)) {
         // The model itself predicts no decrease above the tolerance: rounding decides
-        // the sign of the change, so the iterate is converged (Newton's last step).
+        // the sign of the change, so the iterate is converged (Newton's last step), or,
+        // under a damping that holds the step back, stalled.
         std::copy(x_prev.begin(), x_prev.end(), problem.x().begin());
         problem.refresh(it);
         problem.evaluate(it);
-        report.converged = true;
-        report.termination = Termination::converged;
+        report.converged = damping_small(mu);
+        report.termination = report.converged ? Termination::converged : Termination::stalled;
         report.reason =
-            options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
+            !report.converged
+                ? fmt::format("stalled: the damping holds the step back (mu {:.3g}, over 100 times its start) and the "
+                              "step's model predicts a relative decrease of only {:.3g}; the best iterate (iteration "
+                              "{}) is kept",
+                              mu, (e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
+                              report.best_iteration)
+            : options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
                 ? fmt::format("converged: the step's model predicts a relative decrease of {:.3g}, below {:.3g}",
                               (e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300), options.energy_rtol)
                 : fmt::format("converged: the energy {:.3g} is at the absolute tolerance (the step's model predicts a "
@@ -764,11 +778,19 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
     } else if (options.adaptive_damping && weights.settled(it) &&
                std::abs(rec.energy.total - e_cur.total) <= tolerance(e_cur.total) &&
                std::abs(e_cur.total - predicted) <= tolerance(e_cur.total)) {
-      // Neither the energy nor its model change: nothing is left to gain, whatever the damping.
-      report.converged = true;
-      report.termination = Termination::converged;
+      // Neither the energy nor its model change: nothing is left to gain (converged), or
+      // nothing at this damping (stalled).
+      report.converged = damping_small(rec.mu);
+      report.termination = report.converged ? Termination::converged : Termination::stalled;
       report.reason =
-          options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
+          !report.converged
+              ? fmt::format("stalled: the damping holds the steps back (mu {:.3g}, over 100 times its start); "
+                            "relative energy change {:.3g} and predicted change {:.3g}, both below {:.3g}; the best "
+                            "iterate (iteration {}) is kept",
+                            rec.mu, last_rel,
+                            std::abs(e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
+                            options.energy_rtol, report.best_iteration)
+          : options.energy_rtol * std::abs(e_cur.total) >= options.energy_atol
               ? fmt::format("converged: relative energy change {:.3g} and predicted change {:.3g}, both below {:.3g}",
                             last_rel, std::abs(e_cur.total - predicted) / std::max(std::abs(e_cur.total), 1e-300),
                             options.energy_rtol)
