@@ -78,31 +78,29 @@ double max_target(const Problem& p, const std::vector<double>& w, std::vector<do
   return m;
 }
 
-double min_area_ratio(const Problem& p) {
+// The smallest face area over the mean face area, and over the squared diagonal of the
+// bounding box: the measure by which a mesh reader refuses a face as degenerate (at most
+// 1e-14; mesh_validate.h). One pass, on every trial step.
+struct SmallestFace {
+  double of_mean = 1.0, of_diagonal = 1.0;
+};
+SmallestFace smallest_face(const Problem& p) {
   const auto& a = p.geometry().face_area;
-  if (a.empty()) return 1.0;
+  const int n = p.mesh().num_vertices();
+  if (a.empty() || n == 0) return {};
   double sum = 0.0, lo = std::numeric_limits<double>::infinity();
   for (double v : a) {
     sum += v;
     lo = std::min(lo, v);
   }
-  return sum > 0 ? lo / (sum / a.size()) : 0.0;
-}
-
-// The smallest face area over the squared diagonal of the bounding box, the measure by
-// which a mesh reader refuses a face as degenerate (at most 1e-14; mesh_validate.h).
-double smallest_area_of_diagonal(const Problem& p) {
-  const auto& a = p.geometry().face_area;
-  const int n = p.mesh().num_vertices();
-  if (a.empty() || n == 0) return 1.0;
   const Vec3* x = reinterpret_cast<const Vec3*>(p.x().data());
-  Vec3 lo = x[0], hi = x[0];
+  Vec3 box_lo = x[0], box_hi = x[0];
   for (int v = 1; v < n; ++v) {
-    lo = lo.cwiseMin(x[v]);
-    hi = hi.cwiseMax(x[v]);
+    box_lo = box_lo.cwiseMin(x[v]);
+    box_hi = box_hi.cwiseMax(x[v]);
   }
-  const double d2 = (hi - lo).squaredNorm();
-  return d2 > 0 ? *std::min_element(a.begin(), a.end()) / d2 : 0.0;
+  const double d2 = (box_hi - box_lo).squaredNorm();
+  return {sum > 0 ? lo / (sum / a.size()) : 0.0, d2 > 0 ? lo / d2 : 0.0};
 }
 
 // The largest normal and the largest tangential part, over the vertices whose three
@@ -346,15 +344,16 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   }
   best_sums = sums;
   report.best_iteration = 0;
+  const SmallestFace input_face = smallest_face(problem);
   const double area_limit =
-      options.min_area_ratio > 0 ? std::min(options.min_area_ratio, 0.1 * min_area_ratio(problem)) : -1.0;
+      options.min_area_ratio > 0 ? std::min(options.min_area_ratio, 0.1 * input_face.of_mean) : -1.0;
   // Always on under adaptive damping: a step that takes a face to numerical zero area (1e-10
   // of the mean, or a tenth of the input's smallest ratio) is rejected, never accepted; the
   // run does not end for it (connectivity stays valid: no zero-area face is ever written).
-  const double collapse_limit = std::min(1e-10, 0.1 * min_area_ratio(problem));
+  const double collapse_limit = std::min(1e-10, 0.1 * input_face.of_mean);
   // A face the written mesh could not be read back with (the reader's 1e-14 of the squared
   // diagonal, with a margin of 10, or a tenth of the input's smallest) is a collapse too.
-  const double readable_limit = std::min(1e-13, 0.1 * smallest_area_of_diagonal(problem));
+  const double readable_limit = std::min(1e-13, 0.1 * input_face.of_diagonal);
 
   bool stopped = false;
   if (const std::string met = metrics_met(options.metric_tolerance, report.initial_metrics); !met.empty()) {
@@ -562,10 +561,11 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
         folded = finite && !folds.empty();
         // Under adaptive damping a step that collapses a face below the opt-in area limit
         // is rejected like one that raises the energy.
-        area_ratio = step_ok ? min_area_ratio(problem) : 0.0;
+        const SmallestFace smallest = step_ok ? smallest_face(problem) : SmallestFace{0.0, 0.0};
+        area_ratio = smallest.of_mean;
         degenerate = options.adaptive_damping && step_ok && area_ratio < area_limit;
         collapsed = options.adaptive_damping && step_ok &&
-                    (area_ratio < collapse_limit || smallest_area_of_diagonal(problem) < readable_limit);
+                    (area_ratio < collapse_limit || smallest.of_diagonal < readable_limit);
         if (!(folded && options.adaptive_damping && backtrack < 3)) break;
         ++rec.retries;
         ++rec.rejected_fold;
