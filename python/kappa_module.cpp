@@ -405,7 +405,7 @@ KeyboardInterrupt) whose .result is that tuple, termination "interrupted"; an ex
 of the progress callable ends the run the same way and is raised again, the tuple as its
 .kappa_result.)");
   m.def("curvature", &curvature, py::arg("V"), py::arg("F"), py::arg("method") = "both",
-        py::arg("calibration") = "quadratic", py::arg("rings") = 0, py::arg("degree") = 4, py::arg("radius") = 0.0,
+        py::arg("calibration") = "cubic", py::arg("rings") = 0, py::arg("degree") = 4, py::arg("radius") = 0.0,
         R"(Per-vertex curvature fields, as `kappa curvature`: method "shape-operator", "paraboloid",
 "both" (paraboloid fields prefixed "paraboloid_"), "jet" or "cotan". Returns a dict of
 arrays k1 k2 H K d1x d1y d1z d2x d2y d2z valid (cotan: H valid); NaN where not estimated.)");

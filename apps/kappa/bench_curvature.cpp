@@ -42,12 +42,12 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// A method name of the bench: shape-operator, shape-operator-area, paraboloid,
+// A method name of the bench: shape-operator, shape-operator-quadratic, shape-operator-area, paraboloid,
 // paraboloid-2ring, cotan, jetD (default rings), jetD-Nring, jetD-Xh (radius X times the
 // mean edge length).
 struct Method {
   std::string name;
-  enum class Kind { shape_operator, shape_operator_area, paraboloid, jet, cotan } kind;
+  enum class Kind { shape_operator, shape_operator_quadratic, shape_operator_area, paraboloid, jet, cotan } kind;
   int rings = 1;
   JetOptions jet;
   double radius_h = 0;  // jet radius in mean edge lengths
@@ -56,6 +56,7 @@ struct Method {
 Method parse_method(const std::string& name) {
   Method m{name, Method::Kind::paraboloid};
   if (name == "shape-operator") m.kind = Method::Kind::shape_operator;
+  else if (name == "shape-operator-quadratic") m.kind = Method::Kind::shape_operator_quadratic;
   else if (name == "shape-operator-area") m.kind = Method::Kind::shape_operator_area;
   else if (name == "paraboloid") m.rings = 1;
   else if (name == "paraboloid-2ring") m.rings = 2;
@@ -77,7 +78,7 @@ Method parse_method(const std::string& name) {
     }
   } else {
     throw InputError("bench curvature: unknown method '" + name +
-                     "' (shape-operator, shape-operator-area, paraboloid, paraboloid-2ring, cotan, jet2..4, "
+                     "' (shape-operator, shape-operator-quadratic, shape-operator-area, paraboloid, paraboloid-2ring, cotan, jet2..4, "
                      "jetD-Nring, jetD-Xh)");
   }
   return m;
@@ -139,7 +140,10 @@ Row measure(const MeshKind& kind, int target, const Method& method, const Analyt
   std::vector<double> hh;
   const auto t0 = Clock::now();
   switch (method.kind) {
-    case Method::Kind::shape_operator: c = curvature_shape_operator(mesh, p, ShapeOperatorCalibration::quadratic); break;
+    case Method::Kind::shape_operator: c = curvature_shape_operator(mesh, p, ShapeOperatorCalibration::cubic); break;
+    case Method::Kind::shape_operator_quadratic:
+      c = curvature_shape_operator(mesh, p, ShapeOperatorCalibration::quadratic);
+      break;
     case Method::Kind::shape_operator_area: c = curvature_shape_operator(mesh, p, ShapeOperatorCalibration::area); break;
     case Method::Kind::paraboloid: c = curvature_paraboloid(mesh, p, method.rings); break;
     case Method::Kind::cotan: hh = mean_curvature_cotan(mesh, p); break;
@@ -221,17 +225,19 @@ std::string valences(const Mesh& mesh) {
 // a singular value outside [A/4, 4A], in the (xx, xy, yy) entries), the tilted frames and
 // the weak stars.
 struct CalibrationCounts {
-  int interior = 0, fallback = 0, fallback_before = 0, weak = 0, tilted = 0;
+  int interior = 0, fallback = 0, fallback_before = 0, weak = 0, tilted = 0, no_cubic = 0, cubic_capped = 0;
 };
 
 CalibrationCounts calibration_counts(const Mesh& mesh, const std::vector<Vec3>& positions) {
   CalibrationCounts out;
   ShapeOperatorCalibrationStats stats;
-  curvature_shape_operator(mesh, positions, ShapeOperatorCalibration::quadratic, &stats);
+  curvature_shape_operator(mesh, positions, ShapeOperatorCalibration::cubic, &stats);
   out.interior = stats.interior;
   out.fallback = stats.area_fallback;
   out.weak = stats.weak;
   out.tilted = stats.tilted;
+  out.no_cubic = stats.no_cubic;
+  out.cubic_capped = stats.cubic_capped;
   GeometryCache g;
   g.update(mesh, positions.data());
   for (int v = 0; v < mesh.num_vertices(); ++v) {
@@ -271,7 +277,7 @@ void add_bench_curvature(CLI::App& bench, GlobalOptions&) {
                                     "ellipsoid:cvt", "torus:regular", "torus:random", "torus:cvt",
                                     "saddle:regular", "saddle:random", "saddle:cvt", "cylinder:random",
                                     "sphere:random:0.01", "torus:random:0.01"};
-    std::vector<std::string> methods{"shape-operator", "shape-operator-area", "paraboloid", "paraboloid-2ring",
+    std::vector<std::string> methods{"shape-operator", "shape-operator-quadratic", "shape-operator-area", "paraboloid", "paraboloid-2ring",
                                      "jet2", "jet3", "jet4", "jet4-3ring", "jet2-5h", "jet3-5h", "jet4-6h", "cotan"};
     std::vector<std::string> calibration;
     std::string json_out, write_dir;
@@ -283,7 +289,8 @@ void add_bench_curvature(CLI::App& bench, GlobalOptions&) {
   c->footer(
       "Meshes SURFACE:SAMPLING[:NOISE] (surfaces sphere, ellipsoid, torus, saddle, cylinder; samplings regular,\n"
       "random, cvt; NOISE: normal noise in mean edge lengths, kappa/analytic_surfaces.h). Methods:\n"
-      "shape-operator (the quadratic calibration of the shape_operator term), shape-operator-area,\n"
+      "shape-operator (the cubic calibration of the shape_operator term, its default),\n"
+      "shape-operator-quadratic (the calibration before, without the cubic correction), shape-operator-area,\n"
       "paraboloid, paraboloid-2ring, cotan (H only), jetD (CGAL jet of degree D = 2..4, default rings),\n"
       "jetD-Nring, jetD-Xh (radius X mean edge lengths). Error e_k = max(|dk1|, |dk2|) / max(|k1|, |k2|)\n"
       "over the interior vertices (open surfaces: 4 rings or more from the boundary); order =\n"
@@ -301,24 +308,27 @@ void add_bench_curvature(CLI::App& bench, GlobalOptions&) {
     if (!a->calibration.empty()) {
       nlohmann::json rows = nlohmann::json::array();
       std::printf("| mesh | interior vertices | fallback before (share) | fallback now (share) | tilted frames | "
-                  "weak stars |\n");
-      std::printf("|---|---|---|---|---|---|\n");
+                  "weak stars | no cubic correction | cubic correction capped |\n");
+      std::printf("|---|---|---|---|---|---|---|---|\n");
       for (const auto& path : a->calibration) {
         LoadedMesh in;
         try {
           in = read_mesh(path);
         } catch (const Error& e) {
-          std::printf("| %s | not read: %s | | | | |\n", path.c_str(), e.what());
+          std::printf("| %s | not read: %s | | | | | | |\n", path.c_str(), e.what());
           continue;
         }
         const CalibrationCounts k = calibration_counts(in.mesh, in.mesh.positions());
         const double share = 100.0 / std::max(1, k.interior);
-        std::printf("| %s | %d | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) |\n", path.c_str(),
-                    k.interior, k.fallback_before, share * k.fallback_before, k.fallback, share * k.fallback,
-                    k.tilted, share * k.tilted, k.weak, share * k.weak);
+        std::printf(
+            "| %s | %d | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) | %d (%.2f%%) |\n",
+            path.c_str(), k.interior, k.fallback_before, share * k.fallback_before, k.fallback, share * k.fallback,
+            k.tilted, share * k.tilted, k.weak, share * k.weak, k.no_cubic, share * k.no_cubic, k.cubic_capped,
+            share * k.cubic_capped);
         std::fflush(stdout);
         rows.push_back({{"mesh", path}, {"interior", k.interior}, {"fallback_before", k.fallback_before},
-                        {"fallback", k.fallback}, {"tilted", k.tilted}, {"weak", k.weak}});
+                        {"fallback", k.fallback}, {"tilted", k.tilted}, {"weak", k.weak},
+                        {"no_cubic", k.no_cubic}, {"cubic_capped", k.cubic_capped}});
       }
       if (!a->json_out.empty()) write_file_atomically(a->json_out, rows.dump(1) + "\n");
       return;

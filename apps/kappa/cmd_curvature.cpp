@@ -52,7 +52,7 @@ void print_h_summary(const std::string& title, const std::vector<double>& h) {
 
 void add_curvature(CLI::App& app, GlobalOptions&) {
   struct Args {
-    std::string mesh, output, method = "both", calibration = "quadratic";
+    std::string mesh, output, method = "both", calibration = "cubic";
     int rings = 0, degree = 4;
     double radius = 0;
   };
@@ -61,7 +61,7 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
   c->footer(
       "Per-vertex principal curvatures k1 >= k2, directions d1 d2, H = (k1+k2)/2 and K = k1 k2 (sign: a\n"
       "sphere with outward normals has H = +1/R; units: 1/model length). Methods: shape-operator (the\n"
-      "operator W of the shape_operator term, --calibration quadratic (default) or area), paraboloid\n"
+      "operator W of the shape_operator term, --calibration cubic (default), quadratic or area), paraboloid\n"
       "(one-ring osculating paraboloid, --rings 1 or 2), both (these two), jet (CGAL Monge jet fitting,\n"
       "--degree 2|3|4, neighbourhood --rings N (default 2) or --radius R in model units; noisy meshes\n"
       "want a radius of a few mean edge lengths), cotan (H alone from the cotangent Laplacian, signed\n"
@@ -80,8 +80,8 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
   c->add_option("--degree", a->degree, "jet degree: 2, 3 or 4 (default 4)")->check(CLI::IsMember({2, 3, 4}));
   c->add_option("--radius", a->radius, "jet neighbourhood: the vertices within this distance (model units)")
       ->check(CLI::PositiveNumber);
-  c->add_option("--calibration", a->calibration, "shape operator calibration: quadratic (default) or area")
-      ->check(CLI::IsMember({"quadratic", "area"}));
+  c->add_option("--calibration", a->calibration, "shape operator calibration: cubic (default), quadratic or area")
+      ->check(CLI::IsMember({"cubic", "quadratic", "area"}));
   c->final_callback([a] {
     check_outputs({{a->output, OutputPath::fields, "-o"}}, {a->mesh});
     if (!std::filesystem::exists(a->mesh)) throw InputError("cannot read '" + a->mesh + "': no such file");
@@ -106,8 +106,14 @@ void add_curvature(CLI::App& app, GlobalOptions&) {
       if (e.has_calibration_stats) {
         const auto& stats = e.calibration_stats;
         std::printf("  calibration: %d of %d interior vertices use the area rows (no unfolded frame), %d tilted "
-                    "frames (the star folds in the plane of the vertex normal), %d weak stars (blended)\n",
-                    stats.area_fallback, stats.interior, stats.tilted, stats.weak);
+                    "frames (the star folds in the plane of the vertex normal), %d weak stars (blended)%s\n",
+                    stats.area_fallback, stats.interior, stats.tilted, stats.weak,
+                    request.calibration == "cubic"
+                        ? fmt::format(", {} without a cubic correction (no full-rank fit), {} with it capped at "
+                                      "{:g} of N_t",
+                                      stats.no_cubic, stats.cubic_capped, kShapeOperatorCubicCap)
+                              .c_str()
+                        : "");
       }
     }
     if (!a->output.empty()) {

@@ -163,11 +163,15 @@ class NormalCrossNormal final : public Term {
 //   operator as their target (shape_operator_blend_target), evaluated at the refresh: a
 //   per-iteration constant b, so that at convergence W solves the same coupled rows as
 //   curvature_shape_operator() (`kappa curvature`), and the support stays the one-ring.
+// calibration "cubic" (default, docs/curvature.md "The cubic correction"): "quadratic" with
+//   the star's response to the cubic part of a 2-ring fit (shape_operator_cubic_response)
+//   taken off N_t, evaluated at the refresh like M_i: one more per-iteration constant in b.
 // Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g - b_j  with
 // per-iteration constants Cw (6 x 6), symmetric B_j and b (0 but at weak stars).
 class ShapeOperator final : public Term {
  public:
-  explicit ShapeOperator(bool quadratic) : quadratic_(quadratic) {}
+  explicit ShapeOperator(ShapeOperatorCalibration calibration)
+      : calibration_(calibration), quadratic_(calibration != ShapeOperatorCalibration::area) {}
   void declare_variables(VariableSetup& s) override {
     block_ = s.create_block("shape_operator", ElementKind::vertex, 6);
     fix_other_vertices(s, block_);
@@ -226,13 +230,13 @@ class ShapeOperator final : public Term {
     };
     std::vector<int> weak;
     for (size_t k = 0; k < vertices_.size(); ++k) {
-      rows_[k].target_offset.setZero();
+      rows_[k].target_offset = rows_[k].cubic_offset;
       solve(k);
       if (rows_[k].blended) weak.push_back(vertices_[k]);
     }
     shape_operator_blend_fixed_point(m, weak, x.data() + offset_, [&](int v, const Eigen::Matrix3d& target) {
       const size_t k = static_cast<size_t>(row_of_vertex_[v]);
-      rows_[k].target_offset = rows_[k].target_map * sym_entries(target);
+      rows_[k].target_offset = rows_[k].cubic_offset + rows_[k].target_map * sym_entries(target);
       solve(k);
     });
   }
@@ -268,9 +272,14 @@ class ShapeOperator final : public Term {
   }
   void metrics(const Context&, std::vector<Metric>& out) const override {
     if (!quadratic_) return;
-    int fallback = 0;
-    for (const auto& r : rows_) fallback += r.quadratic ? 0 : 1;
+    int fallback = 0, no_cubic = 0;
+    for (const auto& r : rows_) {
+      fallback += r.quadratic ? 0 : 1;
+      no_cubic += r.quadratic && !r.cubic ? 1 : 0;
+    }
     out.push_back({"shape_operator_area_fallback", static_cast<double>(fallback)});
+    if (calibration_ == ShapeOperatorCalibration::cubic)
+      out.push_back({"shape_operator_no_cubic", static_cast<double>(no_cubic)});
   }
 
   // k1 >= k2, H, K (model units) and the un-swapped principal directions d1 = n x a1,
@@ -309,8 +318,10 @@ class ShapeOperator final : public Term {
     Mat3 b[6];                       // row j: N-part c^T B_j e per halfedge, B_j symmetric
     bool quadratic = false;          // this iteration uses the quadratic map
     bool blended = false;            // a weak star: the rows have a blend target
+    bool cubic = false;              // this iteration has the cubic correction
     Eigen::Matrix<double, 6, 6> target_map = Eigen::Matrix<double, 6, 6>::Zero();  // b = target_map T
     Eigen::Matrix<double, 6, 1> target_offset = Eigen::Matrix<double, 6, 1>::Zero();  // b
+    Eigen::Matrix<double, 6, 1> cubic_offset = Eigen::Matrix<double, 6, 1>::Zero();   // its cubic part
   };
   // The 6 entries (xx, yy, zz, xy, xz, yz) of a symmetric matrix.
   static Eigen::Matrix<double, 6, 1> sym_entries(const Mat3& t) {
@@ -322,10 +333,10 @@ class ShapeOperator final : public Term {
   // the star is not weak or has no interior neighbour.
   void set_target(size_t k, const double* w) {
     Rows& r = rows_[k];
-    r.target_offset.setZero();
+    r.target_offset = r.cubic_offset;
     Mat3 target;
     if (r.blended && shape_operator_blend_target(*mesh_, w, vertices_[k], target))
-      r.target_offset = r.target_map * sym_entries(target);
+      r.target_offset += r.target_map * sym_entries(target);
   }
   // The world-entry rows A W_ab - N_ab.
   static void set_area_rows(Rows& r, double area) {
@@ -337,7 +348,9 @@ class ShapeOperator final : public Term {
     }
     r.quadratic = false;
     r.blended = false;
+    r.cubic = false;
     r.target_map.setZero();
+    r.cubic_offset.setZero();
   }
   void refresh_from(const Context& ctx, const Vec3* p) {
     const Mesh& m = *ctx.mesh;
@@ -353,7 +366,7 @@ class ShapeOperator final : public Term {
       tangent_basis(n, q[0], q[1]);
       q[2] = n;
       const ShapeOperatorCalibrationRows cal =
-          shape_operator_calibration(m, p, v, area, q[0], q[1], n, ShapeOperatorCalibration::quadratic);
+          shape_operator_calibration(m, p, v, area, q[0], q[1], n, calibration_);
       if (cal.area_fallback) continue;
       q[0] = cal.t1;  // the calibration's frame: tilted where the star folds in the plane of n
       q[1] = cal.t2;
@@ -385,6 +398,10 @@ class ShapeOperator final : public Term {
           r.target_map.row(kTangent[a]) += lhs_blend(a, c) * frame.row(kTangent[c]);
         }
       }
+      // The cubic correction: cal.lhs W_t = cal.rhs (N_t - cubic) + ..., so b gains -cal.rhs cubic.
+      const Eigen::Vector3d cubic_rhs = -(cal.rhs * cal.cubic);
+      for (int a = 0; a < 3; ++a) r.cubic_offset[kTangent[a]] = cubic_rhs[a];
+      r.cubic = cal.has_cubic;
       r.blended = !cal.blend.isZero(0);
       r.quadratic = true;
     }
@@ -394,6 +411,7 @@ class ShapeOperator final : public Term {
     const Eigen::Map<const Vec3> c(x + cross_offset_ + 3 * Mesh::edge(g));
     return (g & 1) ? Vec3(-c) : Vec3(c);
   }
+  ShapeOperatorCalibration calibration_;
   bool quadratic_;
   int block_ = -1, offset_ = 0, cross_offset_ = 0;
   const Mesh* mesh_ = nullptr;
@@ -720,14 +738,18 @@ void register_shape_operator(Registry* r) {
                [](const nlohmann::json&) { return std::make_unique<NormalCrossNormal>(); }});
   r->add_term({"shape_operator", RowClass::hard,
                "A_i W_i = 1/2 sym(sum c_g (v_i - v_j)^T), barycentric A_i (thesis 4.5, calibrated; H > 0 on spheres)",
-               {{"calibration", "quadratic",
+               {{"calibration", "cubic",
                  "area: A_i W_i = N_i (thesis 4.5 with docs/architecture.md, Conventions); quadratic: the tangent block solved with the "
-                 "star's response to quadratic surfaces (exact on them for any star, docs/curvature.md)"}},
+                 "star's response to quadratic surfaces (exact on them for any star, docs/curvature.md); cubic: quadratic with "
+                 "the response to the surface's cubic part (a 2-ring fit) taken off first (second order on irregular meshes)"}},
                [](const nlohmann::json& p) {
                  const std::string c = p.at("calibration").get<std::string>();
-                 if (c != "area" && c != "quadratic")
-                   throw RecipeError("shape_operator: calibration must be 'area' or 'quadratic', got '" + c + "'");
-                 return std::make_unique<ShapeOperator>(c == "quadratic");
+                 if (c != "area" && c != "quadratic" && c != "cubic")
+                   throw RecipeError("shape_operator: calibration must be 'cubic', 'quadratic' or 'area', got '" + c +
+                                     "'");
+                 return std::make_unique<ShapeOperator>(c == "area"        ? ShapeOperatorCalibration::area
+                                                        : c == "quadratic" ? ShapeOperatorCalibration::quadratic
+                                                                           : ShapeOperatorCalibration::cubic);
                }});
   r->add_term({"principal_curvature", RowClass::hard,
                "(P W P + mu n n^T) a = k a for (a1, k1), (a2, k2) (thesis 4.7, docs/numerics.md, N2)", {},

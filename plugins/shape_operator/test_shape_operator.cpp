@@ -36,7 +36,7 @@ nlohmann::json operator_terms(const std::string& calibration) {
 }
 
 // The initialised curvature fields (no iteration) of a generated mesh.
-Fields initial_fields(const nlohmann::json& mesh, const std::string& calibration = "quadratic") {
+Fields initial_fields(const nlohmann::json& mesh, const std::string& calibration = "cubic") {
   Job job = test::job({{"mesh", mesh}, {"terms", operator_terms(calibration)}});
   Fields f;
   job.problem->term_fields(f);
@@ -163,7 +163,8 @@ TEST_CASE("shape operator: the term starts from the operator kappa curvature rep
   write_mesh(path, source);
   const LoadedMesh in = read_mesh(path);
   ShapeOperatorCalibrationStats stats;
-  const auto c = curvature_shape_operator(in.mesh, in.mesh.positions(), ShapeOperatorCalibration::quadratic, &stats);
+  // The default calibration (cubic) of both.
+  const auto c = curvature_shape_operator(in.mesh, in.mesh.positions(), ShapeOperatorCalibration::cubic, &stats);
   const Fields f = initial_fields({{"file", path}});
   const auto& k1 = field(f, "k1");
   const auto& k2 = field(f, "k2");
@@ -207,8 +208,8 @@ TEST_CASE("shape operator: the term starts from the operator kappa curvature rep
   }
 }
 
-TEST_CASE("shape operator: both calibrations have exact gradients and quadratic rows on a distorted mesh") {
-  for (const std::string calibration : {"area", "quadratic"}) {
+TEST_CASE("shape operator: every calibration has exact gradients and quadratic rows on a distorted mesh") {
+  for (const std::string calibration : {"area", "quadratic", "cubic"}) {
     CAPTURE(calibration);
     Job job = test::job({{"mesh", {{"generate", "sphere_cap"}, {"rings", 3}, {"perturb", 0.05}, {"seed", 2}}},
                          {"terms", operator_terms(calibration)}});

@@ -237,6 +237,36 @@ TEST_CASE("the classes' operators converge at order >= 1 on an irregular sphere"
   CHECK(af.median > 0.1);
 }
 
+TEST_CASE("cubic correction: the classes' operator is second order on an irregular saddle and ellipsoid") {
+  // Random-relaxed saddle and ellipsoid, 2000 and 8000 vertices (docs/curvature.md, "The
+  // cubic correction"). Measured (2026-12-25) median e_k and order: saddle cubic 6.2e-4 ->
+  // 1.3e-4 (2.22), quadratic 5.5e-3 -> 2.7e-3 (0.98); ellipsoid cubic 1.7e-3 -> 4.3e-4
+  // (1.98), quadratic 5.6e-3 -> 2.6e-3 (1.12). A cubic term of the surface adds O(h) to the
+  // quadratic calibration at stars that are not point-symmetric; the correction removes it.
+  for (const std::string surface : {"saddle", "ellipsoid"}) {
+    CAPTURE(surface);
+    const AnalyticMesh coarse = analytic(surface, "random", 2000), fine = analytic(surface, "random", 8000);
+    const Mesh mc = Mesh::build(coarse.soup, "coarse"), mf = Mesh::build(fine.soup, "fine");
+    const double hc = kappa::mean_edge_length(mc, mc.positions().data());
+    const double hf = kappa::mean_edge_length(mf, mf.positions().data());
+    kappa::ShapeOperatorCalibrationStats stats;
+    const Errors cc = errors(coarse, mc, kappa::curvature_shape_operator(mc, mc.positions()));
+    const Errors cf = errors(fine, mf, kappa::curvature_shape_operator(mf, mf.positions(),
+                                                                       kappa::ShapeOperatorCalibration::cubic, &stats));
+    const auto quadratic = kappa::ShapeOperatorCalibration::quadratic;
+    const Errors qc = errors(coarse, mc, kappa::curvature_shape_operator(mc, mc.positions(), quadratic));
+    const Errors qf = errors(fine, mf, kappa::curvature_shape_operator(mf, mf.positions(), quadratic));
+    const double oc = order(cc.median, cf.median, hc, hf), oq = order(qc.median, qf.median, hc, hf);
+    MESSAGE(surface << " cubic: median " << cc.median << " -> " << cf.median << " (order " << oc << "), max "
+                    << cf.max << "; quadratic: " << qc.median << " -> " << qf.median << " (order " << oq << ")");
+    CHECK(oc >= 1.8);
+    CHECK(oq < 1.4);
+    CHECK(cf.median < 0.25 * qf.median);
+    CHECK(cf.max < qf.max);
+    CHECK(stats.no_cubic <= stats.interior / 100);
+  }
+}
+
 TEST_CASE("quadratic calibration: weak stars take their neighbours' operator where they see nothing") {
   // Random ellipsoid (semi-axes of analytic_surfaces.h), 8000 vertices: 249 stars of
   // valence <= 4, 255 weak stars. Measured: max e_k 2.6e-2 over all vertices, 1.7e-2 at

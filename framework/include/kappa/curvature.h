@@ -72,13 +72,34 @@ KAPPA_API Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions
 KAPPA_API bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
                                   const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m);
 
+// The response of the same numerator (tangent block, components (xx, xy, yy) of (t1, t2))
+// to the cubic part of the surface at an interior vertex: fit z = linear + quadratic +
+// cubic in (t1, t2, n) to the vertices of the faces around the vertex and around those (the
+// 2-ring on a triangle mesh) by least squares and lift the star
+// onto the cubic part alone. The quadratic calibration is exact on quadratic surfaces;
+// on a star that is not point-symmetric a cubic term adds O(h) to N_i / A_i, which is
+// what makes the operator first order on irregular meshes. Subtracting this response
+// from N_i removes that term (docs/curvature.md, "The cubic correction"). Where two rings
+// do not determine the cubic (fewer than 12 vertices, or a rank-deficient fit), three. False
+// (response untouched) where three do not either, or a face folds over in the projection.
+KAPPA_API bool shape_operator_cubic_response(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                             const Vec3& t2, const Vec3& n, Eigen::Vector3d& response);
+
 // How the tangent block of W is calibrated against N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T):
 //   area       A_i W = N_i (the factor 1/2 with the barycentric area, above);
 //   quadratic  the star's own response m to quadratic surfaces (shape_operator_quadratic_map),
 //              blended with the neighbours' operator where the star cannot see a
-//              quadratic (below).
-// The shape_operator term's parameter "calibration" (default "quadratic") chooses the same.
-enum class ShapeOperatorCalibration { area, quadratic };
+//              quadratic (below);
+//   cubic      quadratic, with the star's response to the cubic part of the surface (fitted
+//              to the 2-ring, shape_operator_cubic_response) taken off N_i first: second
+//              order on irregular meshes where quadratic is first order (docs/curvature.md,
+//              "The cubic correction"). The default.
+// The shape_operator term's parameter "calibration" (default "cubic") chooses the same.
+enum class ShapeOperatorCalibration { area, quadratic, cubic };
+
+// The cubic calibration's correction is scaled down to at most this fraction of |N_t|
+// (docs/curvature.md, "The cubic correction": where a star does not resolve the surface).
+inline constexpr double kShapeOperatorCubicCap = 0.1;
 
 // Singular values of the star's response below kShapeOperatorWeakStar A_i count as weak:
 // the quadratic calibration blends towards the neighbours' operator there (docs/curvature.md).
@@ -86,7 +107,7 @@ inline constexpr double kShapeOperatorWeakStar = 0.1;
 
 // The calibration rows of one vertex, in a frame (r1, r2, r3) (below): with the tangent
 // entries W_t = (W_11, W_12, W_22) of W and N_t of N_i in (r1, r2),
-//     lhs W_t = rhs N_t + lhs blend T_t        (3 rows; the entries with r3 keep A_i W = N_i),
+//     lhs W_t = rhs (N_t - cubic) + lhs blend T_t   (3 rows; the entries with r3 keep A_i W = N_i),
 // T_t the tangent entries, in (r1, r2), of the blend target T: the mean operator W_j of
 // the interior neighbours of the vertex (shape_operator_blend_target()).
 // area: lhs = A_i I, rhs = I, blend = 0. quadratic: lhs = A_i I and, in the orthonormal
@@ -110,6 +131,11 @@ inline constexpr double kShapeOperatorWeakStar = 0.1;
 struct KAPPA_API ShapeOperatorCalibrationRows {
   Eigen::Matrix3d lhs, rhs;
   Eigen::Matrix3d blend = Eigen::Matrix3d::Zero();
+  // cubic calibration: the star's response to the surface's cubic part, in the (xx, xy,
+  // yy) entries of (r1, r2); the rows solve for N_t - cubic instead of N_t.
+  Eigen::Vector3d cubic = Eigen::Vector3d::Zero();
+  bool has_cubic = false;
+  bool cubic_capped = false;  // the correction was scaled down to kShapeOperatorCubicCap |N_t|
   Vec3 t1, t2, normal;  // the frame (r1, r2, r3) of the rows
   bool area_fallback = false;
   bool tilted = false;
@@ -139,9 +165,11 @@ KAPPA_API int shape_operator_blend_fixed_point(const Mesh& mesh, const std::vect
 // Counts of curvature_shape_operator's calibration: interior vertices, those that used the
 // area rows (area_fallback), those whose star is weak (smallest singular value of the
 // quadratic map below kShapeOperatorWeakStar A_i, where the blend applies) and those whose
-// frame was tilted because the star folds over in the plane of the vertex normal.
+// frame was tilted because the star folds over in the plane of the vertex normal, and
+// (cubic calibration) those without a cubic correction (no full-rank fit) and those whose
+// correction was capped (kShapeOperatorCubicCap).
 struct KAPPA_API ShapeOperatorCalibrationStats {
-  int interior = 0, area_fallback = 0, weak = 0, tilted = 0;
+  int interior = 0, area_fallback = 0, weak = 0, tilted = 0, no_cubic = 0, cubic_capped = 0;
 };
 
 // Principal curvatures of W, the operator the shape_operator term initialises: N_i from
@@ -152,7 +180,7 @@ struct KAPPA_API ShapeOperatorCalibrationStats {
 // In parallel over vertices (TBB). `stats` (optional) receives the counts above.
 KAPPA_API std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const std::vector<Vec3>& positions,
                                                       ShapeOperatorCalibration calibration =
-                                                          ShapeOperatorCalibration::quadratic,
+                                                          ShapeOperatorCalibration::cubic,
                                                       ShapeOperatorCalibrationStats* stats = nullptr);
 
 // Osculating paraboloid, thesis 2.2.4. In the frame (x, y tangent, z = the area-weighted
@@ -272,7 +300,7 @@ KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::
 
 // The estimates `kappa curvature` offers, by name, as per-vertex fields (the CLI and the
 // Python module's kappa.curvature):
-//   "shape-operator" curvature_shape_operator with `calibration` ("quadratic" or "area");
+//   "shape-operator" curvature_shape_operator with `calibration` ("cubic", "quadratic" or "area");
 //   "paraboloid"     curvature_paraboloid with `rings` (0 or 1: one-ring, 2: two-ring);
 //   "both"           these two; the paraboloid's fields carry the prefix "paraboloid_";
 //   "jet"            curvature_jet with `degree`, `rings` (0: default) or `radius`;
@@ -281,7 +309,7 @@ KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::
 // vertices (and failed fits) have NaN and valid = 0.
 struct CurvatureRequest {
   std::string method = "both";
-  std::string calibration = "quadratic";
+  std::string calibration = "cubic";
   int rings = 0;
   int degree = 4;
   double radius = 0.0;

@@ -59,23 +59,31 @@ Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const Ge
   return (kShapeOperatorCalibration / area) * sym;
 }
 
-bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
-                                  const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m) {
-  if (!is_interior(mesh, vertex)) return false;
+namespace {
+
+// The tangent block (xx, xy, yy) in (t1, t2) of N_i = (1/2) sym(sum_e c_e (v_i - v_j)^T)
+// when every vertex of the star of v_i is lifted to the height z = height(x) over its
+// tangential position x, to first order in the heights (face normals by Newell; the
+// Newell vector's tangent part is linear in the heights, its normal part does not depend
+// on them). A linear height field gives 0. False where a face of the star folds over in
+// the projection.
+template <class Height>
+bool star_response(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1, const Vec3& t2,
+                   const Height& height, Eigen::Vector3d& out) {
   const Vec3& vi = positions[vertex];
   auto tangential = [&](int j) {
     const Vec3 d = positions[j] - vi;
     return Eigen::Vector2d(d.dot(t1), d.dot(t2));
   };
-  // Tangent part of the unit face normal to first order in S: (Nx, Ny) / Nz of the
-  // Newell vector of the face lifted to z = 1/2 x^T S x.
-  auto face_slope = [&](int f, const Eigen::Matrix2d& s) -> std::optional<Eigen::Vector2d> {
+  // Tangent part of the unit face normal to first order: (Nx, Ny) / Nz of the Newell
+  // vector of the lifted face.
+  auto face_slope = [&](int f) -> std::optional<Eigen::Vector2d> {
     double nx = 0, ny = 0, nz = 0;
     const auto fv = mesh.face_vertices(f);
     const size_t k = fv.size();
     for (size_t a = 0; a < k; ++a) {
       const Eigen::Vector2d p = tangential(fv[a]), q = tangential(fv[(a + 1) % k]);
-      const double zp = 0.5 * p.dot(s * p), zq = 0.5 * q.dot(s * q);
+      const double zp = height(p), zq = height(q);
       nx += p.y() * zq - zp * q.y();
       ny += zp * q.x() - p.x() * zq;
       nz += p.x() * q.y() - q.x() * p.y();
@@ -83,6 +91,29 @@ bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int v
     if (!(nz > 0)) return std::nullopt;
     return Eigen::Vector2d(nx / nz, ny / nz);
   };
+  double xx = 0, xy = 0, yy = 0;
+  for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j, t: v_j -> v_i
+    const int t = Mesh::twin(h);
+    const auto at = face_slope(mesh.face(t)), ah = face_slope(mesh.face(h));
+    if (!at || !ah) return false;
+    // c = n_face(t) x n_face(h) = n x (a_h - a_t) to first order, a = -(slope) in (t1, t2).
+    const Eigen::Vector2d d = -(*ah) + *at;  // a_h - a_t
+    const Eigen::Vector2d c(-d.y(), d.x());  // n x (d.x t1 + d.y t2) = d.x t2 - d.y t1
+    const Eigen::Vector2d e = -tangential(mesh.to(h));
+    xx += 0.5 * c.x() * e.x();
+    xy += 0.25 * (c.x() * e.y() + c.y() * e.x());
+    yy += 0.5 * c.y() * e.y();
+  }
+  out << xx, xy, yy;
+  return out.allFinite();
+}
+
+}  // namespace
+
+bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                  const Vec3& t2, const Vec3& n, Eigen::Matrix3d& m) {
+  (void)n;
+  if (!is_interior(mesh, vertex)) return false;
   Eigen::Matrix3d out;
   const Eigen::Matrix2d basis[3] = {(Eigen::Matrix2d() << 1, 0, 0, 0).finished(),
                                     (Eigen::Matrix2d() << 0, 1, 1, 0).finished(),
@@ -90,24 +121,82 @@ bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int v
   for (int col = 0; col < 3; ++col) {
     const Eigen::Matrix2d& w = basis[col];
     const Eigen::Matrix2d s = w.trace() * Eigen::Matrix2d::Identity() - w;
-    double xx = 0, xy = 0, yy = 0;
-    for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j, t: v_j -> v_i
-      const int t = Mesh::twin(h);
-      const auto at = face_slope(mesh.face(t), s), ah = face_slope(mesh.face(h), s);
-      if (!at || !ah) return false;
-      // c = n_face(t) x n_face(h) = n x (a_h - a_t) to first order, a = -(slope) in (t1, t2).
-      const Eigen::Vector2d d = -(*ah) + *at;  // a_h - a_t
-      const Eigen::Vector2d c(-d.y(), d.x());  // n x (d.x t1 + d.y t2) = d.x t2 - d.y t1
-      const Eigen::Vector2d e = -tangential(mesh.to(h));
-      xx += 0.5 * c.x() * e.x();
-      xy += 0.25 * (c.x() * e.y() + c.y() * e.x());
-      yy += 0.5 * c.y() * e.y();
-    }
-    out.col(col) << xx, xy, yy;
+    Eigen::Vector3d column;
+    if (!star_response(
+            mesh, positions, vertex, t1, t2, [&](const Eigen::Vector2d& p) { return 0.5 * p.dot(s * p); }, column))
+      return false;
+    out.col(col) = column;
   }
-  if (!out.allFinite()) return false;
   m = out;
   return true;
+}
+
+bool shape_operator_cubic_response(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                   const Vec3& t2, const Vec3& n, Eigen::Vector3d& response) {
+  if (!is_interior(mesh, vertex)) return false;
+  // The vertices of the faces around the vertex, and of the faces around those: the
+  // 2-ring on a triangle mesh, and on a quad mesh also the diagonal neighbours (the edge
+  // 2-ring of a regular quad star has 12 vertices on 5 lines, too few for a cubic).
+  std::vector<int> nb;
+  auto add_face_ring = [&](int v) {
+    for (int h : mesh.vertex_out_halfedges(v)) {
+      const int f = mesh.face(h);
+      if (f < 0) continue;
+      for (int j : mesh.face_vertices(f))
+        if (j != vertex && std::find(nb.begin(), nb.end(), j) == nb.end()) nb.push_back(j);
+    }
+  };
+  add_face_ring(vertex);
+  size_t ring_begin = 0;
+  auto grow = [&] {
+    const size_t end = nb.size();
+    for (size_t k = ring_begin; k < end; ++k) add_face_ring(nb[k]);
+    ring_begin = end;
+  };
+  grow();  // two rings
+  constexpr int kUnknowns = 9;
+  const Vec3& p = positions[vertex];
+  double h = 0;
+  Eigen::Matrix<double, kUnknowns, 1> c;
+  // z / h = a x + b y + (quadratic) + (cubic) in the coordinates scaled by h, least
+  // squares; where two rings do not determine the cubic (too few vertices, or they lie on
+  // too few lines), one ring more.
+  auto fit = [&]() -> bool {
+    if (static_cast<int>(nb.size()) < kUnknowns + 3) return false;
+    h = 0;
+    for (int j : nb) h += (positions[j] - p).norm();
+    h /= static_cast<double>(nb.size());
+    if (!(h > 0)) return false;
+    Eigen::Matrix<double, Eigen::Dynamic, kUnknowns> a(static_cast<Eigen::Index>(nb.size()), kUnknowns);
+    Eigen::VectorXd z(static_cast<Eigen::Index>(nb.size()));
+    for (size_t k = 0; k < nb.size(); ++k) {
+      const Vec3 q = (positions[nb[k]] - p) / h;
+      const double x = q.dot(t1), y = q.dot(t2);
+      a.row(static_cast<Eigen::Index>(k)) << x, y, x * x, x * y, y * y, x * x * x, x * x * y, x * y * y, y * y * y;
+      z(static_cast<Eigen::Index>(k)) = q.dot(n);
+    }
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+    qr.setThreshold(1e-8);
+    if (qr.rank() < kUnknowns) return false;
+    c = qr.solve(z);
+    return c.allFinite();
+  };
+  if (!fit()) {
+    grow();
+    if (!fit()) return false;
+  }
+  const double s = 1.0 / (h * h);  // z = h f(x / h): a cubic coefficient c becomes c / h^2
+  const double c30 = c(5) * s, c21 = c(6) * s, c12 = c(7) * s, c03 = c(8) * s;
+  // The quadratic map lifts z = +1/2 x^T S x for the operator of S, while a surface with
+  // that operator lies at z = -1/2 x^T S x (a sphere below its tangent plane): N_t = L(-z)
+  // for the actual heights z, so the cubic part enters with the opposite sign.
+  return star_response(
+      mesh, positions, vertex, t1, t2,
+      [&](const Eigen::Vector2d& x) {
+        const double u = x.x(), v = x.y();
+        return -(c30 * u * u * u + c21 * u * u * v + c12 * u * v * v + c03 * v * v * v);
+      },
+      response);
 }
 
 // curvature_shape_operator: shape_operator_calibration.cpp (it shares the calibration

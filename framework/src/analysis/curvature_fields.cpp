@@ -55,8 +55,9 @@ std::vector<CurvatureEstimate> estimate_curvatures(const Mesh& mesh, const std::
       method != "cotan")
     throw InputError(fmt::format("curvature: unknown method '{}'; valid: shape-operator, paraboloid, both, jet, cotan",
                                  method));
-  if (r.calibration != "quadratic" && r.calibration != "area")
-    throw InputError(fmt::format("curvature: unknown calibration '{}'; valid: quadratic, area", r.calibration));
+  if (r.calibration != "cubic" && r.calibration != "quadratic" && r.calibration != "area")
+    throw InputError(
+        fmt::format("curvature: unknown calibration '{}'; valid: cubic, quadratic, area", r.calibration));
   const bool paraboloid = method == "paraboloid" || method == "both";
   if (paraboloid && r.rings != 0 && r.rings != 1 && r.rings != 2)
     throw InputError(fmt::format("curvature: the paraboloid takes --rings 1 or 2, got {}", r.rings));
@@ -66,11 +67,12 @@ std::vector<CurvatureEstimate> estimate_curvatures(const Mesh& mesh, const std::
     throw InputError(fmt::format("curvature: --radius must be a positive number, got {}", r.radius));
   std::vector<CurvatureEstimate> out;
   if (method == "shape-operator" || method == "both") {
-    const auto calibration =
-        r.calibration == "area" ? ShapeOperatorCalibration::area : ShapeOperatorCalibration::quadratic;
+    const auto calibration = r.calibration == "area"        ? ShapeOperatorCalibration::area
+                             : r.calibration == "quadratic" ? ShapeOperatorCalibration::quadratic
+                                                            : ShapeOperatorCalibration::cubic;
     CurvatureEstimate e;
     e.curvatures = curvature_shape_operator(mesh, positions, calibration, &e.calibration_stats);
-    e.has_calibration_stats = calibration == ShapeOperatorCalibration::quadratic;
+    e.has_calibration_stats = calibration != ShapeOperatorCalibration::area;
     e.title = fmt::format("shape operator W ({} calibration, thesis (4.5))", r.calibration);
     add_fields(fields, "", e.curvatures);
     out.push_back(std::move(e));

@@ -74,6 +74,23 @@ bool unfolded_direction(const Mesh& mesh, const Vec3* positions, int vertex, Vec
   return true;
 }
 
+// The tangent block (xx, xy, yy) in (t1, t2) of N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T),
+// c_e = n_s x n_t from the unit face normals of the positions (as shape_operator()).
+Eigen::Vector3d tangent_numerator(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
+                                  const Vec3& t2) {
+  Eigen::Matrix3d w = Eigen::Matrix3d::Zero();
+  const Vec3& vi = positions[vertex];
+  for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j
+    const int fs = mesh.face(Mesh::twin(h)), ft = mesh.face(h);
+    if (fs < 0 || ft < 0) continue;
+    const Vec3 c = face_vector_area2(mesh, positions, fs).normalized().cross(
+        face_vector_area2(mesh, positions, ft).normalized());
+    w.noalias() += c * (vi - positions[mesh.to(h)]).transpose();
+  }
+  const Eigen::Matrix3d n = 0.25 * (w + w.transpose());
+  return Eigen::Vector3d(t1.dot(n * t1), t1.dot(n * t2), t2.dot(n * t2));
+}
+
 }  // namespace
 
 ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
@@ -152,6 +169,25 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
   }
   r.rhs = rhs;
   r.blend = blend;
+  if (calibration == ShapeOperatorCalibration::cubic) {
+    Eigen::Vector3d cubic;
+    if (shape_operator_cubic_response(mesh, positions, vertex, r.t1, r.t2, r.normal, cubic)) {
+      // The correction is a first-order term: on a star that resolves the surface it is a
+      // few percent of N_t at most (under 2% on the generated meshes of kappa bench
+      // curvature from 2k vertices), while on stars that do not (thin features of coarse
+      // meshes) the cubic fit extrapolates. Cap it at kShapeOperatorCubicCap of |N_t|
+      // (orthonormal coordinates), scaling it down continuously.
+      const double nt_norm = tangent_numerator(mesh, positions, vertex, r.t1, r.t2).cwiseProduct(kOrthonormal).norm();
+      const double c_norm = cubic.cwiseProduct(kOrthonormal).norm();
+      const double limit = kShapeOperatorCubicCap * nt_norm;
+      if (c_norm > limit) {
+        cubic *= c_norm > 0 ? limit / c_norm : 0.0;
+        r.cubic_capped = true;
+      }
+      r.cubic = cubic;
+      r.has_cubic = true;
+    }
+  }
   return r;
 }
 
@@ -203,7 +239,8 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
   GeometryCache g;
   g.update(mesh, positions.data());
   std::vector<VertexCurvature> out(nv);
-  std::vector<unsigned char> fallback(nv, 0), weak(nv, 0), tilted(nv, 0), estimated(nv, 0);
+  std::vector<unsigned char> fallback(nv, 0), weak(nv, 0), tilted(nv, 0), estimated(nv, 0), no_cubic(nv, 0),
+      capped(nv, 0);
   // Per vertex: the calibration rows, N_i in their frame (r1, r2, r3), and W (6 entries,
   // the shape_operator block's order) solved from them for a given blend target.
   std::vector<ShapeOperatorCalibrationRows> rows(nv);
@@ -219,7 +256,7 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
     const double area = g.vertex_area[v];
     const Eigen::Matrix3d tf = frame.transpose() * target_world * frame;
     const Eigen::Vector3d nt(nf(0, 0), nf(0, 1), nf(1, 1)), tt(tf(0, 0), tf(0, 1), tf(1, 1));
-    const Eigen::Vector3d wt = r.lhs.partialPivLu().solve(r.rhs * nt + r.lhs * (r.blend * tt));
+    const Eigen::Vector3d wt = r.lhs.partialPivLu().solve(r.rhs * (nt - r.cubic) + r.lhs * (r.blend * tt));
     Eigen::Matrix3d wf = nf / area;
     wf(0, 0) = wt(0);
     wf(0, 1) = wf(1, 0) = wt(1);
@@ -240,8 +277,10 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
       const ShapeOperatorCalibrationRows& r = rows[v];
       fallback[v] = r.area_fallback;
       tilted[v] = r.tilted;
-      weak[v] = !r.area_fallback && calibration == ShapeOperatorCalibration::quadratic &&
+      weak[v] = !r.area_fallback && calibration != ShapeOperatorCalibration::area &&
                 r.smallest_singular_value < kShapeOperatorWeakStar;
+      no_cubic[v] = calibration == ShapeOperatorCalibration::cubic && !r.area_fallback && !r.has_cubic;
+      capped[v] = r.cubic_capped;
       estimated[v] = 1;
       frames[v] << r.t1, r.t2, r.normal;
       const Eigen::Matrix3d big_n = area * shape_operator(mesh, positions.data(), g, v);
@@ -288,6 +327,8 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
       stats->area_fallback += fallback[v];
       stats->weak += weak[v];
       stats->tilted += tilted[v];
+      stats->no_cubic += no_cubic[v];
+      stats->cubic_capped += capped[v];
     }
   }
   return out;
