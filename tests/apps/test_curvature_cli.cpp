@@ -142,8 +142,8 @@ TEST_CASE("every run reports the target estimate and names its method") {
                    "output": {"history": ")" + history + R"("}})");
   auto r = run_kappa("run \"" + recipe + "\"");
   REQUIRE_MESSAGE(r.code == 0, r.out);
-  // 220 vertices: below kTargetEstimateJetMinVertices, so the one-ring paraboloid.
-  const std::string line = "target estimated by the osculating paraboloid (one-ring): H initial ";
+  // 220 vertices of triangles: below kTargetEstimateJetMinVertices, so the shape operator.
+  const std::string line = "target estimated by the shape operator (cubic calibration): H initial ";
   const auto at = r.out.find(line);
   REQUIRE_MESSAGE(at != std::string::npos, r.out);
   // The input is the unit cylinder: mean |H| = 1/2 up to the estimator's error.
@@ -158,7 +158,7 @@ TEST_CASE("every run reports the target estimate and names its method") {
   std::fclose(f);
   CHECK(text.find("\"paraboloid\"") != std::string::npos);
   CHECK(text.find("\"quantity\": \"H\"") != std::string::npos);
-  CHECK(text.find("\"method\": \"the osculating paraboloid (one-ring)\"") != std::string::npos);
+  CHECK(text.find("\"method\": \"the shape operator (cubic calibration)\"") != std::string::npos);
 
   // Unknown quantities and missing parameters are recipe errors before the run.
   const std::string bad = write("bad.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",

@@ -395,7 +395,7 @@ TEST_CASE("shared data: the quadratic calibration falls back at <= 1% of the int
   CHECK(read >= 40);  // 46 of the files are readable
 }
 
-TEST_CASE("the run's target estimate: jet fitting between the size limits, else the paraboloid") {
+TEST_CASE("the run's target estimate: jet fitting between the size limits, else the shape operator or the paraboloid") {
   const Mesh m = generated("sphere", {{"radius", 2.0}, {"subdivisions", 4}});  // 2562 vertices
   const auto e = kappa::curvature_target_estimate(m, m.positions(), "H");
   CHECK(e.method == "jet fitting (degree 4, 2-ring)");
@@ -403,10 +403,21 @@ TEST_CASE("the run's target estimate: jet fitting between the size limits, else 
   CHECK(kappa::curvature_target_estimate(m, m.positions(), "K-c", 0.25).value < 1e-4);
   const Mesh coarse = generated("sphere", {{"radius", 2.0}, {"subdivisions", 2}});  // 162 vertices
   const auto c = kappa::curvature_target_estimate(coarse, coarse.positions(), "H");
-  CHECK(c.method == "the osculating paraboloid (one-ring)");
-  CHECK(c.value == kappa::paraboloid_target_estimate(coarse, coarse.positions(), "H"));
+  CHECK(c.method == "the shape operator (cubic calibration)");
+  const double para = kappa::paraboloid_target_estimate(coarse, coarse.positions(), "H");
+  MESSAGE("162-vertex icosphere, H = 0.5: shape operator " << c.value << ", paraboloid " << para);
+  CHECK(c.value == doctest::Approx(0.5).epsilon(0.01));
+  CHECK(std::abs(c.value - 0.5) < std::abs(para - 0.5));  // measured 0.0039 against 0.0114
   CHECK(kappa::target_estimate_method(kappa::kTargetEstimateJetMaxVertices + 1) ==
+        "the shape operator (cubic calibration)");
+  // Outside the jet's range, meshes with other faces than triangles keep the paraboloid.
+  CHECK(kappa::target_estimate_method(kappa::kTargetEstimateJetMaxVertices + 1, false) ==
         "the osculating paraboloid (one-ring)");
+  const Mesh quads = Mesh::build(kappa::test::bump_quads(), "quads");
+  REQUIRE(quads.num_vertices() < kappa::kTargetEstimateJetMinVertices);
+  const auto q = kappa::curvature_target_estimate(quads, quads.positions(), "H");
+  CHECK(q.method == "the osculating paraboloid (one-ring)");
+  CHECK(q.value == kappa::paraboloid_target_estimate(quads, quads.positions(), "H"));
   CHECK(kappa::target_estimate_method(kappa::kTargetEstimateJetMinVertices) == "jet fitting (degree 4, 2-ring)");
   CHECK_THROWS_AS(kappa::curvature_target_estimate(m, m.positions(), "bogus"), kappa::InputError);
 }

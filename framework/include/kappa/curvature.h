@@ -275,11 +275,13 @@ KAPPA_API double mean_curvature_quantity(const std::vector<VertexCurvature>& c, 
 // history's "paraboloid" entry): the mean of mean_curvature_quantity over the interior
 // vertices by the most accurate estimator that fits the mesh's size, measured by `kappa
 // bench curvature` and docs/curvature.md: CGAL jet fitting of degree 4 on the 2-ring for
-// kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices, the one-ring
-// osculating paraboloid below (on 250-vertex tori the 2-ring spans too much of the tube
-// for a degree-4 jet; docs/curvature.md, "Small meshes") and above (where the jet's time is
-// no longer small: 13.8 s per 100k vertices on the 2-core benchmark machine, loaded, against
-// the paraboloid's 0.31 s).
+// kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices; on triangle
+// meshes outside that range the shape operator with the cubic calibration (second order on
+// irregular meshes, 1.4-55x more accurate than the one-ring paraboloid there and better on
+// every kind at 250 vertices, where the 2-ring spans too much of a thin torus's tube for a
+// degree-4 jet; above 50k the jet's time is no longer small: 3.0-3.6 s per 100k vertices
+// on the 2-core benchmark machine against the shape operator's 0.4 s; docs/curvature.md,
+// "Run report"), on other meshes there the one-ring osculating paraboloid.
 inline constexpr int kTargetEstimateJetMinVertices = 500;
 inline constexpr int kTargetEstimateJetMaxVertices = 50000;
 struct KAPPA_API TargetEstimate {
@@ -289,10 +291,13 @@ struct KAPPA_API TargetEstimate {
   // cells divided by their area. Vertices with small cells, where the fits are least
   // reliable, weigh less (the run's target check uses it; docs/recipes.md).
   double area_weighted = NAN;
-  std::string method;  // "jet fitting (degree 4, 2-ring)" or "the osculating paraboloid (one-ring)"
+  // "jet fitting (degree 4, 2-ring)", "the shape operator (cubic calibration)" or "the
+  // osculating paraboloid (one-ring)"
+  std::string method;
 };
-// The method curvature_target_estimate uses on a mesh of `vertices` vertices.
-KAPPA_API std::string target_estimate_method(int vertices);
+// The method curvature_target_estimate uses on a mesh of `vertices` vertices (`triangles`:
+// every face is a triangle).
+KAPPA_API std::string target_estimate_method(int vertices, bool triangles = true);
 KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
                                          const std::string& quantity, double parameter = 0.0);
 KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,

@@ -16,22 +16,26 @@ bool use_jet(int vertices) {
 
 }  // namespace
 
-std::string target_estimate_method(int vertices) {
+std::string target_estimate_method(int vertices, bool triangles) {
   if (use_jet(vertices))
     return "jet fitting (degree " + std::to_string(kJetDegree) + ", " + std::to_string(kJetRings) + "-ring)";
+  if (triangles) return "the shape operator (cubic calibration)";
   return "the osculating paraboloid (one-ring)";
 }
 
 TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
                                          const TargetQuantity& quantity) {
   TargetEstimate out;
-  out.method = target_estimate_method(mesh.num_vertices());
+  const bool triangles = mesh.max_face_degree() == 3;
+  out.method = target_estimate_method(mesh.num_vertices(), triangles);
   std::vector<VertexCurvature> c;
   if (use_jet(mesh.num_vertices())) {
     JetOptions o;
     o.degree = kJetDegree;
     o.rings = kJetRings;
     c = curvature_jet(mesh, positions, o);
+  } else if (triangles) {
+    c = curvature_shape_operator(mesh, positions, ShapeOperatorCalibration::cubic);
   } else {
     c = curvature_paraboloid(mesh, positions, 1);
   }
