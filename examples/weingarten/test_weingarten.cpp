@@ -21,7 +21,7 @@ double estimate(const std::string& cls, const Mesh& mesh, const nlohmann::json& 
   if (!params.empty()) recipe["params"] = params;
   const Job job = make_job(recipe, test::plugins().registry, mesh, "test mesh");
   REQUIRE(job.estimate_source == "class");
-  return curvature_target_estimate(mesh, mesh.positions(), job.estimate).value;
+  return curvature_target_estimate(mesh, mesh.positions(), job.estimate, job.estimate_options).value;
 }
 
 }  // namespace

@@ -410,7 +410,13 @@ TEST_CASE("the run's target estimate: jet fitting between the size limits, else 
   CHECK(std::abs(c.value - 0.5) < std::abs(para - 0.5));  // measured 0.0039 against 0.0114
   CHECK(kappa::target_estimate_method(kappa::kTargetEstimateJetMaxVertices + 1) ==
         "the shape operator (cubic calibration)");
-  // Outside the jet's range, meshes with other faces than triangles keep the paraboloid.
+  // Runs that optimise the shape operator (TargetEstimateOptions::shape_operator false) and,
+  // outside the jet's range, meshes with other faces than triangles keep the paraboloid.
+  kappa::TargetEstimateOptions own;
+  own.shape_operator = false;
+  CHECK(kappa::target_estimate_method(100, true, own) == "the osculating paraboloid (one-ring)");
+  CHECK(kappa::curvature_target_estimate(coarse, coarse.positions(), kappa::target_quantity("H"), own).value ==
+        kappa::paraboloid_target_estimate(coarse, coarse.positions(), "H"));
   CHECK(kappa::target_estimate_method(kappa::kTargetEstimateJetMaxVertices + 1, false) ==
         "the osculating paraboloid (one-ring)");
   const Mesh quads = Mesh::build(kappa::test::bump_quads(), "quads");

@@ -79,8 +79,22 @@ TEST_CASE("each class reports the estimate of its own target (SurfaceClassInfo::
     const Job job = test::job({{"mesh", sphere}, {"class", e.cls}});
     CHECK(job.estimate.name == e.quantity);
     CHECK(job.estimate_source == e.source);
-    const auto estimate = curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate);
+    const auto estimate = curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(),
+                                                    job.estimate, job.estimate_options);
     CHECK(estimate.value == doctest::Approx(e.value).epsilon(0.03));
+  }
+  // Below the jet's range the estimate is the shape operator, except for the recipes that
+  // optimise it (the shape_operator term): there it would only repeat the run's own rows.
+  const json coarse = {{"generate", "sphere"}, {"radius", 1.0}, {"subdivisions", 2}};  // 162 vertices
+  for (const auto& [cls, method] : {std::pair<std::string, std::string>{"minimal-curvature", "the osculating paraboloid (one-ring)"},
+                                    {"willmore-thesis", "the osculating paraboloid (one-ring)"},
+                                    {"willmore", "the shape operator (cubic calibration)"}}) {
+    CAPTURE(cls);
+    const Job job = test::job({{"mesh", coarse}, {"class", cls}});
+    CHECK(job.estimate_options.shape_operator == (cls == "willmore"));
+    CHECK(curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate,
+                                    job.estimate_options)
+              .method == method);
   }
   // A recipe's own "estimate" wins over the class's.
   const Job job = test::job({{"mesh", sphere}, {"class", "willmore"}, {"estimate", {{"quantity", "K"}}}});

@@ -295,13 +295,21 @@ struct KAPPA_API TargetEstimate {
   // osculating paraboloid (one-ring)"
   std::string method;
 };
+// `shape_operator` false: the run optimises the shape operator itself (the shape_operator
+// term), so an estimate by that operator would only repeat what the run drove to its
+// target; the one-ring paraboloid stands in for it outside the jet's range.
+struct KAPPA_API TargetEstimateOptions {
+  bool shape_operator = true;
+};
 // The method curvature_target_estimate uses on a mesh of `vertices` vertices (`triangles`:
 // every face is a triangle).
-KAPPA_API std::string target_estimate_method(int vertices, bool triangles = true);
+KAPPA_API std::string target_estimate_method(int vertices, bool triangles = true,
+                                             const TargetEstimateOptions& options = {});
 KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
                                          const std::string& quantity, double parameter = 0.0);
 KAPPA_API TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
-                                                   const TargetQuantity& quantity);
+                                                   const TargetQuantity& quantity,
+                                                   const TargetEstimateOptions& options = {});
 
 // The estimates `kappa curvature` offers, by name, as per-vertex fields (the CLI and the
 // Python module's kappa.curvature):

@@ -44,6 +44,9 @@ struct KAPPA_API Job {
   TargetQuantity estimate;
   std::string estimate_source;           // "recipe" or "class"
   std::map<std::string, double> estimate_params;
+  // Which estimators the estimate may use: not the shape operator where the recipe has the
+  // shape_operator term, whose operator the run drives to its target itself.
+  TargetEstimateOptions estimate_options;
   // The same recipe's problem on another mesh (the terms created and set up again): what
   // a remeshing run ("remesh" in the recipe) continues on. Set by make_job; it refers to
   // the registry make_job was given, which must outlive the job.

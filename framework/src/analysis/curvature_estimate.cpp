@@ -16,25 +16,25 @@ bool use_jet(int vertices) {
 
 }  // namespace
 
-std::string target_estimate_method(int vertices, bool triangles) {
+std::string target_estimate_method(int vertices, bool triangles, const TargetEstimateOptions& options) {
   if (use_jet(vertices))
     return "jet fitting (degree " + std::to_string(kJetDegree) + ", " + std::to_string(kJetRings) + "-ring)";
-  if (triangles) return "the shape operator (cubic calibration)";
+  if (triangles && options.shape_operator) return "the shape operator (cubic calibration)";
   return "the osculating paraboloid (one-ring)";
 }
 
 TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec3>& positions,
-                                         const TargetQuantity& quantity) {
+                                         const TargetQuantity& quantity, const TargetEstimateOptions& options) {
   TargetEstimate out;
-  const bool triangles = mesh.max_face_degree() == 3;
-  out.method = target_estimate_method(mesh.num_vertices(), triangles);
+  const bool triangles = mesh.max_face_degree() == 3, shape_operator = triangles && options.shape_operator;
+  out.method = target_estimate_method(mesh.num_vertices(), triangles, options);
   std::vector<VertexCurvature> c;
   if (use_jet(mesh.num_vertices())) {
     JetOptions o;
     o.degree = kJetDegree;
     o.rings = kJetRings;
     c = curvature_jet(mesh, positions, o);
-  } else if (triangles) {
+  } else if (shape_operator) {
     c = curvature_shape_operator(mesh, positions, ShapeOperatorCalibration::cubic);
   } else {
     c = curvature_paraboloid(mesh, positions, 1);

@@ -239,7 +239,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   run.estimate.parameter = job.estimate.parameter;
   run.input = job.problem->mesh().positions();
   const TargetEstimate initial =
-      curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate);
+      curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate, job.estimate_options);
   run.estimate.initial = initial.value;
   run.estimate.initial_area_weighted = initial.area_weighted;
   run.estimate.method = initial.method;
@@ -270,7 +270,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
     run.defect_message = fmt::format("no step improved the input ({})", report.reason);
   }
   if (run.defect != RunDefect::none) return run;
-  const TargetEstimate result = curvature_target_estimate(mesh, run.positions, job.estimate);
+  const TargetEstimate result = curvature_target_estimate(mesh, run.positions, job.estimate, job.estimate_options);
   run.estimate.result = result.value;
   run.estimate.result_area_weighted = result.area_weighted;
   run.target = check_target(job, run);

@@ -441,6 +441,9 @@ const json* term_parameter(const json& resolved, const std::string& key) {
 // run uses them (a term's value, else the class default).
 void set_estimate(Job& job, const json& input, const Registry& registry) {
   const json& r = job.recipe;
+  if (r.contains("terms"))
+    for (const auto& t : r["terms"])
+      if (t.value("term", std::string()) == "shape_operator") job.estimate_options.shape_operator = false;
   const SurfaceClassInfo* c = r.contains("class") ? registry.find_class(r["class"].get<std::string>()) : nullptr;
   if (c)
     for (const auto& p : c->params) {
