@@ -174,6 +174,7 @@ int run_job(Job& job, const RunSettings& settings) {
     case RunDefect::no_progress: throw RunFailure(kExitNoProgress, run.defect_message + "; nothing was written");
     case RunDefect::no_improvement:
       throw RunFailure(kExitNoImprovement, run.defect_message + "; nothing was written");
+    case RunDefect::runaway: throw RunFailure(kExitRunaway, run.defect_message + "; nothing was written");
   }
   if (report.best_iteration == 0 && !report.iterations.empty() && report.termination != Termination::converged)
     std::fprintf(stderr,

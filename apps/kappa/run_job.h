@@ -20,6 +20,7 @@ enum ExitStatus : int {
   kExitNonFinite = 6,       // non-finite coordinates, energies or fields in the result
   kExitNoProgress = 7,      // no step was accepted: the result would be the input
   kExitNoImprovement = 8,   // not converged, and the target (TargetCheck) no better than the input's
+  kExitRunaway = 9,         // the result's bounding box grew more than kRunawayGrowth times
   kExitInterrupted = 130,   // SIGINT or SIGTERM: the best iterate so far was written
 };
 

@@ -133,7 +133,14 @@ struct RunEstimate {
 // for and the run was neither interrupted nor converged at the start; the run ended
 // without converging (iteration limit, stalled, degenerate, diverged) and its target
 // (TargetCheck) is no better than the input's.
-enum class RunDefect { none, non_finite, solver_failure, no_progress, no_improvement };
+enum class RunDefect { none, non_finite, solver_failure, no_progress, no_improvement, runaway };
+
+// A result with a boundary whose bounding-box diagonal exceeds this multiple of the
+// input's ran away (an energy unbounded below, e.g. cmc with a mean curvature no cap on
+// the boundary can have): no result, whatever the target estimate says
+// (RunDefect::runaway). Closed surfaces are not checked: they may grow to their class's
+// size legitimately (cgc with K = c becomes a sphere of radius 1 / sqrt(c)).
+inline constexpr double kRunawayGrowth = 100.0;
 
 // What a run's target is and whether the result improved it (the history's
 // "target_check"; docs/recipes.md, "When a run does not converge"), in this order:

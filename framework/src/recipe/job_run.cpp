@@ -262,6 +262,17 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   } else if (report.termination == Termination::solver_failure) {
     run.defect = RunDefect::solver_failure;
     run.defect_message = fmt::format("{} (iteration {})", report.reason, report.iterations.size() + 1);
+  } else if (const double d0 = bounding_box_diagonal(run.input), d1 = bounding_box_diagonal(run.positions);
+             !mesh.boundary_loops().empty() && d1 > kRunawayGrowth * d0) {
+    // The target estimate cannot see this: a cmc balloon's |H - c| may well fall a little.
+    // Only with a boundary: a closed surface may legitimately grow to its class's size
+    // (cgc with K = c becomes a sphere of radius 1 / sqrt(c) from any size).
+    run.defect = RunDefect::runaway;
+    run.defect_message =
+        fmt::format("the surface ran away: its bounding box diagonal grew from {:.4g} to {:.4g} (more than {:g} "
+                    "times), so the energy has no minimum near the input ({}); a surface of this class with these "
+                    "parameters may not exist for this boundary",
+                    d0, d1, kRunawayGrowth, report.reason);
   } else if (report.iterations.empty() && job.options.max_iterations > 0 && !interrupted &&
              report.termination != Termination::converged) {
     // Every step rejected: the "result" would be the input, which is no result. A run
