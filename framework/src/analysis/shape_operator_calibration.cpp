@@ -1,7 +1,7 @@
 // The calibration of the edge-based shape operator W (thesis (4.5)) at one vertex, shared
 // by the shape_operator term of plugins/shape_operator and curvature_shape_operator()
 // (`kappa curvature --method shape-operator`). Derivation and measurements:
-// docs/curvature.md, "The quadratic calibration".
+// docs/curvature.md, "The quadratic calibration" and "The cubic correction".
 #include <kappa/curvature.h>
 
 #include <kappa/error.h>
