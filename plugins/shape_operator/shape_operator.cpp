@@ -165,7 +165,9 @@ class NormalCrossNormal final : public Term {
 //   curvature_shape_operator() (`kappa curvature`), and the support stays the one-ring.
 // calibration "cubic" (default, docs/curvature.md "The cubic correction"): "quadratic" with
 //   the star's response to the cubic part of a 2-ring fit (shape_operator_cubic_response)
-//   taken off N_t, evaluated at the refresh like M_i: one more per-iteration constant in b.
+//   taken off N_t, evaluated at the refresh like M_i: one more per-iteration constant in b;
+//   a weak star whose correction is not capped takes the same fit's operator as its blend
+//   target (a constant too, no coupling to the neighbours).
 // Either way each row is  sum_s Cw(j, s) W_s - 1/4 sum_g sign_g c_g^T B_j e_g - b_j  with
 // per-iteration constants Cw (6 x 6), symmetric B_j and b (0 but at weak stars).
 class ShapeOperator final : public Term {
@@ -321,7 +323,9 @@ class ShapeOperator final : public Term {
     bool cubic = false;              // this iteration has the cubic correction
     Eigen::Matrix<double, 6, 6> target_map = Eigen::Matrix<double, 6, 6>::Zero();  // b = target_map T
     Eigen::Matrix<double, 6, 1> target_offset = Eigen::Matrix<double, 6, 1>::Zero();  // b
-    Eigen::Matrix<double, 6, 1> cubic_offset = Eigen::Matrix<double, 6, 1>::Zero();   // its cubic part
+    // The constant part of b: the cubic correction and, at a weak star that takes the fit's
+    // operator as its target, that target's part.
+    Eigen::Matrix<double, 6, 1> cubic_offset = Eigen::Matrix<double, 6, 1>::Zero();
   };
   // The 6 entries (xx, yy, zz, xy, xz, yz) of a symmetric matrix.
   static Eigen::Matrix<double, 6, 1> sym_entries(const Mat3& t) {
@@ -403,6 +407,14 @@ class ShapeOperator final : public Term {
       for (int a = 0; a < 3; ++a) r.cubic_offset[kTangent[a]] = cubic_rhs[a];
       r.cubic = cal.has_cubic;
       r.blended = !cal.blend.isZero(0);
+      if (cal.has_fit_target) {
+        // A weak star whose target is the fit's own operator: a constant, no coupling to
+        // the neighbours.
+        const Eigen::Vector3d fit = lhs_blend * cal.fit_target;
+        for (int a = 0; a < 3; ++a) r.cubic_offset[kTangent[a]] += fit[a];
+        r.target_map.setZero();
+        r.blended = false;
+      }
       r.quadratic = true;
     }
   }

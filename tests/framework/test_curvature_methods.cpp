@@ -239,8 +239,8 @@ TEST_CASE("the classes' operators converge at order >= 1 on an irregular sphere"
 
 TEST_CASE("cubic correction: the classes' operator is second order on an irregular saddle and ellipsoid") {
   // Random-relaxed saddle and ellipsoid, 2000 and 8000 vertices (docs/curvature.md, "The
-  // cubic correction"). Measured (2026-12-25) median e_k and order: saddle cubic 6.2e-4 ->
-  // 1.3e-4 (2.22), quadratic 5.5e-3 -> 2.7e-3 (0.98); ellipsoid cubic 1.7e-3 -> 4.3e-4
+  // cubic correction"). Measured (2026-12-25) median e_k and order: saddle cubic 6.1e-4 ->
+  // 1.3e-4 (2.22), quadratic 5.5e-3 -> 2.7e-3 (0.98); ellipsoid cubic 1.7e-3 -> 4.2e-4
   // (1.98), quadratic 5.6e-3 -> 2.6e-3 (1.12). A cubic term of the surface adds O(h) to the
   // quadratic calibration at stars that are not point-symmetric; the correction removes it.
   for (const std::string surface : {"saddle", "ellipsoid"}) {
@@ -262,7 +262,10 @@ TEST_CASE("cubic correction: the classes' operator is second order on an irregul
     CHECK(oc >= 1.8);
     CHECK(oq < 1.4);
     CHECK(cf.median < 0.25 * qf.median);
-    CHECK(cf.max < qf.max);
+    // The weak stars take the fit's operator as their blend target: measured max at 8k
+    // 1.1e-3 (saddle), 6.5e-3 (ellipsoid) against 2.1e-2 and 2.6e-2 with the quadratic
+    // calibration (6.6e-3 and 1.9e-2 with the cubic correction and the neighbours' target).
+    CHECK(cf.max < 0.4 * qf.max);
     CHECK(stats.no_cubic <= stats.interior / 100);
   }
 }

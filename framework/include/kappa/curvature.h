@@ -82,8 +82,11 @@ KAPPA_API bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positi
 // from N_i removes that term (docs/curvature.md, "The cubic correction"). Where two rings
 // do not determine the cubic (fewer than 12 vertices, or a rank-deficient fit), three. False
 // (response untouched) where three do not either, or a face folds over in the projection.
+// `fitted` (optional) receives the tangent entries (xx, xy, yy) of the swapped operator
+// W = trace(S) I - S of the same fit's quadratic part (S = -Hessian of the height).
 KAPPA_API bool shape_operator_cubic_response(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
-                                             const Vec3& t2, const Vec3& n, Eigen::Vector3d& response);
+                                             const Vec3& t2, const Vec3& n, Eigen::Vector3d& response,
+                                             Eigen::Vector3d* fitted = nullptr);
 
 // How the tangent block of W is calibrated against N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T):
 //   area       A_i W = N_i (the factor 1/2 with the barycentric area, above);
@@ -136,6 +139,10 @@ struct KAPPA_API ShapeOperatorCalibrationRows {
   Eigen::Vector3d cubic = Eigen::Vector3d::Zero();
   bool has_cubic = false;
   bool cubic_capped = false;  // the correction was scaled down to kShapeOperatorCubicCap |N_t|
+  // cubic calibration at a weak star whose correction was not capped: the blend target T_t
+  // is the fit's operator (shape_operator_cubic_response's `fitted`), not the neighbours'.
+  Eigen::Vector3d fit_target = Eigen::Vector3d::Zero();
+  bool has_fit_target = false;
   Vec3 t1, t2, normal;  // the frame (r1, r2, r3) of the rows
   bool area_fallback = false;
   bool tilted = false;

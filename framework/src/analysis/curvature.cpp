@@ -132,7 +132,8 @@ bool shape_operator_quadratic_map(const Mesh& mesh, const Vec3* positions, int v
 }
 
 bool shape_operator_cubic_response(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
-                                   const Vec3& t2, const Vec3& n, Eigen::Vector3d& response) {
+                                   const Vec3& t2, const Vec3& n, Eigen::Vector3d& response,
+                                   Eigen::Vector3d* fitted) {
   if (!is_interior(mesh, vertex)) return false;
   // The vertices of the faces around the vertex, and of the faces around those: the
   // 2-ring on a triangle mesh, and on a quad mesh also the diagonal neighbours (the edge
@@ -184,6 +185,11 @@ bool shape_operator_cubic_response(const Mesh& mesh, const Vec3* positions, int 
   if (!fit()) {
     grow();
     if (!fit()) return false;
+  }
+  if (fitted) {
+    // z = h f(x / h): a quadratic coefficient c becomes c / h; S = -Hessian(z).
+    const double sxx = -2 * c(2) / h, sxy = -c(3) / h, syy = -2 * c(4) / h;
+    *fitted << syy, -sxy, sxx;  // trace(S) I - S
   }
   const double s = 1.0 / (h * h);  // z = h f(x / h): a cubic coefficient c becomes c / h^2
   const double c30 = c(5) * s, c21 = c(6) * s, c12 = c(7) * s, c03 = c(8) * s;

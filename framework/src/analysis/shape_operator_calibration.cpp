@@ -170,8 +170,8 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
   r.rhs = rhs;
   r.blend = blend;
   if (calibration == ShapeOperatorCalibration::cubic) {
-    Eigen::Vector3d cubic;
-    if (shape_operator_cubic_response(mesh, positions, vertex, r.t1, r.t2, r.normal, cubic)) {
+    Eigen::Vector3d cubic, fitted;
+    if (shape_operator_cubic_response(mesh, positions, vertex, r.t1, r.t2, r.normal, cubic, &fitted)) {
       // The correction is a first-order term: on a star that resolves the surface it is a
       // few percent of N_t at most (under 2% on the generated meshes of kappa bench
       // curvature from 2k vertices), while on stars that do not (thin features of coarse
@@ -186,6 +186,14 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
       }
       r.cubic = cubic;
       r.has_cubic = true;
+      // Where the star resolves the surface (the correction not capped), the fit's own
+      // operator is a second-order target for the directions a weak star cannot see; the
+      // neighbours' mean is only first order there (docs/curvature.md, "The cubic
+      // correction").
+      if (!r.cubic_capped && !r.blend.isZero(0)) {
+        r.fit_target = fitted;
+        r.has_fit_target = true;
+      }
     }
   }
   return r;
@@ -255,7 +263,8 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
     const Eigen::Matrix3d& nf = nfs[v];
     const double area = g.vertex_area[v];
     const Eigen::Matrix3d tf = frame.transpose() * target_world * frame;
-    const Eigen::Vector3d nt(nf(0, 0), nf(0, 1), nf(1, 1)), tt(tf(0, 0), tf(0, 1), tf(1, 1));
+    const Eigen::Vector3d nt(nf(0, 0), nf(0, 1), nf(1, 1));
+    const Eigen::Vector3d tt = r.has_fit_target ? r.fit_target : Eigen::Vector3d(tf(0, 0), tf(0, 1), tf(1, 1));
     const Eigen::Vector3d wt = r.lhs.partialPivLu().solve(r.rhs * (nt - r.cubic) + r.lhs * (r.blend * tt));
     Eigen::Matrix3d wf = nf / area;
     wf(0, 0) = wt(0);
@@ -291,7 +300,7 @@ std::vector<VertexCurvature> curvature_shape_operator(const Mesh& mesh, const st
   // The weak stars' rows couple them to their neighbours' operators: solve them together.
   std::vector<int> blended;
   for (int v = 0; v < nv; ++v)
-    if (estimated[v] && !rows[v].blend.isZero(0)) blended.push_back(v);
+    if (estimated[v] && !rows[v].blend.isZero(0) && !rows[v].has_fit_target) blended.push_back(v);
   shape_operator_blend_fixed_point(mesh, blended, w.data(), solve);
   tbb::parallel_for(tbb::blocked_range<int>(0, nv, 256), [&](const tbb::blocked_range<int>& range) {
     for (int v = range.begin(); v != range.end(); ++v) {
