@@ -284,9 +284,9 @@ KAPPA_API double mean_curvature_quantity(const std::vector<VertexCurvature>& c, 
 // bench curvature` and docs/curvature.md: CGAL jet fitting of degree 4 on the 2-ring for
 // kTargetEstimateJetMinVertices <= |V| <= kTargetEstimateJetMaxVertices; on triangle
 // meshes outside that range the shape operator with the cubic calibration (second order on
-// irregular meshes, 1.4-55x more accurate than the one-ring paraboloid there and better on
+// irregular meshes, 1.4-56x more accurate than the one-ring paraboloid there and better on
 // every kind at 250 vertices, where the 2-ring spans too much of a thin torus's tube for a
-// degree-4 jet; above 50k the jet's time is no longer small: 3.0-3.6 s per 100k vertices
+// degree-4 jet; above 50k the jet's time is no longer small: 3.0-4.1 s per 100k vertices
 // on the 2-core benchmark machine against the shape operator's 0.4 s; docs/curvature.md,
 // "Run report"), on other meshes there the one-ring osculating paraboloid.
 inline constexpr int kTargetEstimateJetMinVertices = 500;
