@@ -129,32 +129,6 @@ TEST_CASE("a run whose steps the damping holds back has stalled, not converged")
   CHECK(h["target_check"]["improved"] == true);
 }
 
-TEST_CASE("a surface that runs away is no result: exit 9, one line, nothing written") {
-  // cmc with H = 0.5 on a disc of radius 5: a spherical cap on that circle has H <= 0.2,
-  // so the energy has no minimum and the surface balloons (area 78 -> 7e6 in 6 iterations),
-  // while the target estimate |H - c| still falls a little (0.500 -> 0.4985): without this
-  // rule the run exited 0 with the balloon.
-  TempDir d;
-  REQUIRE(test::kappa("gen disc --radius 5 -o disc.obj", d).status == 0);
-  {
-    std::ofstream f(d / "out.obj");
-    f << "keep me\n";
-  }
-  const auto r = test::kappa("optimize disc.obj --class cmc --param H=0.5 -o out.obj --history h.json --quiet", d);
-  CAPTURE(r.out);
-  CAPTURE(r.err);
-  CHECK(r.status == 9);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find("ran away") != std::string::npos);
-  CHECK(test::read_text(d / "out.obj") == "keep me\n");
-  CHECK(!std::filesystem::exists(d / "h.json"));
-  // The same class on a disc that a cap spans (radius 1, H = 0.5 < 1) is no runaway.
-  REQUIRE(test::kappa("gen disc --radius 1 -o unit.obj", d).status == 0);
-  const auto ok = test::kappa("optimize unit.obj --class cmc --param H=0.5 -o cap.obj --quiet", d);
-  CAPTURE(ok.err);
-  CHECK(ok.status == 0);
-}
-
 TEST_CASE("formats users bring: STL in and out, gzip in, colours and normals carried or noted") {
   TempDir d;
   auto r = test::kappa("gen cylinder --radius 1 --height 1 --segments 16 --rings 9 --perturb 0.02 --seed 3 -o c.stl", d);

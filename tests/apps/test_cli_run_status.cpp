@@ -11,7 +11,9 @@
 #include <chrono>
 #include <csignal>
 #include <fcntl.h>
+#include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <string>
 #include <sys/wait.h>
 #include <thread>
@@ -20,6 +22,23 @@
 using namespace kappa;
 using test::TempDir;
 using test::count_lines;
+
+namespace {
+
+// A run that is no success: exit `status`, one line on stderr containing `phrase`, every
+// file of `kept` still holding "precious\n" and none of `absent` written.
+void check_refused(const test::CommandResult& r, int status, const std::string& phrase, const TempDir& d,
+                   std::initializer_list<const char*> kept, std::initializer_list<const char*> absent) {
+  CAPTURE(r.err);
+  CAPTURE(r.out);
+  CHECK(r.status == status);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find(phrase) != std::string::npos);
+  for (const char* k : kept) CHECK(test::read_text(d / k) == "precious\n");
+  for (const char* a : absent) CHECK(!std::filesystem::exists(d / a));
+}
+
+}  // namespace
 
 namespace {
 
@@ -146,35 +165,20 @@ TEST_CASE("a result that is not finite is no success: exit 6, nothing written") 
       "optimize c.obj --class minimal --set 'weights.target=1e300' -o out.obj --fields keep.ply --history h.json "
       "--quiet",
       d);
-  CAPTURE(r.err);
-  CAPTURE(r.out);
-  CHECK(r.status == 6);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find("not finite") != std::string::npos);
-  CHECK(test::read_text(d / "keep.ply") == "precious\n");
-  CHECK(!std::filesystem::exists(d / "out.obj"));
-  CHECK(!std::filesystem::exists(d / "h.json"));
+  check_refused(r, 6, "not finite", d, {"keep.ply"}, {"out.obj", "h.json"});
 }
 
 TEST_CASE("a linear solver failure is no success: exit 5, one line, nothing written") {
   TempDir d;
   REQUIRE(test::kappa("gen cylinder --segments 8 --rings 4 -o c.obj", d).status == 0);
-  {
-    std::ofstream keep(d / "keep.obj");
-    keep << "precious\n";
-  }
+  std::ofstream(d / "keep.obj") << "precious\n";
   // The target weight jumps from 1 to 1e300 after the first iteration: the input and the
   // first iterate have finite energies, the next system has entries beyond a double.
   const auto r = test::kappa(
       "optimize c.obj --class minimal --set 'weights.target={\"piecewise\": [[0, 1], [2, 1e300]]}' -o keep.obj "
       "--history h.json --quiet",
       d);
-  CAPTURE(r.err);
-  CHECK(r.status == 5);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find("linear solver failed") != std::string::npos);
-  CHECK(test::read_text(d / "keep.obj") == "precious\n");
-  CHECK(!std::filesystem::exists(d / "h.json"));
+  check_refused(r, 5, "linear solver failed", d, {"keep.obj"}, {"h.json"});
 }
 
 TEST_CASE("a run whose every step was rejected is no success: exit 7, nothing written") {
@@ -186,12 +190,7 @@ TEST_CASE("a run whose every step was rejected is no success: exit 7, nothing wr
       "optimize c.obj --class minimal --set solver.damping=schedule --set stop.reject_factor=0 "
       "--set stop.max_retries=1 -o out.obj --quiet",
       d);
-  CAPTURE(r.err);
-  CAPTURE(r.out);
-  CHECK(r.status == 7);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find("no step improved the input") != std::string::npos);
-  CHECK(!std::filesystem::exists(d / "out.obj"));
+  check_refused(r, 7, "no step improved the input", d, {}, {"out.obj"});
   // Zero iterations asked for is not this: the input is what was asked for.
   CHECK(test::kappa("optimize c.obj --class minimal --iterations 0 -o zero.obj --quiet", d).status == 0);
 }
@@ -205,13 +204,8 @@ TEST_CASE("a run that neither converges nor improves its target: exit 8, nothing
   const auto r = test::kappa(
       "optimize c.obj --class minimal --iterations 2 --set estimate.quantity=K -o keep.obj --history h.json --quiet",
       d);
-  CAPTURE(r.err);
-  CHECK(r.status == 8);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find("the target did not improve: K estimated by") != std::string::npos);
+  check_refused(r, 8, "the target did not improve: K estimated by", d, {"keep.obj"}, {"h.json"});
   CHECK(r.err.find("nothing was written") != std::string::npos);
-  CHECK(test::read_text(d / "keep.obj") == "precious\n");
-  CHECK(!std::filesystem::exists(d / "h.json"));
   // By |H|, the class's own target, the same two steps improve it: exit 0, the check in the history.
   const auto h = test::kappa("optimize c.obj --class minimal --iterations 2 -o out.obj --history h.json --quiet", d);
   CAPTURE(h.err);
@@ -223,6 +217,23 @@ TEST_CASE("a run that neither converges nor improves its target: exit 8, nothing
   CHECK(hist["target_check"]["improved"] == true);
   CHECK(hist["target_check"]["result"].get<double>() < hist["target_check"]["initial"].get<double>());
   CHECK(h.out.find("  target check (estimate): H area-weighted mean ") != std::string::npos);
+}
+
+TEST_CASE("a surface that runs away is no result: exit 9, one line, nothing written") {
+  // cmc with H = 0.5 on a disc of radius 5: a spherical cap on that circle has H <= 0.2,
+  // so the energy has no minimum and the surface balloons (area 78 -> 7e6 in 6 iterations),
+  // while the target estimate |H - c| still falls a little (0.500 -> 0.4985): without this
+  // rule the run exited 0 with the balloon.
+  TempDir d;
+  REQUIRE(test::kappa("gen disc --radius 5 -o disc.obj", d).status == 0);
+  std::ofstream(d / "out.obj") << "precious\n";
+  const auto r = test::kappa("optimize disc.obj --class cmc --param H=0.5 -o out.obj --history h.json --quiet", d);
+  check_refused(r, 9, "ran away", d, {"out.obj"}, {"h.json"});
+  // The same class on a disc that a cap spans (radius 1, H = 0.5 < 1) is no runaway.
+  REQUIRE(test::kappa("gen disc --radius 1 -o unit.obj", d).status == 0);
+  const auto ok = test::kappa("optimize unit.obj --class cmc --param H=0.5 -o cap.obj --quiet", d);
+  CAPTURE(ok.err);
+  CHECK(ok.status == 0);
 }
 
 TEST_CASE("without a terminal a run prints progress lines on stderr; --quiet silences them") {

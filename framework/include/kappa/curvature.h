@@ -56,6 +56,9 @@ inline constexpr double kShapeOperatorCalibration = 0.5;
 // Positive semidefinite on a convex surface with outward normals; one eigenvalue near 0
 // along the normal. Returns the zero matrix for boundary/isolated vertices or A_i = 0.
 KAPPA_API Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex);
+// Its numerator N_i = A_i W_i = 1/2 sym(sum_e c_e (v_i - v_j)^T), with the face normals
+// computed from `positions` (no GeometryCache): what the cubic calibration's cap compares with.
+KAPPA_API Eigen::Matrix3d shape_operator_numerator(const Mesh& mesh, const Vec3* positions, int vertex);
 
 // The response of the calibrated operator's numerator to a quadratic surface, for the
 // "quadratic" calibration of the shape_operator term (docs/curvature.md). In the

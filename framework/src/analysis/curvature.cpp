@@ -42,21 +42,36 @@ void gather_neighbourhood(const Mesh& mesh, int v, int rings, std::vector<int>& 
 
 }  // namespace
 
-Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex) {
+namespace {
+
+// N_i = kShapeOperatorCalibration sym(sum_e c_e (v_i - v_j)^T), c_e = n_s x n_t of the unit
+// face normals normal(f); 0 at boundary and isolated vertices.
+template <class Normal>
+Eigen::Matrix3d numerator(const Mesh& mesh, const Vec3* positions, int vertex, const Normal& normal) {
   Eigen::Matrix3d w = Eigen::Matrix3d::Zero();
   if (!is_interior(mesh, vertex)) return w;
-  const double area = g.vertex_area[vertex];
-  if (!(area > 0)) return w;
   const Vec3& vi = positions[vertex];
   for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j
     const int t = Mesh::twin(h);                      // t: v_j -> v_i
     const int fs = mesh.face(t), ft = mesh.face(h);
     if (fs < 0 || ft < 0) continue;  // cannot happen at an interior vertex
-    const Vec3 c = g.face_normal[fs].cross(g.face_normal[ft]);
+    const Vec3 c = normal(fs).cross(normal(ft));
     w.noalias() += c * (vi - positions[mesh.to(h)]).transpose();
   }
-  const Eigen::Matrix3d sym = 0.5 * (w + w.transpose());
-  return (kShapeOperatorCalibration / area) * sym;
+  return kShapeOperatorCalibration * 0.5 * (w + w.transpose());
+}
+
+}  // namespace
+
+Eigen::Matrix3d shape_operator(const Mesh& mesh, const Vec3* positions, const GeometryCache& g, int vertex) {
+  const double area = g.vertex_area[vertex];
+  if (!(area > 0)) return Eigen::Matrix3d::Zero();
+  return numerator(mesh, positions, vertex, [&](int f) -> const Vec3& { return g.face_normal[f]; }) / area;
+}
+
+Eigen::Matrix3d shape_operator_numerator(const Mesh& mesh, const Vec3* positions, int vertex) {
+  return numerator(mesh, positions, vertex,
+                   [&](int f) -> Vec3 { return face_vector_area2(mesh, positions, f).normalized(); });
 }
 
 namespace {

@@ -74,23 +74,6 @@ bool unfolded_direction(const Mesh& mesh, const Vec3* positions, int vertex, Vec
   return true;
 }
 
-// The tangent block (xx, xy, yy) in (t1, t2) of N_i = 1/2 sym(sum_e c_e (v_i - v_j)^T),
-// c_e = n_s x n_t from the unit face normals of the positions (as shape_operator()).
-Eigen::Vector3d tangent_numerator(const Mesh& mesh, const Vec3* positions, int vertex, const Vec3& t1,
-                                  const Vec3& t2) {
-  Eigen::Matrix3d w = Eigen::Matrix3d::Zero();
-  const Vec3& vi = positions[vertex];
-  for (int h : mesh.vertex_out_halfedges(vertex)) {  // h: v_i -> v_j
-    const int fs = mesh.face(Mesh::twin(h)), ft = mesh.face(h);
-    if (fs < 0 || ft < 0) continue;
-    const Vec3 c = face_vector_area2(mesh, positions, fs).normalized().cross(
-        face_vector_area2(mesh, positions, ft).normalized());
-    w.noalias() += c * (vi - positions[mesh.to(h)]).transpose();
-  }
-  const Eigen::Matrix3d n = 0.25 * (w + w.transpose());
-  return Eigen::Vector3d(t1.dot(n * t1), t1.dot(n * t2), t2.dot(n * t2));
-}
-
 }  // namespace
 
 ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const Vec3* positions, int vertex,
@@ -177,7 +160,9 @@ ShapeOperatorCalibrationRows shape_operator_calibration(const Mesh& mesh, const 
       // curvature from 2k vertices), while on stars that do not (thin features of coarse
       // meshes) the cubic fit extrapolates. Cap it at kShapeOperatorCubicCap of |N_t|
       // (orthonormal coordinates), scaling it down continuously.
-      const double nt_norm = tangent_numerator(mesh, positions, vertex, r.t1, r.t2).cwiseProduct(kOrthonormal).norm();
+      const Eigen::Matrix3d n = shape_operator_numerator(mesh, positions, vertex);
+      const Eigen::Vector3d nt(r.t1.dot(n * r.t1), r.t1.dot(n * r.t2), r.t2.dot(n * r.t2));
+      const double nt_norm = nt.cwiseProduct(kOrthonormal).norm();
       const double c_norm = cubic.cwiseProduct(kOrthonormal).norm();
       const double limit = kShapeOperatorCubicCap * nt_norm;
       if (c_norm > limit) {
