@@ -242,13 +242,17 @@ int run_job(Job& job, const RunSettings& settings) {
                 run.remesh.size(), job.recipe["remesh"]["every"].get<int>(), run.remesh.front().vertices_before,
                 result_mesh.num_vertices(), run.remesh.front().faces_before, result_mesh.num_faces());
   std::printf("  %s%s\n", report.converged ? "" : "not converged: ", report.reason.c_str());
+  if (job.start.method != "input")
+    std::printf("  start: %s\n", job.start.used ? job.start.reason.c_str()
+                                               : ("the input (the harmonic start is not used: " + job.start.reason + ")").c_str());
   std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",
-              sci(report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),
+              sci(job.start.used ? job.start.energy_input : report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),
               sci(report.best.fairness).c_str(), sci(report.best.target).c_str(),
               sci(report.best_max_target).c_str());
   for (size_t k = 0; k < report.best_metrics.size(); ++k) {
     const auto& m = report.best_metrics[k];
-    const double before = k < report.initial_metrics.size() ? report.initial_metrics[k].value : NAN;
+    const auto& initial = job.start.used ? job.start.input_metrics : report.initial_metrics;  // the input's
+    const double before = k < initial.size() ? initial[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
   std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate.method.c_str(),

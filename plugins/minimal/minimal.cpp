@@ -558,7 +558,8 @@ void register_minimal(Registry* r) {
                   ],
                   "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10},
                   "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"},
-                  "estimate": {"quantity": "H"}
+                  "estimate": {"quantity": "H"},
+                  "start": "harmonic"
                 })"),
                 {}});
   r->add_term({"normal_cross_edge", RowClass::hard,

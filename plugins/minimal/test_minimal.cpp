@@ -1,6 +1,7 @@
 // The minimal class against the analytic catenoid (thesis 5.1, figure 5.2).
 #include <doctest/doctest.h>
 
+#include <kappa/curvature.h>
 #include <kappa/optimizer.h>
 
 #include <kappa/testing/analytic.h>
@@ -199,6 +200,131 @@ TEST_CASE("minimal: the shared hemisphere becomes flat within its boundary's z-r
   CHECK(hi <= zhi + 1e-3 * diameter);
 }
 
+namespace {
+
+// The issue's measure of a soap film: RMS of the one-ring osculating paraboloid's H over
+// the interior vertices at least two rings from the boundary.
+double rms_paraboloid_h(const Mesh& m, const std::vector<Vec3>& p) {
+  std::vector<int> ring(m.num_vertices(), -1);
+  std::vector<int> front;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (m.is_boundary_vertex(v)) {
+      ring[v] = 0;
+      front.push_back(v);
+    }
+  for (int r = 1; r <= 2; ++r) {
+    std::vector<int> next;
+    for (int v : front)
+      for (int w : m.vertex_neighbors(v))
+        if (ring[w] < 0) {
+          ring[w] = r;
+          next.push_back(w);
+        }
+    front.swap(next);
+  }
+  const auto c = curvature_paraboloid(m, p);
+  double sum = 0;
+  int n = 0;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (ring[v] < 0 && !m.is_isolated_vertex(v) && c[v].valid) {
+      const double h = 0.5 * (c[v].k1 + c[v].k2);
+      sum += h * h;
+      ++n;
+    }
+  return n ? std::sqrt(sum / n) : 0.0;
+}
+
+// Energy (the area) falls at every accepted step: the history's totals never rise.
+bool energy_falls(const RunReport& rep) {
+  double e = rep.initial.total;
+  for (const auto& it : rep.iterations) {
+    if (it.energy.total > e * (1 + 1e-12)) return false;
+    e = it.energy.total;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("minimal: the harmonic start holds the boundary, and is used only where it is better") {
+  // A hemisphere: the soap film of its rim is the flat disc, and the graph-Laplace start
+  // (every free vertex the mean of its neighbours) is already flat.
+  {
+    Job job = test::job({{"mesh", {{"generate", "sphere_cap"}, {"sphere_radius", 1.0}, {"cap_radius", 1.0}, {"rings", 8}}},
+                         {"class", "minimal"}});
+    CHECK(job.recipe["start"] == "harmonic");
+    CHECK(job.start.used);
+    CHECK(job.start.moved == job.problem->mesh().num_interior_vertices());
+    CHECK(job.start.folds == 0);
+    CHECK(job.start.energy_start < 0.7 * job.start.energy_input);  // area 2 pi -> pi, less the discretisation
+    const auto start = job.problem->model_positions();
+    double z_spread = 0;
+    for (int v = 0; v < job.problem->mesh().num_vertices(); ++v) {
+      if (job.problem->mesh().is_boundary_vertex(v)) CHECK(start[v] == job.problem->mesh().position(v));
+      z_spread = std::max(z_spread, std::abs(start[v].z() - start[0].z()));
+    }
+    const Mesh& m = job.problem->mesh();
+    const double before = rms_paraboloid_h(m, m.positions());
+    const RunReport rep = optimize(*job.problem, job.options);
+    const double after = rms_paraboloid_h(m, job.problem->model_positions());
+    MESSAGE("hemisphere from the harmonic start: " << rep.iterations.size() << " iterations, " << rep.reason
+                                                   << "; start z spread " << z_spread << "; RMS H " << before << " -> "
+                                                   << after);
+    CHECK(rep.converged);
+    CHECK(rep.iterations.size() <= 6);
+    CHECK(energy_falls(rep));
+    CHECK(after < before / 20);
+  }
+  // The 20 x 11 cylinder: the graph-Laplace surface has more area than the input, so the
+  // run starts from the input, exactly as with "start": "input".
+  {
+    const nlohmann::json cyl = {{"generate", "cylinder"}, {"segments", 20}, {"rings", 11}};
+    Job a = test::job({{"mesh", cyl}, {"class", "minimal"}});
+    Job b = test::job({{"mesh", cyl}, {"class", "minimal"}, {"start", "input"}});
+    CHECK_FALSE(a.start.used);
+    CHECK(a.start.reason.find("does not lower the energy") != std::string::npos);
+    CHECK(a.problem->x() == b.problem->x());
+    CHECK(optimize(*a.problem, a.options).best.total == optimize(*b.problem, b.options).best.total);
+  }
+  // An L-shaped planar boundary fanned from one interior vertex: the mean of the boundary
+  // lies outside the L, so the harmonic start folds faces and is not used.
+  {
+    PolygonSoup soup;
+    soup.points = {{0, 0, 0}, {4, 0, 0}, {4, 1, 0}, {1, 1, 0}, {1, 4, 0}, {0, 4, 0}, {0.5, 0.5, 0.3}};
+    for (int k = 0; k < 6; ++k) soup.add_face({k, (k + 1) % 6, 6});
+    Job job = make_job({{"class", "minimal"}}, test::plugins().registry, Mesh::build(soup), "L fan");
+    CHECK_FALSE(job.start.used);
+    CHECK(job.start.folds > 0);
+    CHECK(job.start.reason.find("folds") != std::string::npos);
+    CHECK(job.problem->model_positions()[6] == Vec3(0.5, 0.5, 0.3));
+  }
+  CHECK_THROWS_WITH_AS(test::job({{"mesh", {{"generate", "disc"}}}, {"class", "minimal"}, {"start", "tutte"}}),
+                       doctest::Contains("start"), RecipeError);
+}
+
+TEST_CASE("minimal: soap films of the shared closed-looking discs (one small boundary loop) converge flat" *
+          test::needs_shared("open/camelhead.off")) {
+  // camelhead (56 boundary edges), mannequin-devil (64) and face (96): the film spanning the
+  // loop is a small, nearly flat disc, so every vertex must come into it. From the input
+  // the area flow gets there crumpled (faces of 1e-8 of the mean, folded); from the
+  // harmonic start, which is such a disc already, it converges in a few steps.
+  for (const std::string name : {"open/camelhead.off", "open/mannequin-devil.off", "open/face.obj"}) {
+    if (!test::have_shared_data(name)) continue;
+    CAPTURE(name);
+    Job job = test::job({{"mesh", test::shared_data(name)}, {"class", "minimal"}});
+    CHECK(job.start.used);
+    const Mesh& m = job.problem->mesh();
+    const double before = rms_paraboloid_h(m, m.positions());
+    const RunReport rep = optimize(*job.problem, job.options);
+    const double after = rms_paraboloid_h(m, job.problem->model_positions());
+    MESSAGE(name << ": " << rep.iterations.size() << " iterations, " << rep.reason << "; RMS H (paraboloid, two rings "
+                 << "in) " << before << " -> " << after);
+    CHECK(rep.converged);
+    CHECK(energy_falls(rep));
+    CHECK(after < before / 20);
+  }
+}
+
 TEST_CASE("cmc: a unit disc with H = 1 or with the hemisphere's volume prescribed") {
   // H = 1 on a unit boundary circle sits at the fold of the family of spherical caps
   // (H(h) = 2h / (1 + h^2) is flat at h = 1): prescribing H lands on a cap whose H is 1
@@ -249,7 +375,7 @@ TEST_CASE("gauss_bonnet: -2 sum K A from the boundary angles (Gauss-Bonnet), tot
     const nlohmann::json cap = {{"generate", "sphere_cap"}, {"sphere_radius", 1.5}, {"cap_radius", 0.8}, {"rings", 7}};
     Job job = test::job({{"mesh", cap}, {"class", "minimal"}});
     const Mesh& m = job.problem->mesh();
-    const auto p = job.problem->model_positions();
+    const auto& p = m.positions();  // the cap as given (the class's harmonic start flattens the iterate)
     std::vector<double> angle_sum(m.num_vertices(), 0.0);
     for (int f = 0; f < m.num_faces(); ++f) {
       const auto fv = m.face_vertices(f);

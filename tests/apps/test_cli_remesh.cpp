@@ -81,11 +81,13 @@ TEST_CASE("optimize --remesh: once the rounds' energies settle, the rest of the 
 
 TEST_CASE("optimize --remesh: a remeshing that fails leaves the run going on the current mesh" *
           test::needs_shared("open/mannequin-devil.off")) {
-  // The soap film of the mannequin's boundary: the first round's iterate has faces of
-  // 1e-11 of the mean area in crumpled specks, which the remesher cannot clear.
+  // The soap film of the mannequin's boundary from the input (not from the class's harmonic
+  // start, which reaches it without specks): the first round's iterate has faces of 1e-11
+  // of the mean area in crumpled specks, which the remesher cannot clear.
   TempDir d;
   const auto r = test::kappa("optimize '" + test::shared_data("open/mannequin-devil.off") +
-                                 "' --class minimal --remesh --iterations 30 -o out.obj --history h.json --quiet",
+                                 "' --class minimal --set start=input --remesh --iterations 30 -o out.obj "
+                                 "--history h.json --quiet",
                              d);
   CAPTURE(r.out);
   CAPTURE(r.err);

@@ -172,6 +172,26 @@ using IterationCallback = std::function<void(const IterationRecord&, const Probl
 
 // MemAvailable of /proc/meminfo, MiB (0 when unknown): the default memory budget of a run
 // (80% of it) and of `kappa batch` (docs/batch.md).
+// A start other than the input (recipe "start"; docs/recipes.md, "The start"). "harmonic"
+// moves every vertex whose three coordinates are free to the solution of the graph
+// Laplace equation (each such vertex the mean of its neighbours) with the other vertices
+// held: Tutte's embedding where the held vertices form one convex planar loop, and in
+// general a surface spanning the held vertices without the input's bulges. It is kept
+// only if it lowers the energy at the first iteration's weights, turns no two adjacent
+// faces more than 90 degrees apart and collapses no face; then the other blocks are
+// initialised from it. "input" (or a start that is not kept) leaves the problem as it is.
+struct KAPPA_API StartReport {
+  std::string method = "input";  // what the recipe asked for
+  bool used = false;             // the run starts from it
+  int moved = 0;                 // vertices the start moves
+  double energy_input = 0, energy_start = 0;  // total energy at the first iteration's weights
+  double smallest_face = 0;      // of the start: smallest face area over the mean
+  int folds = 0;                 // interior edges whose faces' normals are more than 90 degrees apart
+  std::vector<Metric> input_metrics;  // the terms' metrics of the input (harmonic only)
+  std::string reason;            // why it was used or not
+};
+KAPPA_API StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method);
+
 KAPPA_API double available_memory_mib();
 
 // Runs the loop on a problem that is set up. On return x holds the best iterate.

@@ -51,6 +51,8 @@ struct KAPPA_API Job {
   // a remeshing run ("remesh" in the recipe) continues on. Set by make_job; it refers to
   // the registry make_job was given, which must outlive the job.
   std::function<std::unique_ptr<Problem>(Mesh)> rebuild_problem;
+  // The recipe's "start" as applied to the problem (apply_start): the run's first iterate.
+  StartReport start;
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or

@@ -852,4 +852,163 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   return report;
 }
 
+
+namespace {
+
+// Face normals (Newell) and areas of `p` (normalised units) for the start's checks.
+void face_geometry(const Mesh& mesh, const double* p, std::vector<Vec3>& normal, std::vector<double>& area) {
+  normal.assign(mesh.num_faces(), Vec3::Zero());
+  area.assign(mesh.num_faces(), 0.0);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto fv = mesh.face_vertices(f);
+    Vec3 n = Vec3::Zero();
+    for (size_t k = 0; k < fv.size(); ++k) {
+      const Vec3 a(p[3 * fv[k]], p[3 * fv[k] + 1], p[3 * fv[k] + 2]);
+      const int w = fv[(k + 1) % fv.size()];
+      const Vec3 b(p[3 * w], p[3 * w + 1], p[3 * w + 2]);
+      n += a.cross(b);
+    }
+    area[f] = 0.5 * n.norm();
+    normal[f] = area[f] > 0 ? Vec3(n / (2.0 * area[f])) : Vec3(Vec3::Zero());
+  }
+}
+
+}  // namespace
+
+StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method) {
+  StartReport report;
+  report.method = method;
+  if (method == "input") {
+    report.reason = "the input";
+    return report;
+  }
+  if (method != "harmonic") throw InputError(fmt::format("unknown start '{}'; valid: input, harmonic", method));
+  const Mesh& mesh = problem.mesh();
+  const int nv = mesh.num_vertices();
+  const auto& fixed = problem.variables().fixed_mask();
+  // Free vertices: all three coordinates free and not isolated; numbered for the solve.
+  std::vector<int> index(nv, -1);
+  int n = 0, held = 0;
+  for (int v = 0; v < nv; ++v) {
+    if (mesh.is_isolated_vertex(v)) continue;
+    if (!fixed[3 * v] && !fixed[3 * v + 1] && !fixed[3 * v + 2])
+      index[v] = n++;
+    else
+      ++held;
+  }
+  if (n == 0 || held == 0) {
+    report.reason = n == 0 ? "no vertex is free" : "no vertex is held, so the harmonic start is not determined";
+    return report;
+  }
+  // The graph Laplacian on the free vertices: degree on the diagonal, -1 per free
+  // neighbour; held neighbours go to the right-hand side.
+  SparsePattern pattern;
+  pattern.n = n;
+  pattern.col_start.assign(n + 1, 0);
+  std::vector<double> values;
+  std::vector<double> rhs(3 * static_cast<size_t>(n), 0.0);
+  const std::vector<double>& x = problem.x();
+  {
+    std::vector<int> column(nv, -1);  // vertex of each free index
+    for (int v = 0; v < nv; ++v)
+      if (index[v] >= 0) column[index[v]] = v;
+    std::vector<int> rows;
+    for (int j = 0; j < n; ++j) {
+      const int v = column[j];
+      const auto ring = mesh.vertex_neighbors(v);
+      rows.clear();
+      for (int w : ring) {
+        if (index[w] > j) rows.push_back(index[w]);
+        if (index[w] < 0)
+          for (int c = 0; c < 3; ++c) rhs[3 * static_cast<size_t>(j) + c] += x[3 * w + c];
+      }
+      std::sort(rows.begin(), rows.end());
+      rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+      pattern.row_index.push_back(j);
+      values.push_back(static_cast<double>(ring.size()));
+      for (int r : rows) {
+        pattern.row_index.push_back(r);
+        values.push_back(-1.0);
+      }
+      pattern.col_start[j + 1] = static_cast<int>(pattern.row_index.size());
+    }
+  }
+  SolverOptions so;
+  so.name = "cholmod";
+  so.shift_on_failure = false;
+  auto solver = make_linear_solver(so);
+  solver->analyze(pattern);
+  const FactorResult fr = solver->factorize(values);
+  if (!fr.ok) {
+    // A free component without a held vertex: its Laplacian is singular.
+    report.reason = "the Laplace equation has no unique solution (a part of the mesh holds no vertex)";
+    return report;
+  }
+  std::vector<double> start = x;
+  {
+    std::vector<double> b(n), u(n);
+    for (int c = 0; c < 3; ++c) {
+      for (int j = 0; j < n; ++j) b[j] = rhs[3 * static_cast<size_t>(j) + c];
+      solver->solve(b, u);
+      for (int v = 0; v < nv; ++v)
+        if (index[v] >= 0) start[3 * v + c] = u[index[v]];
+    }
+  }
+  report.moved = n;
+  // The checks: no collapsed face, no fold, a lower energy.
+  std::vector<Vec3> normal_in, normal_start;
+  std::vector<double> area_in, area_start;
+  face_geometry(mesh, x.data(), normal_in, area_in);  // (the input's normals are not used)
+  face_geometry(mesh, start.data(), normal_start, area_start);
+  auto smallest_over_mean = [](const std::vector<double>& a) {
+    double sum = 0.0, least = std::numeric_limits<double>::infinity();
+    for (double v : a) {
+      sum += v;
+      least = std::min(least, v);
+    }
+    return a.empty() || !(sum > 0) ? 0.0 : least / (sum / static_cast<double>(a.size()));
+  };
+  const double smallest_in = smallest_over_mean(area_in);
+  report.smallest_face = smallest_over_mean(area_start);
+  for (int e = 0; e < mesh.num_edges(); ++e) {
+    const int h = mesh.edge_halfedge(e);
+    const int f = mesh.face(h), g = mesh.face(h ^ 1);
+    if (f >= 0 && g >= 0 && normal_start[f].dot(normal_start[g]) <= 0.0) ++report.folds;
+  }
+  const Weights weights{problem, options};
+  const auto w0 = weights.at(0);
+  std::vector<double> sums;
+  problem.refresh(0);
+  problem.evaluate(0);
+  problem.term_sums(sums);
+  report.energy_input = energies(problem, sums, w0).total;
+  problem.metrics(0, report.input_metrics);
+  const std::vector<double> saved = x;
+  std::copy(start.begin(), start.end(), problem.x().begin());
+  problem.reinitialize();
+  problem.refresh(0);
+  problem.evaluate(0);
+  problem.term_sums(sums);
+  report.energy_start = energies(problem, sums, w0).total;
+  const double collapse = std::min(1e-10, 0.1 * smallest_in);
+  if (!std::isfinite(report.energy_start) || report.folds > 0 || !(report.smallest_face >= collapse) ||
+      !(report.energy_start < report.energy_input)) {
+    report.reason = !std::isfinite(report.energy_start) ? "its energy is not finite"
+                    : report.folds > 0 ? fmt::format("it folds {} edges (faces turned more than 90 degrees apart)", report.folds)
+                    : !(report.smallest_face >= collapse)
+                        ? fmt::format("it collapses a face ({:.3g} of the mean area)", report.smallest_face)
+                        : fmt::format("it does not lower the energy ({:.6g} against the input's {:.6g})",
+                                      report.energy_start, report.energy_input);
+    std::copy(saved.begin(), saved.end(), problem.x().begin());
+    problem.reinitialize();
+    problem.refresh(0);
+    problem.evaluate(0);
+    return report;
+  }
+  report.used = true;
+  report.reason = fmt::format("harmonic start: {} vertices moved, energy {:.4g} -> {:.4g}", n, report.energy_input,
+                              report.energy_start);
+  return report;
+}
+
 }  // namespace kappa

@@ -195,7 +195,7 @@ TargetCheck check_target(const Job& job, const JobRun& run) {
     t.statistic = "value";
     t.improved = true;
     for (const Metric& tol : job.options.metric_tolerance) {
-      const double before = metric_value(report.initial_metrics, tol.name);
+      const double before = metric_value(job.start.used ? job.start.input_metrics : report.initial_metrics, tol.name);
       const double after = metric_value(report.best_metrics, tol.name);
       const bool better = after < before || after <= tol.value;
       // The first metric that did not improve, else the first one, names the check.
@@ -224,9 +224,9 @@ TargetCheck check_target(const Job& job, const JobRun& run) {
   t.source = "energy";
   t.statistic = "total";
   t.name = "energy";
-  t.initial = report.initial.total;
+  t.initial = job.start.used ? job.start.energy_input : report.initial.total;
   t.result = report.best.total;
-  t.improved = report.best.total < report.initial.total;
+  t.improved = report.best.total < t.initial;
   return t;
 }
 
@@ -238,8 +238,11 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   run.estimate.quantity = job.estimate.name;
   run.estimate.parameter = job.estimate.parameter;
   run.input = job.problem->mesh().positions();
-  const TargetEstimate initial =
-      curvature_target_estimate(job.problem->mesh(), job.problem->model_positions(), job.estimate, job.estimate_options);
+  // Of the input, also where the run starts elsewhere (Job::start): what the user gave is
+  // what the result is measured against.
+  const TargetEstimate initial = curvature_target_estimate(
+      job.problem->mesh(), job.start.used ? job.problem->mesh().positions() : job.problem->model_positions(),
+      job.estimate, job.estimate_options);
   run.estimate.initial = initial.value;
   run.estimate.initial_area_weighted = initial.area_weighted;
   run.estimate.method = initial.method;
@@ -320,6 +323,12 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
     h["target_check"] = {{"source", run.target.source},   {"name", run.target.name},
                          {"statistic", run.target.statistic}, {"initial", run.target.initial},
                          {"result", run.target.result},   {"improved", run.target.improved}};
+  const StartReport& st = job.start;
+  h["start"] = {{"method", st.method}, {"used", st.used}, {"reason", st.reason}};
+  if (st.method != "input")
+    h["start"].update({{"moved", st.moved}, {"energy_input", st.energy_input}, {"energy_start", st.energy_start},
+                       {"smallest_face", st.smallest_face}, {"folds", st.folds}});
+  for (const Metric& m : st.input_metrics) h["start"]["input_metrics"][m.name] = m.value;
   if (job.recipe.contains("remesh")) {
     nlohmann::json rounds = nlohmann::json::array();
     for (const RemeshRound& r : run.remesh)

@@ -53,7 +53,7 @@ json overlay(json base, const json& over) {
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate",
-                                           "remesh"};
+                                           "remesh", "start"};
 constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 
 // solver.max_memory: MiB as a number, or a size string "512M", "4G", "1.5GiB", "2T" (binary
@@ -221,6 +221,10 @@ json resolve_recipe(const json& in, const Registry& registry) {
   if (in.contains("class")) out["class"] = in["class"];
   if (in.contains("description")) out["description"] = in["description"];
   out["normalize"] = in.value("normalize", base.value("normalize", true));
+  // The first iterate: the input, or the harmonic start (apply_start; docs/recipes.md).
+  check_type(in, "start", "", [](const json& j) { return j.is_string() && (j == "input" || j == "harmonic"); },
+             "'input' or 'harmonic'");
+  out["start"] = in.value("start", base.value("start", std::string("input")));
   // What the run reports as "target estimated by the osculating paraboloid":
   // {"quantity": "H" | "H-c" | ..., "parameter": number | "parameter_from": term parameter}.
   const json estimate = overlay(base.value("estimate", json::object()), in.value("estimate", json::object()));
@@ -504,6 +508,7 @@ Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& b
   if (r.contains("remesh")) job.rebuild_problem = setup;
 
   job.options = options_from_recipe(r);
+  job.start = apply_start(*job.problem, job.options, r.value("start", std::string("input")));
   const json& out = r["output"];
   job.outputs.mesh = out.value("mesh", "");
   job.outputs.fields = out.value("fields", "");
