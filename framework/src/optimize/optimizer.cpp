@@ -992,12 +992,13 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
   report.energy_start = energies(problem, sums, w0).total;
   const double collapse = std::min(1e-10, 0.1 * smallest_in);
   if (!std::isfinite(report.energy_start) || report.folds > 0 || !(report.smallest_face >= collapse) ||
-      !(report.energy_start < report.energy_input)) {
+      !(report.energy_start < report.energy_input - 1e-9 * std::abs(report.energy_input))) {
     report.reason = !std::isfinite(report.energy_start) ? "its energy is not finite"
                     : report.folds > 0 ? fmt::format("it folds {} edges (faces turned more than 90 degrees apart)", report.folds)
                     : !(report.smallest_face >= collapse)
                         ? fmt::format("it collapses a face ({:.3g} of the mean area)", report.smallest_face)
-                        : fmt::format("it does not lower the energy ({:.6g} against the input's {:.6g})",
+                        : fmt::format("it does not lower the energy by more than 1e-9 of it ({:.9g} against the "
+                                      "input's {:.9g})",
                                       report.energy_start, report.energy_input);
     std::copy(saved.begin(), saved.end(), problem.x().begin());
     problem.reinitialize();
