@@ -711,3 +711,74 @@ TEST_CASE("pcg: 3 x 3 block Jacobi beats the diagonal on coupled blocks, warm st
   CHECK(schur->stats().eliminated > 0);
   CHECK(relative_error(xs, reference) < 1e-7);
 }
+
+TEST_CASE("reuse: a stale factor solves nearby matrices to the tolerance, renews where they drift") {
+  const Sparse base = grid_laplacian_3d(12, 1e-2);
+  const LowerMatrix m = lower_of(base);
+  const int n = m.pattern.n;
+  const auto b = random_vector(n, 7);
+  kappa::ReuseOptions ro;
+  ro.tolerance = 1e-10;
+  ro.budget_fraction = 10.0;  // this small factor: allow a few preconditioner applications
+  auto solver = kappa::make_reusing_solver(kappa::make_linear_solver(options_for("cholmod")), ro);
+  solver->analyze(m.pattern);
+  solver->set_reuse_allowed(true);
+  std::vector<double> x(n);
+  REQUIRE(solver->factorize(m.values).ok);  // no factor yet: factorised
+  solver->solve(b, x);
+  CHECK(relative_residual(base, x, b) < 1e-13);
+  CHECK(solver->stats().factorize_count == 1);
+  // 2% more on the diagonal: the old factor serves.
+  LowerMatrix near = m;
+  for (int j = 0; j < n; ++j) near.values[m.pattern.col_start[j]] *= 1.02;
+  const FactorResult r = solver->factorize(near.values);
+  CHECK(r.ok);
+  solver->solve(b, x);
+  CHECK(relative_residual(full_of(near), x, b) < 1e-10);
+  CHECK(solver->stats().factorize_count == 1);
+  CHECK(solver->stats().reused == 1);
+  CHECK(solver->stats().reuse_applications >= 2);
+  // Not allowed: factorised, and the solve is direct.
+  solver->set_reuse_allowed(false);
+  REQUIRE(solver->factorize(near.values).ok);
+  solver->solve(b, x);
+  CHECK(relative_residual(full_of(near), x, b) < 1e-13);
+  CHECK(solver->stats().factorize_count == 2);
+  // Far away (the diagonal 30 times larger): the budget runs out, the solve factorises
+  // at once and is still exact.
+  solver->set_reuse_allowed(true);
+  LowerMatrix far = m;
+  for (int j = 0; j < n; ++j) far.values[m.pattern.col_start[j]] *= (j % 2 ? 30.0 : 1.0);
+  REQUIRE(solver->factorize(far.values).ok);
+  solver->solve(b, x);
+  CHECK(relative_residual(full_of(far), x, b) < 1e-12);
+  CHECK(solver->stats().reuse_renewed == 1);
+  CHECK(solver->stats().factorize_count == 3);
+  // After a renewal the next factorisation is not tried on an old factor (backoff).
+  REQUIRE(solver->factorize(far.values).ok);
+  CHECK(solver->stats().factorize_count == 4);
+}
+
+TEST_CASE("reuse: an indefinite matrix on a stale factor gives no step, then its factorisation says why") {
+  const Sparse base = grid_laplacian_3d(8, 1e-2);
+  const LowerMatrix m = lower_of(base);
+  const int n = m.pattern.n;
+  const auto b = random_vector(n, 9);
+  SolverOptions o = options_for("cholmod");
+  o.shift_on_failure = false;  // as under adaptive damping
+  kappa::ReuseOptions ro;
+  ro.budget_fraction = 10.0;
+  auto solver = kappa::make_reusing_solver(kappa::make_linear_solver(o), ro);
+  solver->analyze(m.pattern);
+  solver->set_reuse_allowed(true);
+  REQUIRE(solver->factorize(m.values).ok);
+  LowerMatrix bad = m;
+  for (int j = 0; j < n; ++j) bad.values[m.pattern.col_start[j]] -= 4.0;  // half the spectrum below zero
+  CHECK(solver->factorize(bad.values).ok);  // kept the stale factor: not checked yet
+  std::vector<double> x(n, 0.0);
+  solver->solve(b, x);
+  CHECK_FALSE(all_finite(x));  // the renewal failed: no step
+  const FactorResult r = solver->factorize(bad.values);
+  CHECK_FALSE(r.ok);
+  CHECK(r.not_positive_definite);
+}

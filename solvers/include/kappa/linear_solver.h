@@ -38,6 +38,10 @@ struct KAPPA_API SolverOptions {
   // shift (factorize()); false returns at once with FactorResult::not_positive_definite,
   // for callers that damp the step themselves (Newton steps on indefinite energies).
   bool shift_on_failure = true;
+  // The optimizer wraps a direct back end in make_reusing_solver (factor reuse across
+  // iterations where the matrix is positive definite by construction); false factorises
+  // every matrix, as the thesis does.
+  bool reuse = true;
 };
 
 struct KAPPA_API FactorResult {
@@ -59,6 +63,25 @@ struct KAPPA_API SolverStats {
   std::string ordering;
   int eliminated = 0;           // unknowns eliminated locally before the global solve
   int lines = 0;                // pcg: lines solved along (0: block Jacobi only)
+  // make_reusing_solver: factorisations skipped (the stale factor served), preconditioner
+  // applications of the stale solves (the first one included), and stale solves that ran
+  // out of their budget and factorised at once.
+  std::int64_t reused = 0;
+  std::int64_t reuse_applications = 0;
+  std::int64_t reuse_renewed = 0;
+};
+
+// Factor reuse (make_reusing_solver).
+struct KAPPA_API ReuseOptions {
+  // Relative residual of a solve on a stale factor. The optimizer's steps are accepted by
+  // the energy they reach, not by the solve's accuracy; at 1e-8 the best energies of the
+  // bending classes at 10k-40k vertices agree with the direct solve's to 1e-11.
+  double tolerance = 1e-8;
+  // Preconditioner applications a stale solve may spend, as a fraction of what one
+  // factorisation costs (its flops over a solve's 4 nnz(L)); a solve that needs more
+  // factorises at once, one that needs more than half of it renews the factor next time.
+  double budget_fraction = 0.25;
+  int max_iterations = 40;       // and never more applications than this
 };
 
 // Optional structure for iterative back ends: families of lines, each line a list of
@@ -81,6 +104,9 @@ class KAPPA_API LinearSolver {
   virtual FactorResult factorize(std::span<const double> values) = 0;
   virtual void solve(std::span<const double> rhs, std::span<double> solution) = 0;
   virtual SolverStats stats() const = 0;
+  // make_reusing_solver only: whether the next factorize() may keep the stale factor (the
+  // caller knows whether its matrix is positive definite by construction). Default: unused.
+  virtual void set_reuse_allowed(bool) {}
 };
 
 // Throws SolverError for an unknown name, listing the valid ones.
@@ -96,5 +122,13 @@ KAPPA_API std::vector<std::string> linear_solver_names();
 // nnz(L); without that prediction it does not eliminate for cg (the thesis's baseline)
 // and always eliminates for pcg (the Schur complement is smaller and better conditioned).
 KAPPA_API std::unique_ptr<LinearSolver> make_schur_solver(const SolverOptions& options, std::vector<int> group);
+
+// A direct back end (or make_schur_solver over one) that keeps its factor across
+// factorize() calls where allowed (set_reuse_allowed) and solves the current matrix by
+// conjugate gradients preconditioned with it, to options.tolerance; renews the factor when
+// that gets expensive or fails. For symmetric positive definite matrices only: reuse is
+// not allowed until the caller says the matrix is positive definite by construction.
+KAPPA_API std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,
+                                                            const ReuseOptions& options = {});
 
 }  // namespace kappa
