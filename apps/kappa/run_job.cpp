@@ -265,6 +265,14 @@ int run_job(Job& job, const RunSettings& settings) {
               report.best_iteration, n_it, report.seconds,
               n_it ? (report.seconds - report.setup_seconds) / n_it : 0.0, report.analyze_count);
   if (!report.solver_reason.empty()) std::printf("  solver %s\n", report.solver_reason.c_str());
+  if (report.solver.reused > 0)
+    std::printf("  factor reuse: %lld of %lld matrices solved on an earlier factor (%lld preconditioner applications; "
+                "%lld renewed mid-solve)\n",
+                static_cast<long long>(report.solver.reused),
+                static_cast<long long>(report.solver.reused + report.solver.factorize_count -
+                                       report.solver.reuse_renewed),
+                static_cast<long long>(report.solver.reuse_applications),
+                static_cast<long long>(report.solver.reuse_renewed));
   if (!written.empty()) {
     std::string w;
     for (const auto& p : written) w += (w.empty() ? "" : ", ") + p;

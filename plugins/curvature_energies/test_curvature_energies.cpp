@@ -216,3 +216,29 @@ TEST_CASE("fairness_curvature evens out the principal curvatures of a perturbed 
   CHECK(s1 < 0.5 * s0);
   CHECK(s1 < 0.5 * s2);
 }
+
+TEST_CASE("willmore: solves on a stale factor (solver.reuse) give the iterates of a factorisation per step") {
+  // The perturbed icosphere: its convexified Newton models change little from one step to
+  // the next, so most steps are solved by conjugate gradients on the previous factor.
+  const nlohmann::json mesh = {{"generate", "sphere"}, {"subdivisions", 3}, {"perturb", 0.05}, {"seed", 1}};
+  auto run = [&](bool reuse) {
+    Job job = test::job({{"mesh", mesh}, {"class", "willmore"}, {"solver", {{"reuse", reuse}}}});
+    job.options.max_iterations = 20;
+    return optimize(*job.problem, job.options);
+  };
+  const RunReport with = run(true), without = run(false);
+  MESSAGE("reuse: " << with.solver.factorize_count << " factorisations, " << with.solver.reused << " reused, "
+                    << with.solver.reuse_applications << " preconditioner applications; without: "
+                    << without.solver.factorize_count << " factorisations");
+  CHECK(with.solver.reused > 0);
+  CHECK(with.solver.factorize_count < without.solver.factorize_count);
+  CHECK(without.solver.reused == 0);
+  REQUIRE(with.iterations.size() == without.iterations.size());
+  CHECK(with.best_iteration == without.best_iteration);
+  for (size_t k = 0; k < with.iterations.size(); ++k) {
+    CAPTURE(k);
+    CHECK(with.iterations[k].energy.total == doctest::Approx(without.iterations[k].energy.total).epsilon(1e-9));
+  }
+  CHECK_THROWS_WITH_AS(test::job({{"mesh", mesh}, {"class", "willmore"}, {"solver", {{"reuse", "yes"}}}}),
+                       doctest::Contains("solver.reuse must be true or false"), RecipeError);
+}

@@ -178,9 +178,11 @@ std::string describe_faces(const Problem& p, const std::vector<int>& faces) {
 
 // Memory a direct factorisation adds, MiB, from its symbolic analysis: the factor's values
 // (8 bytes per entry of nnz(L)), the solver's copy of the lower matrix and the assembled
-// values (8 + 4 + 8 bytes per entry of the pattern).
-double factor_memory_mib(const SolverStats& s, std::int64_t pattern_nnz) {
-  return (8.0 * static_cast<double>(s.factor_nnz) + 20.0 * static_cast<double>(pattern_nnz)) / (1024.0 * 1024.0);
+// values (8 + 4 + 8 bytes per entry of the pattern); with factor reuse also its copy of the
+// current matrix's values and pattern for the stale solves (8 + 4 more).
+double factor_memory_mib(const SolverStats& s, std::int64_t pattern_nnz, bool reuse) {
+  return (8.0 * static_cast<double>(s.factor_nnz) + (reuse ? 32.0 : 20.0) * static_cast<double>(pattern_nnz)) /
+         (1024.0 * 1024.0);
 }
 
 // MemAvailable of /proc/meminfo in MiB; 0 when unknown.
@@ -280,12 +282,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   auto active_solver = [&]() -> LinearSolver& {
     const int k = problem.normal_motion_active() ? 1 : 0;
     if (!solvers[k]) {
+      const bool direct = solver_options.name == "auto" || solver_options.name == "cholmod" || solver_options.name == "ldlt";
       solvers[k] = make_schur_solver(solver_options, problem.elimination_groups());
+      if (direct && solver_options.reuse) solvers[k] = make_reusing_solver(std::move(solvers[k]));
       if (solver_options.name == "pcg" && k == 0) solvers[k]->set_lines(problem.solver_lines());
       solvers[k]->analyze(problem.solver_pattern());
-      const bool direct = solver_options.name == "auto" || solver_options.name == "cholmod" || solver_options.name == "ldlt";
       if (direct) {
-        const double estimate = factor_memory_mib(solvers[k]->stats(), problem.solver_pattern().nnz());
+        const double estimate =
+            factor_memory_mib(solvers[k]->stats(), problem.solver_pattern().nnz(), solver_options.reuse);
         report.factor_estimate_mib = std::max(report.factor_estimate_mib, estimate);
         const bool fits = !(budget > 0) || estimate <= budget;
         if (solver_options.name == "auto") {
@@ -479,6 +483,10 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       t0 = Clock::now();
       LinearSolver& solver = active_solver();
       ds.resize(problem.num_solver_unknowns());
+      // Rows give J^T J, the convexified elements positive semidefinite blocks, eps and the
+      // damping a positive diagonal: such a matrix may be solved on an earlier factor. The
+      // exact element Hessians may be indefinite, which only a factorisation tells.
+      solver.set_reuse_allowed(problem.num_elements() == 0 || convex);
       const FactorResult fr = solver.factorize(hs);
       rec.time.factorize += seconds_since(t0);
       rec.shift = fr.shift;
@@ -842,10 +850,14 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
   report.solver = (solvers[1] ? solvers[1] : solvers[0])->stats();
   report.solver.analyze_count = 0;
   report.solver.factorize_count = 0;
+  report.solver.reused = report.solver.reuse_applications = report.solver.reuse_renewed = 0;
   for (const auto& sv : solvers)
     if (sv) {
       report.solver.analyze_count += sv->stats().analyze_count;
       report.solver.factorize_count += sv->stats().factorize_count;
+      report.solver.reused += sv->stats().reused;
+      report.solver.reuse_applications += sv->stats().reuse_applications;
+      report.solver.reuse_renewed += sv->stats().reuse_renewed;
     }
   report.analyze_count = report.solver.analyze_count;
   report.seconds = seconds_since(t_start);

@@ -85,7 +85,8 @@ double memory_mib(const json& v) {
 const std::vector<std::string> kTermKeys = {"term", "weight", "params", "enabled", "class"};
 const std::vector<std::string> kSolverKeys = {"name",         "ordering",          "eps",       "damping",
                                               "cg_tolerance", "cg_max_iterations", "eliminate", "motion",
-                                              "relax",        "motion_switch",     "normal_start",     "max_memory"};
+                                              "relax",        "motion_switch",     "normal_start",     "max_memory",
+                                              "reuse"};
 const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle",
@@ -171,6 +172,7 @@ OptimizerOptions options_from_recipe(const json& r) {
   o.solver.cg_max_iterations = s["cg_max_iterations"].get<int>();
   o.solver.eliminate = s["eliminate"].get<std::string>();
   o.max_memory_mib = s["max_memory"].get<double>();
+  o.solver.reuse = s["reuse"].get<bool>();
   o.eps = Schedule::from_json(s["eps"], "solver.eps");
   o.adaptive_damping = s["damping"] == "adaptive";
   o.relax = s["relax"].get<double>();
@@ -364,6 +366,9 @@ json resolve_recipe(const json& in, const Registry& registry) {
       (solver["eliminate"] != "auto" && solver["eliminate"] != "always" && solver["eliminate"] != "never"))
     throw RecipeError(fmt::format("solver.eliminate must be 'auto', 'always' or 'never', not {}",
                                   solver["eliminate"].dump()));
+  fill("reuse", so.reuse);
+  if (!solver["reuse"].is_boolean())
+    throw RecipeError(fmt::format("solver.reuse must be true or false, not {}", solver["reuse"].dump()));
   fill("motion", "full");
   if (!solver["motion"].is_string() ||
       (solver["motion"] != "full" && solver["motion"] != "normal" && solver["motion"] != "full-then-normal"))
@@ -654,6 +659,9 @@ json history_json(const RunReport& r, const Mesh& mesh) {
   h["solver"] = {{"factor_nnz", r.solver.factor_nnz}, {"ordering", r.solver.ordering},
                  {"analyze_count", r.solver.analyze_count}, {"factorize_count", r.solver.factorize_count},
                  {"eliminated", r.solver.eliminated}, {"factor_flops", r.solver.factor_flops}};
+  h["solver"]["reused"] = r.solver.reused;
+  h["solver"]["reuse_applications"] = r.solver.reuse_applications;
+  h["solver"]["reuse_renewed"] = r.solver.reuse_renewed;
   h["solver"]["name"] = r.solver_name;
   h["solver"]["reason"] = r.solver_reason;
   h["solver"]["factor_estimate_mib"] = r.factor_estimate_mib;
