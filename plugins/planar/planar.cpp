@@ -155,7 +155,7 @@ void register_planar(Registry* r) {
                   "stop": {"max_iterations": 30, "energy_rtol": 1e-12, "step_tol": 1e-10,
                            "metrics": {"planarity_max": 1e-4}, "min_area_ratio": 1e-2},
                   "solver": {"eps": {"from": 0.3, "to": 1e-3, "iterations": 3}, "damping": "adaptive",
-                             "ordering": "metis"}
+                             "ordering": "metis", "reuse": false}
                 })"),
                 {{"boundary", "glide", "'glide' (default), 'fixed' or 'free' (term glide_boundary)"},
                  {"reference", "", "reference surface file; empty: the input mesh (term closeness_reference)", true},
