@@ -865,28 +865,6 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
 }
 
 
-namespace {
-
-// Face normals (Newell) and areas of `p` (normalised units) for the start's checks.
-void face_geometry(const Mesh& mesh, const double* p, std::vector<Vec3>& normal, std::vector<double>& area) {
-  normal.assign(mesh.num_faces(), Vec3::Zero());
-  area.assign(mesh.num_faces(), 0.0);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto fv = mesh.face_vertices(f);
-    Vec3 n = Vec3::Zero();
-    for (size_t k = 0; k < fv.size(); ++k) {
-      const Vec3 a(p[3 * fv[k]], p[3 * fv[k] + 1], p[3 * fv[k] + 2]);
-      const int w = fv[(k + 1) % fv.size()];
-      const Vec3 b(p[3 * w], p[3 * w + 1], p[3 * w + 2]);
-      n += a.cross(b);
-    }
-    area[f] = 0.5 * n.norm();
-    normal[f] = area[f] > 0 ? Vec3(n / (2.0 * area[f])) : Vec3(Vec3::Zero());
-  }
-}
-
-}  // namespace
-
 StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method) {
   StartReport report;
   report.method = method;
@@ -967,26 +945,8 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
     }
   }
   report.moved = n;
-  // The checks: no collapsed face, no fold, a lower energy.
-  std::vector<Vec3> normal_in, normal_start;
-  std::vector<double> area_in, area_start;
-  face_geometry(mesh, x.data(), normal_in, area_in);  // (the input's normals are not used)
-  face_geometry(mesh, start.data(), normal_start, area_start);
-  auto smallest_over_mean = [](const std::vector<double>& a) {
-    double sum = 0.0, least = std::numeric_limits<double>::infinity();
-    for (double v : a) {
-      sum += v;
-      least = std::min(least, v);
-    }
-    return a.empty() || !(sum > 0) ? 0.0 : least / (sum / static_cast<double>(a.size()));
-  };
-  const double smallest_in = smallest_over_mean(area_in);
-  report.smallest_face = smallest_over_mean(area_start);
-  for (int e = 0; e < mesh.num_edges(); ++e) {
-    const int h = mesh.edge_halfedge(e);
-    const int f = mesh.face(h), g = mesh.face(h ^ 1);
-    if (f >= 0 && g >= 0 && normal_start[f].dot(normal_start[g]) <= 0.0) ++report.folds;
-  }
+  // The checks: no collapsed face, no fold, a lower energy (the problem's own geometry of
+  // the input, then of the start).
   const Weights weights{problem, options};
   const auto w0 = weights.at(0);
   std::vector<double> sums;
@@ -995,6 +955,7 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
   problem.term_sums(sums);
   report.energy_input = energies(problem, sums, w0).total;
   problem.metrics(0, report.input_metrics);
+  const double smallest_in = smallest_face(problem).of_mean;
   const std::vector<double> saved = x;
   std::copy(start.begin(), start.end(), problem.x().begin());
   problem.reinitialize();
@@ -1002,6 +963,13 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
   problem.evaluate(0);
   problem.term_sums(sums);
   report.energy_start = energies(problem, sums, w0).total;
+  report.smallest_face = smallest_face(problem).of_mean;
+  const auto& normal = problem.geometry().face_normal;
+  for (int e = 0; e < mesh.num_edges(); ++e) {
+    const int h = mesh.edge_halfedge(e);
+    const int f = mesh.face(h), g = mesh.face(h ^ 1);
+    if (f >= 0 && g >= 0 && normal[f].dot(normal[g]) <= 0.0) ++report.folds;
+  }
   const double collapse = std::min(1e-10, 0.1 * smallest_in);
   if (!std::isfinite(report.energy_start) || report.folds > 0 || !(report.smallest_face >= collapse) ||
       !(report.energy_start < report.energy_input - 1e-9 * std::abs(report.energy_input))) {
