@@ -87,7 +87,8 @@ struct FactorEstimate {
   std::int64_t factor_nnz = 0;
   double analyze_seconds = 0;
   double rss_mib = 0;       // resident after set-up (mesh, problem, pattern)
-  double estimate_mib = 0;  // rss + factor values + matrix copies (see estimate_memory_mib)
+  double factor_mib = 0;    // what the factorisation adds (factor_memory_mib, as the run checks it)
+  double estimate_mib = 0;  // rss + factor_mib
   int eliminated_by_run = 0;  // unknowns the run's solver eliminates locally (solver.eliminate)
   // The other choice of solver.eliminate ("always" if the run eliminates nothing, else
   // "never"), analysed for comparison: unknowns of the factorised system and its nnz(L).
@@ -125,13 +126,6 @@ struct BenchResult {
   bool skipped = false;         // not run: the estimate exceeded the memory limit
   FactorEstimate estimate;
 };
-
-// Memory a CHOLMOD factorisation adds, in MiB: the factor's values (8 bytes per entry of
-// nnz(L) as supernodal storage; row indices are per supernode and small), CHOLMOD's copy
-// of the lower matrix (8 + 4 bytes per entry) and the assembled values (8 bytes).
-double estimate_memory_mib(std::int64_t factor_nnz, std::int64_t hessian_nnz) {
-  return (8.0 * static_cast<double>(factor_nnz) + 20.0 * static_cast<double>(hessian_nnz)) / (1024.0 * 1024.0);
-}
 
 struct BenchSettings {
   std::string metric;
@@ -175,11 +169,12 @@ BenchResult bench_job(const std::string& name, const nlohmann::json& recipe, con
       solver->analyze(job.problem->hessian_pattern());
       e.factor_nnz = solver->stats().factor_nnz;
       e.eliminated_by_run = solver->stats().eliminated;
+      e.factor_mib = factor_memory_mib(solver->stats(), b.hessian_nnz, job.options.solver.reuse);
     } catch (const Error& err) {
       failed = err.what();  // e.g. CHOLMOD_TOO_LARGE: nnz(L) beyond the int interface
     }
     e.analyze_seconds = std::chrono::duration<double>(Clock::now() - ta).count();
-    e.estimate_mib = e.rss_mib + estimate_memory_mib(e.factor_nnz, b.hessian_nnz);
+    e.estimate_mib = e.rss_mib + e.factor_mib;
     e.done = true;
     if (!failed.empty()) {
       std::fprintf(stderr, "  %s: symbolic analysis failed: %s\n", name.c_str(), failed.c_str());
@@ -389,7 +384,7 @@ nlohmann::json result_json(const BenchResult& b) {
   if (b.estimate.done) {
     const auto& e = b.estimate;
     j["estimate"] = {{"factor_nnz", e.factor_nnz}, {"analyze_seconds", e.analyze_seconds}, {"resident_mib", e.rss_mib},
-                     {"estimated_peak_mib", e.estimate_mib}};
+                     {"factor_mib", e.factor_mib}, {"estimated_peak_mib", e.estimate_mib}};
     j["estimate"]["eliminated"] = e.eliminated_by_run;
     if (e.compared)
       j["other_elimination"] = {{"choice", e.compared_note}, {"unknowns_factorised", e.other_unknowns},

@@ -194,6 +194,11 @@ KAPPA_API StartReport apply_start(Problem& problem, const OptimizerOptions& opti
 
 KAPPA_API double available_memory_mib();
 
+// Memory a direct factorisation adds, MiB, from its symbolic analysis (stats.factor_nnz)
+// and the solver's pattern (pattern_nnz entries); `reuse` adds the copy of the matrix kept
+// for solves on an earlier factor. The optimizer's memory check and `kappa bench` use it.
+KAPPA_API double factor_memory_mib(const SolverStats& stats, std::int64_t pattern_nnz, bool reuse);
+
 // Runs the loop on a problem that is set up. On return x holds the best iterate.
 KAPPA_API RunReport optimize(Problem& problem, const OptimizerOptions& options,
                    const IterationCallback& on_iteration = {});

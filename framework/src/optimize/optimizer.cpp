@@ -176,10 +176,9 @@ std::string describe_faces(const Problem& p, const std::vector<int>& faces) {
 
 }  // namespace
 
-// Memory a direct factorisation adds, MiB, from its symbolic analysis: the factor's values
-// (8 bytes per entry of nnz(L)), the solver's copy of the lower matrix and the assembled
-// values (8 + 4 + 8 bytes per entry of the pattern); with factor reuse also its copy of the
-// current matrix's values and pattern for the stale solves (8 + 4 more).
+// The factor's values (8 bytes per entry of nnz(L)), the solver's copy of the lower matrix
+// and the assembled values (8 + 4 + 8 bytes per entry of the pattern); with factor reuse
+// also its copy of the current matrix's values and pattern for the stale solves (8 + 4 more).
 double factor_memory_mib(const SolverStats& s, std::int64_t pattern_nnz, bool reuse) {
   return (8.0 * static_cast<double>(s.factor_nnz) + (reuse ? 32.0 : 20.0) * static_cast<double>(pattern_nnz)) /
          (1024.0 * 1024.0);
