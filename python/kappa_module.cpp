@@ -218,9 +218,12 @@ struct ProgressHook {
           err.attr("flush")();
         }
       } else if (!progress.is_none()) {
-        if (term_names.empty())
+        if (term_names.empty() && !record.polish)
           for (const auto& t : problem.terms()) term_names.push_back(t.name);
-        progress(to_python(kappa::iteration_json(record, term_names)));
+        std::vector<std::string> polish_names;  // the polish stage's problem has its own terms
+        if (record.polish)
+          for (const auto& t : problem.terms()) polish_names.push_back(t.name);
+        progress(to_python(kappa::iteration_json(record, record.polish ? polish_names : term_names)));
       }
       if (PyErr_CheckSignals() != 0) throw py::error_already_set();
     } catch (py::error_already_set& e) {

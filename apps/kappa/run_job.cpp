@@ -157,7 +157,7 @@ int run_job(Job& job, const RunSettings& settings) {
   last_line = Clock::now();
   auto on_iteration = [&](const IterationRecord& r, const Problem& p) {
     progress(r, p);
-    if (report_builder) report_builder->on_iteration(r, p);
+    if (report_builder && !r.polish) report_builder->on_iteration(r, p);  // snapshots of the run's own problem
   };
   const JobRun run = execute_job(job, !job.outputs.fields.empty() || report_builder.has_value(), on_iteration);
   const Mesh& result_mesh = job.problem->mesh();  // a new mesh after remeshing
@@ -245,6 +245,8 @@ int run_job(Job& job, const RunSettings& settings) {
   if (job.start.method != "input")
     std::printf("  start: %s\n", job.start.used ? job.start.reason.c_str()
                                                : ("the input (the harmonic start is not used: " + job.start.reason + ")").c_str());
+  if (job.recipe.contains("polish") && job.recipe["polish"].is_object())
+    std::printf("  polish: %s\n", run.polish.reason.c_str());
   std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",
               sci(job.start.used ? job.start.energy_input : report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),
               sci(report.best.fairness).c_str(), sci(report.best.target).c_str(),
@@ -261,9 +263,12 @@ int run_job(Job& job, const RunSettings& settings) {
     std::printf("  target check (%s): %s %s %s -> %s, %s\n", t.source.c_str(), t.name.c_str(), t.statistic.c_str(),
                 sci(t.initial).c_str(), sci(t.result).c_str(), t.improved ? "improved" : "not improved");
   const int n_it = static_cast<int>(report.iterations.size());
-  std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration), symbolic analysis %dx\n",
+  const double polish_seconds = run.polish.ran ? run.polish.report.seconds : 0.0;  // in report.seconds
+  std::printf("  best iterate %d of %d iterations, %.3f s (%.4f s per iteration%s), symbolic analysis %dx\n",
               report.best_iteration, n_it, report.seconds,
-              n_it ? (report.seconds - report.setup_seconds) / n_it : 0.0, report.analyze_count);
+              n_it ? (report.seconds - polish_seconds - report.setup_seconds) / n_it : 0.0,
+              run.polish.ran ? fmt::format("; the polish {:.3f} s", polish_seconds).c_str() : "",
+              report.analyze_count);
   if (!report.solver_reason.empty()) std::printf("  solver %s\n", report.solver_reason.c_str());
   if (report.solver.reused > 0)
     std::printf("  factor reuse: %lld of %lld matrices solved on an earlier factor (%lld preconditioner applications; "

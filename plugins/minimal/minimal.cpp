@@ -545,7 +545,9 @@ void register_minimal(Registry* r) {
                   "stop": {"max_iterations": 100, "energy_rtol": 1e-12, "step_tol": 1e-10, "fold_angle": 120},
                   "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "normal"},
                   "estimate": {"quantity": "H-c", "parameter_from": "H"},
-                  "start": "harmonic"
+                  "start": "harmonic",
+                  "polish": {"class": "developable", "when": {"volume": 0},
+                             "terms": [{"term": "curvature_fit_energy", "params": {"kind": "mean"}}]}
                 })"),
                 {{"H", 0.0, "target mean curvature (model units; sphere with outward normals: H = 1/R)"},
                  {"volume", 0.0, "prescribed enclosed volume instead (model units^3; 0: none; H then starts the "

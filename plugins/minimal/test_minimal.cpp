@@ -9,6 +9,7 @@
 #include <kappa/recipe.h>
 #include <kappa/testing/plugins.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <tuple>
@@ -405,4 +406,83 @@ TEST_CASE("gauss_bonnet: -2 sum K A from the boundary angles (Gauss-Bonnet), tot
                                                        << ", radial rms " << rms << ", barrier " << fairness);
   CHECK(rms < 1e-2);
   CHECK(std::abs(willmore / (4 * std::numbers::pi) - 1) < 2e-2);
+}
+
+namespace {
+
+// Median over the estimated vertices of |H - c| / c, H from `estimates`.
+double median_relative_h_error(const std::vector<VertexCurvature>& estimates, double c) {
+  std::vector<double> e;
+  for (const auto& k : estimates)
+    if (k.valid) e.push_back(std::abs(0.5 * (k.k1 + k.k2) - c) / c);
+  REQUIRE(!e.empty());
+  std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
+  return e[e.size() / 2];
+}
+
+}  // namespace
+
+TEST_CASE("cmc: the polish makes the fitted H exact, from a converged run only, and not with a prescribed volume") {
+  const nlohmann::json mesh = {{"generate", "disc"}, {"radius", 1.0}, {"rings", 10},
+                               {"perturb", 0.3},     {"perturb_mode", "random"}, {"seed", 3}};
+  auto run = [&](nlohmann::json extra) {
+    nlohmann::json r = {{"mesh", mesh}, {"class", "cmc"}, {"params", {{"H", 0.5}}}};
+    if (extra.is_object()) r.update(extra);
+    Job job = test::job(r);
+    JobRun out = execute_job(job, false);
+    return std::make_pair(std::move(out), job.problem->model_positions());
+  };
+  const auto [polished, p] = run({});
+  const auto [plain, q] = run({{"polish", false}});
+  REQUIRE(polished.polish.ran);
+  CHECK(polished.polish.used);
+  CHECK(polished.polish.report.converged);
+  CHECK(!plain.polish.ran);
+  // The run before the polish is the same run: its iterations and best energy agree.
+  CHECK(polished.report.iterations.size() == plain.report.iterations.size());
+  CHECK(polished.report.best.total == doctest::Approx(plain.report.best.total).epsilon(1e-12));
+  const Job reference = test::job({{"mesh", mesh}, {"class", "cmc"}});
+  const Mesh& m = reference.problem->mesh();
+  const double fitted = median_relative_h_error(curvature_paraboloid(m, p), 0.5);
+  const double fitted_plain = median_relative_h_error(curvature_paraboloid(m, q), 0.5);
+  MESSAGE("one-ring paraboloid median |H - c| / c: " << fitted_plain << " -> " << fitted << " ("
+                                                     << polished.polish.report.iterations.size() << " polish iterations)");
+  CHECK(fitted < 1e-8);
+  CHECK(fitted_plain > 1e-5);  // the cotangent critical point is not the fitted one
+  // Both are the cap of radius 2 on the unit circle; the boundary stays where it was.
+  CHECK(std::abs(sphere_fit(p).radius - 2.0) < 2e-2);
+  for (const auto& loop : m.boundary_loops())
+    for (int v : loop) CHECK(p[v] == q[v]);
+
+  // A run that does not converge is not polished; nor one with a prescribed volume.
+  const auto [short_run, s] = run({{"stop", {{"max_iterations", 1}, {"require_improvement", false}}}});
+  CHECK(!short_run.polish.ran);
+  CHECK(short_run.polish.reason.find("did not converge") != std::string::npos);
+  const auto [by_volume, v] = run({{"params", {{"H", 0.5}, {"volume", 0.4}}}});
+  CHECK(!by_volume.polish.ran);
+  CHECK(by_volume.polish.reason.find("volume") != std::string::npos);
+  // A polish the recipe writes is checked like a recipe.
+  CHECK_THROWS_WITH_AS(test::job({{"mesh", mesh}, {"class", "cmc"}, {"polish", {{"sweeps", 3}}}}),
+                       doctest::Contains("sweeps"), RecipeError);
+  CHECK_THROWS_WITH_AS(test::job({{"mesh", mesh}, {"class", "cmc"}, {"polish", {{"class", "no-such-class"}}}}),
+                       doctest::Contains("polish"), RecipeError);
+}
+
+TEST_CASE("cmc: on the shared bump-domain (an irregular triangulation) the paraboloid H is within 2% of c" *
+          test::needs_shared("open/bump-domain.obj")) {
+  // The cotangent critical point of A - 2 c V is bumpy at the scale of one ring on this
+  // mesh (one-ring paraboloid median |H - c| 8% of c, cotangent RMS H 0.4999); the polish
+  // on the fitted H removes that, as the independent jet estimate confirms.
+  Job job = test::job({{"mesh", test::shared_data("open/bump-domain.obj")}, {"class", "cmc"}, {"params", {{"H", 0.5}}}});
+  const JobRun run = execute_job(job, false);
+  REQUIRE(run.polish.used);
+  CHECK(run.report.converged);
+  const Mesh& m = job.problem->mesh();
+  const auto p = job.problem->model_positions();
+  const double paraboloid = median_relative_h_error(curvature_paraboloid(m, p), 0.5);
+  const double jet = median_relative_h_error(curvature_jet(m, p, {4, 3, 0.0}), 0.5);
+  MESSAGE("bump-domain cmc H = 0.5: median |H - c| / c, one-ring paraboloid " << paraboloid << ", jet (degree 4, 3 rings) "
+                                                                            << jet);
+  CHECK(paraboloid < 0.02);
+  CHECK(jet < 0.02);
 }

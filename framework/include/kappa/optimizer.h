@@ -119,6 +119,7 @@ struct KAPPA_API PhaseTimes {
 
 struct KAPPA_API IterationRecord {
   int iteration = 0;
+  bool polish = false;      // an iteration of a recipe's polish stage (Job::make_polish), numbered from 1
   Energies energy;          // after the step, with the weights the step used
   double max_target = 0;    // largest per-vertex weighted target energy after the step
   double step = 0;          // max |dx| (normalised units)

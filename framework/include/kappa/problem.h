@@ -95,6 +95,10 @@ class KAPPA_API Problem {
   // Positions in model units (de-normalised) of the current x.
   std::vector<Vec3> model_positions() const;
   std::vector<Vec3> model_positions(const std::vector<double>& x) const;
+  // Sets the vertex entries of x to positions in model units (a vertex at its input
+  // position gets its input entries bit for bit); the caller reinitialises, refreshes and
+  // evaluates. Used where a later stage's result comes back (Job polish).
+  void set_model_positions(const std::vector<Vec3>& p);
 
   // Per-iteration pipeline.
   void refresh(int iteration);  // geometry, then every term's refresh()

@@ -53,6 +53,12 @@ struct KAPPA_API Job {
   std::function<std::unique_ptr<Problem>(Mesh)> rebuild_problem;
   // The recipe's "start" as applied to the problem (apply_start): the run's first iterate.
   StartReport start;
+  // The recipe's "polish" (docs/recipes.md, "Polish"): the second run that starts from a
+  // converged result, as a job on that mesh (set by make_job where the recipe has one and
+  // its "when" holds; it refers to the registry make_job was given). `polish_skipped` says
+  // why a recipe's polish will not run ("" where it will or where there is none).
+  std::function<Job(Mesh)> make_polish;
+  std::string polish_skipped;
 };
 
 // Builds a mesh from a recipe's "mesh" value: a path string, {"file": path}, or
@@ -185,6 +191,14 @@ struct JobRun {
   // positions and fields are then of the last mesh (job.problem->mesh()), `input` stays
   // the input's, and the fields' displacement is measured from the last remeshed mesh.
   std::vector<RemeshRound> remesh;
+  // The polish stage (Job::make_polish): whether it ran, whether its result was taken
+  // (only a converged polish is), why, and its own run (iterations, energies of its terms).
+  struct Polish {
+    bool ran = false, used = false;
+    std::string reason;
+    RunReport report;
+    std::vector<std::string> term_names;  // the polish problem's terms, for its iterations
+  } polish;
 };
 
 // Optimises the job's problem (optimize() with job.options and `on_iteration`), then
@@ -197,6 +211,10 @@ struct JobRun {
 // its iteration limit (or stalled after some progress) or stop.max_iterations are spent;
 // job.problem is then the last round's, and the report's iterations are concatenated
 // (numbered across rounds), its best iterate the last round's.
+// With a "polish" (Job::make_polish) and a converged run: the polish job on the result;
+// its best iterate becomes the result if it converged (JobRun::polish), and the fields,
+// estimate and checks are of that result. Its iterations reach `on_iteration` numbered
+// after the run's.
 KAPPA_API JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
 
 // The history of a run (`kappa optimize --history`): history_json plus the resolved

@@ -619,6 +619,15 @@ void Problem::reinitialize() {
 
 std::vector<Vec3> Problem::model_positions() const { return model_positions(x_); }
 
+void Problem::set_model_positions(const std::vector<Vec3>& p) {
+  if (p.size() != static_cast<size_t>(mesh_.num_vertices()))
+    throw Error(fmt::format("set_model_positions: {} positions for {} vertices", p.size(), mesh_.num_vertices()));
+  for (size_t v = 0; v < p.size(); ++v) {
+    const bool unmoved = !x_initial_.empty() && p[v] == mesh_.position(v);
+    for (int c = 0; c < 3; ++c) x_[3 * v + c] = unmoved ? x_initial_[3 * v + c] : (p[v][c] - center_[c]) / scale_;
+  }
+}
+
 std::vector<Vec3> Problem::model_positions(const std::vector<double>& x) const {
   // Vertices the run did not move come back bit for bit (no normalisation round-off).
   std::vector<Vec3> p(mesh_.num_vertices());

@@ -230,6 +230,46 @@ TargetCheck check_target(const Job& job, const JobRun& run) {
   return t;
 }
 
+// The polish stage of a converged run (Job::make_polish): a job of the polish recipe on
+// the result, whose best iterate becomes the result only if it converged with finite
+// positions. Its time counts in the run's seconds.
+void run_polish(Job& job, JobRun& run, const IterationCallback& on_iteration) {
+  JobRun::Polish& polish = run.polish;
+  Problem& problem = *job.problem;
+  Mesh mesh = problem.mesh();
+  mesh.positions() = problem.model_positions();
+  Job pj = job.make_polish(std::move(mesh));
+  pj.options.interrupt = job.options.interrupt;  // Ctrl-C ends the polish too (its result is then not used)
+  polish.ran = true;
+  for (const auto& t : pj.problem->terms()) polish.term_names.push_back(t.name);
+  IterationCallback hook;
+  if (on_iteration)
+    hook = [&on_iteration](const IterationRecord& r, const Problem& p) {
+      IterationRecord marked = r;
+      marked.polish = true;
+      on_iteration(marked, p);
+    };
+  polish.report = optimize(*pj.problem, pj.options, hook);
+  run.report.seconds += polish.report.seconds;
+  const RunReport& pr = polish.report;
+  const std::vector<Vec3> p = pj.problem->model_positions();
+  const bool finite = std::all_of(p.begin(), p.end(), [](const Vec3& q) { return q.allFinite(); });
+  if (pr.termination != Termination::converged || !finite || pr.iterations.empty()) {
+    polish.reason = pr.iterations.empty() && pr.termination == Termination::converged
+                        ? "nothing to polish: " + pr.reason
+                        : fmt::format("not used (the result is the run's): {}", finite ? pr.reason : "not finite");
+    return;
+  }
+  problem.set_model_positions(p);
+  problem.reinitialize();
+  const int last = run.report.iterations.empty() ? 0 : run.report.iterations.back().iteration;
+  problem.refresh(last);
+  problem.evaluate(last);
+  polish.used = true;
+  polish.reason = fmt::format("{} iteration{}, {:.3g} s: {}", pr.iterations.size(), pr.iterations.size() == 1 ? "" : "s",
+                              pr.seconds, pr.reason);
+}
+
 }  // namespace
 
 JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration) {
@@ -251,6 +291,12 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
     run.report = optimize_with_remeshing(job, on_iteration, run.remesh, round_start);
   else
     run.report = optimize(*job.problem, job.options, on_iteration);
+  if (job.make_polish && run.report.termination == Termination::converged) {
+    run_polish(job, run, on_iteration);
+  } else if (job.recipe.contains("polish") && job.recipe["polish"].is_object()) {
+    run.polish.reason = !job.polish_skipped.empty() ? "not run: " + job.polish_skipped
+                                                    : "not run: the run did not converge";
+  }
   Problem& problem = *job.problem;  // the last round's with "remesh"
   const Mesh& mesh = problem.mesh();
   const RunReport& report = run.report;
@@ -329,6 +375,19 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
     h["start"].update({{"moved", st.moved}, {"energy_input", st.energy_input}, {"energy_start", st.energy_start},
                        {"smallest_face", st.smallest_face}, {"folds", st.folds}});
   for (const Metric& m : st.input_metrics) h["start"]["input_metrics"][m.name] = m.value;
+  if (job.recipe.contains("polish") && job.recipe["polish"].is_object()) {
+    const JobRun::Polish& pol = run.polish;
+    h["polish"] = {{"ran", pol.ran}, {"used", pol.used}, {"reason", pol.reason}};
+    if (pol.ran) {
+      const RunReport& pr = pol.report;
+      nlohmann::json its = nlohmann::json::array();
+      for (const auto& it : pr.iterations) its.push_back(iteration_json(it, pol.term_names));
+      h["polish"].update({{"converged", pr.converged}, {"termination", to_string(pr.termination)},
+                          {"seconds", pr.seconds}, {"energy_initial", pr.initial.total},
+                          {"energy_best", pr.best.total}, {"best_iteration", pr.best_iteration},
+                          {"iterations", its}});
+    }
+  }
   if (job.recipe.contains("remesh")) {
     nlohmann::json rounds = nlohmann::json::array();
     for (const RemeshRound& r : run.remesh)

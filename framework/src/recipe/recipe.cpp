@@ -53,7 +53,27 @@ json overlay(json base, const json& over) {
 
 const std::vector<std::string> kTopKeys = {"mesh", "class", "params", "terms", "weights", "solver",
                                            "stop", "output", "normalize", "description", "estimate",
-                                           "remesh", "start"};
+                                           "remesh", "start", "polish"};
+const std::vector<std::string> kPolishKeys = {"class", "params", "terms", "solver", "stop", "weights", "when"};
+
+// "polish": false, or {"class", "params", "terms", "solver", "stop", "weights": as in a
+// recipe; "when": {parameter: number}}: a second run from a converged result
+// (docs/recipes.md, "Polish"). Only the form is checked here; make_job resolves it.
+void check_polish(const json& p) {
+  if (p.is_boolean() && !p.get<bool>()) return;
+  if (!p.is_object())
+    throw RecipeError(fmt::format("'polish' must be false or an object, not {}", p.dump()));
+  check_keys(p, "polish", kPolishKeys);
+  check_type(p, "class", "polish", [](const json& j) { return j.is_string(); }, "a string");
+  check_type(p, "terms", "polish", [](const json& j) { return j.is_array(); }, "a list");
+  for (const char* k : {"params", "solver", "stop", "weights"})
+    check_type(p, k, "polish", [](const json& j) { return j.is_object(); }, "an object");
+  check_type(p, "when", "polish",
+             [](const json& j) {
+               return j.is_object() && std::all_of(j.begin(), j.end(), [](const json& e) { return e.is_number(); });
+             },
+             "an object of parameter names and numbers, e.g. {\"volume\": 0}");
+}
 constexpr double kPcgTolerance = 1e-4;  // default cg_tolerance of solver "pcg"
 
 // solver.max_memory: MiB as a number, or a size string "512M", "4G", "1.5GiB", "2T" (binary
@@ -227,6 +247,14 @@ json resolve_recipe(const json& in, const Registry& registry) {
   check_type(in, "start", "", [](const json& j) { return j.is_string() && (j == "input" || j == "harmonic"); },
              "'input' or 'harmonic'");
   out["start"] = in.value("start", base.value("start", std::string("input")));
+  if (in.contains("polish") || base.contains("polish")) {
+    // The recipe's object overrides the class's key by key (as "solver" and "stop" do).
+    const json& mine = in.contains("polish") ? in["polish"] : base["polish"];
+    out["polish"] = mine.is_object() && base.contains("polish") && base["polish"].is_object()
+                        ? overlay(base["polish"], mine)
+                        : mine;
+    check_polish(out["polish"]);
+  }
   // What the run reports as "target estimated by the osculating paraboloid":
   // {"quantity": "H" | "H-c" | ..., "parameter": number | "parameter_from": term parameter}.
   const json estimate = overlay(base.value("estimate", json::object()), in.value("estimate", json::object()));
@@ -538,12 +566,72 @@ void map_recipe_files(json& resolved, const Registry& registry,
   }
 }
 
+namespace {
+
+// Job::make_polish from the resolved recipe's "polish" object. The class's parameters
+// (its --param values as the run's terms hold them) carry over to the polish terms that
+// declare them, unless the polish sets them; "when" names term parameters of the run that
+// must have the given values for the polish to run. A polish the recipe's class brings
+// whose class or terms are not registered (a plugin not loaded) is skipped with the
+// reason; one the recipe itself wrote is an error then.
+void set_polish(Job& job, const json& input, const Registry& registry) {
+  const auto it = job.recipe.find("polish");
+  if (it == job.recipe.end() || !it->is_object()) return;
+  const json& p = *it;
+  const SurfaceClassInfo* c = job.recipe.contains("class") ? registry.find_class(job.recipe["class"].get<std::string>())
+                                                           : nullptr;
+  auto value_of = [&](const std::string& name) -> std::optional<double> {
+    if (const json* v = term_parameter(job.recipe, name)) return v->get<double>();
+    if (c)
+      for (const auto& cp : c->params)
+        if (cp.name == name && cp.default_value->is_number()) return cp.default_value->get<double>();
+    return std::nullopt;
+  };
+  const json when = p.value("when", json::object());
+  for (const auto& [name, want] : when.items()) {
+    const auto have = value_of(name);
+    if (!have || *have != want.get<double>()) {
+      job.polish_skipped = have ? fmt::format("its condition {} = {:g} does not hold ({} = {:g})", name,
+                                              want.get<double>(), name, *have)
+                                : fmt::format("its condition {} = {:g} names no parameter of this recipe", name,
+                                              want.get<double>());
+      return;
+    }
+  }
+  json r = {{"mesh", "the converged result"}, {"normalize", job.recipe["normalize"]}};
+  for (const char* k : {"class", "params", "terms", "solver", "stop", "weights"})
+    if (p.contains(k)) r[k] = p[k];
+  try {
+    const json probe = resolve_recipe(r, registry);
+    std::set<std::string> declared;
+    for (const auto& t : probe["terms"])
+      if (const TermInfo* info = registry.find_term(t["term"].get<std::string>()))
+        for (const auto& spec : info->params) declared.insert(spec.name);
+    json params = r.value("params", json::object());
+    if (c)
+      for (const auto& cp : c->params)
+        if (declared.count(cp.name) && !params.contains(cp.name))
+          if (const auto v = value_of(cp.name)) params[cp.name] = *v;
+    if (!params.empty()) r["params"] = params;
+    resolve_recipe(r, registry);
+  } catch (const RecipeError& e) {
+    if (input.contains("polish")) throw RecipeError(fmt::format("polish: {}", e.what()));
+    job.polish_skipped = fmt::format("its recipe does not resolve here ({})", e.what());
+    return;
+  }
+  job.make_polish = [r, &registry](Mesh mesh) { return make_job(r, registry, std::move(mesh), "the converged result"); };
+}
+
+}  // namespace
+
 Job make_job(const json& recipe, const Registry& registry, const std::string& base_dir) {
   Job job;
   job.recipe = resolve_recipe(recipe, registry);
   set_estimate(job, recipe, registry);
   Mesh mesh = load_recipe_mesh(job.recipe["mesh"], base_dir, job.mesh_source, job.warnings, &job.attributes);
-  return build_job(std::move(job), std::move(mesh), registry, base_dir);
+  job = build_job(std::move(job), std::move(mesh), registry, base_dir);
+  set_polish(job, recipe, registry);
+  return job;
 }
 
 Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std::string& mesh_source) {
@@ -553,7 +641,9 @@ Job make_job(const json& recipe, const Registry& registry, Mesh mesh, const std:
   job.recipe = resolve_recipe(r, registry);
   set_estimate(job, r, registry);
   job.mesh_source = mesh_source;
-  return build_job(std::move(job), std::move(mesh), registry, ".");
+  job = build_job(std::move(job), std::move(mesh), registry, ".");
+  set_polish(job, r, registry);
+  return job;
 }
 
 Fields result_fields(const Problem& problem, const OptimizerOptions& options, const RunReport& report,
@@ -591,6 +681,7 @@ json energies_json(const Energies& e) {
 json iteration_json(const IterationRecord& it, const std::vector<std::string>& term_names) {
   json j;
   j["iteration"] = it.iteration;
+  if (it.polish) j["polish"] = true;
   j["energy"] = energies_json(it.energy);
   j["max_target"] = it.max_target;
   j["step"] = it.step;
@@ -622,9 +713,11 @@ json iteration_json(const IterationRecord& it, const std::vector<std::string>& t
 
 std::string iteration_progress_line(const IterationRecord& r, int max_iterations) {
   const auto sci = [](double v) { return fmt::format("{:.3e}", v); };
-  std::string line = fmt::format("iter {:>4}/{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s",
-                                 r.iteration, max_iterations, sci(r.energy.total), sci(r.energy.hard),
-                                 sci(r.energy.fairness), sci(r.energy.target), r.step, r.time.total);
+  const std::string counter = r.polish ? fmt::format("polish {:>4}", r.iteration)
+                                       : fmt::format("iter {:>4}/{}", r.iteration, max_iterations);
+  std::string line = fmt::format("{}  total {}  hard {}  fairness {}  target {}  step {:.2e}  {:.3f} s", counter,
+                                 sci(r.energy.total), sci(r.energy.hard), sci(r.energy.fairness),
+                                 sci(r.energy.target), r.step, r.time.total);
   for (const auto& m : r.metrics) line += fmt::format("  {} {:.3e}", m.name, m.value);
   return line;
 }
