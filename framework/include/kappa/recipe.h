@@ -53,7 +53,7 @@ struct KAPPA_API Job {
   std::function<std::unique_ptr<Problem>(Mesh)> rebuild_problem;
   // The recipe's "start" as applied to the problem (apply_start): the run's first iterate.
   StartReport start;
-  // The recipe's "polish" (docs/recipes.md, "Polish"): the second run that starts from a
+  // The recipe's "polish" (docs/recipes.md, key `polish`): the second run that starts from a
   // converged result, as a job on that mesh (set by make_job where the recipe has one and
   // its "when" holds; it refers to the registry make_job was given). `polish_skipped` says
   // why a recipe's polish will not run ("" where it will or where there is none).
@@ -213,8 +213,8 @@ struct JobRun {
 // (numbered across rounds), its best iterate the last round's.
 // With a "polish" (Job::make_polish) and a converged run: the polish job on the result;
 // its best iterate becomes the result if it converged (JobRun::polish), and the fields,
-// estimate and checks are of that result. Its iterations reach `on_iteration` numbered
-// after the run's.
+// estimate and checks are of that result. Its iterations reach `on_iteration` with
+// IterationRecord::polish set, numbered from 1, with the polish's problem.
 KAPPA_API JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_iteration = {});
 
 // The history of a run (`kappa optimize --history`): history_json plus the resolved

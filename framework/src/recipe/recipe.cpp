@@ -58,7 +58,7 @@ const std::vector<std::string> kPolishKeys = {"class", "params", "terms", "solve
 
 // "polish": false, or {"class", "params", "terms", "solver", "stop", "weights": as in a
 // recipe; "when": {parameter: number}}: a second run from a converged result
-// (docs/recipes.md, "Polish"). Only the form is checked here; make_job resolves it.
+// (docs/recipes.md, key `polish`). Only the form is checked here; make_job resolves it.
 void check_polish(const json& p) {
   if (p.is_boolean() && !p.get<bool>()) return;
   if (!p.is_object())
