@@ -245,7 +245,7 @@ int run_job(Job& job, const RunSettings& settings) {
   if (job.start.method != "input")
     std::printf("  start: %s\n", job.start.used ? job.start.reason.c_str()
                                                : ("the input (the harmonic start is not used: " + job.start.reason + ")").c_str());
-  if (job.recipe.contains("polish") && job.recipe["polish"].is_object())
+  if (!run.polish.reason.empty())
     std::printf("  polish: %s\n", run.polish.reason.c_str());
   std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",
               sci(job.start.used ? job.start.energy_input : report.initial.total).c_str(), sci(report.best.total).c_str(), sci(report.best.hard).c_str(),

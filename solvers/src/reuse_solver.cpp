@@ -162,7 +162,11 @@ class ReusingSolver final : public LinearSolver {
   }
 
  private:
-  // y = A v with A the symmetric matrix of values_ (lower triangle stored).
+  // y = A v with A the symmetric matrix of values_ (lower triangle stored). Not the full
+  // matrix of detail::full_pattern that cg and pcg multiply by (in parallel, by rows): that
+  // costs about 40 bytes per stored entry against the 12 of this copy, and here the two
+  // triangular solves on the factor, with nnz(L) 18x nnz(H) (willmore at 400k vertices),
+  // take the time, not this product.
   void multiply(const Eigen::VectorXd& v, Eigen::VectorXd& y) const {
     y.setZero(pattern_.n);
     for (int j = 0; j < pattern_.n; ++j) {

@@ -195,7 +195,7 @@ struct JobRun {
   // (only a converged polish is), why, and its own run (iterations, energies of its terms).
   struct Polish {
     bool ran = false, used = false;
-    std::string reason;
+    std::string reason;  // what happened to it; empty where the recipe has no polish
     RunReport report;
     std::vector<std::string> term_names;  // the polish problem's terms, for its iterations
   } polish;

@@ -375,8 +375,7 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
     h["start"].update({{"moved", st.moved}, {"energy_input", st.energy_input}, {"energy_start", st.energy_start},
                        {"smallest_face", st.smallest_face}, {"folds", st.folds}});
   for (const Metric& m : st.input_metrics) h["start"]["input_metrics"][m.name] = m.value;
-  if (job.recipe.contains("polish") && job.recipe["polish"].is_object()) {
-    const JobRun::Polish& pol = run.polish;
+  if (const JobRun::Polish& pol = run.polish; !pol.reason.empty()) {
     h["polish"] = {{"ran", pol.ran}, {"used", pol.used}, {"reason", pol.reason}};
     if (pol.ran) {
       const RunReport& pr = pol.report;

@@ -608,12 +608,18 @@ void set_polish(Job& job, const json& input, const Registry& registry) {
       if (const TermInfo* info = registry.find_term(t["term"].get<std::string>()))
         for (const auto& spec : info->params) declared.insert(spec.name);
     json params = r.value("params", json::object());
+    bool inherited = false;
     if (c)
       for (const auto& cp : c->params)
         if (declared.count(cp.name) && !params.contains(cp.name))
-          if (const auto v = value_of(cp.name)) params[cp.name] = *v;
-    if (!params.empty()) r["params"] = params;
-    resolve_recipe(r, registry);
+          if (const auto v = value_of(cp.name)) {
+            params[cp.name] = *v;
+            inherited = true;
+          }
+    if (inherited) {
+      r["params"] = params;
+      resolve_recipe(r, registry);  // the inherited values pass the same checks
+    }
   } catch (const RecipeError& e) {
     if (input.contains("polish")) throw RecipeError(fmt::format("polish: {}", e.what()));
     job.polish_skipped = fmt::format("its recipe does not resolve here ({})", e.what());
