@@ -257,8 +257,15 @@ int run_job(Job& job, const RunSettings& settings) {
     const double before = k < initial.size() ? initial[k].value : NAN;
     std::printf("  %s  %s -> %s\n", m.name.c_str(), sci(before).c_str(), sci(m.value).c_str());
   }
-  std::printf("  target estimated by %s: %s initial %s -> result %s\n", estimate.method.c_str(),
-              estimate.quantity.c_str(), sci(estimate.initial).c_str(), sci(estimate.result).c_str());
+  std::printf("  target estimated by %s: %s initial %s -> result %s (median %s -> %s)\n", estimate.method.c_str(),
+              estimate.quantity.c_str(), sci(estimate.initial).c_str(), sci(estimate.result).c_str(),
+              sci(estimate.initial_median).c_str(), sci(estimate.result_median).c_str());
+  if (estimate.worse())
+    std::printf("  warning: %s by %s rose in the median and the area-weighted mean (%s -> %s): the result meets %s "
+                "its energy's own discretisation, not the class by this independent estimate (docs/surface-classes.md, "
+                "\"When the estimates disagree\")\n",
+                estimate.quantity.c_str(), estimate.method.c_str(), sci(estimate.initial_area_weighted).c_str(),
+                sci(estimate.result_area_weighted).c_str(), report.converged ? "(converged)" : "at best");
   if (const TargetCheck& t = run.target; !t.source.empty() && !report.converged)
     std::printf("  target check (%s): %s %s %s -> %s, %s\n", t.source.c_str(), t.name.c_str(), t.statistic.c_str(),
                 sci(t.initial).c_str(), sci(t.result).c_str(), t.improved ? "improved" : "not improved");

@@ -159,6 +159,20 @@ TEST_CASE("every run reports the target estimate and names its method") {
   CHECK(text.find("\"paraboloid\"") != std::string::npos);
   CHECK(text.find("\"quantity\": \"H\"") != std::string::npos);
   CHECK(text.find("\"method\": \"the shape operator (cubic calibration)\"") != std::string::npos);
+  // The summary line ends with the medians; no warning where the estimate fell.
+  CHECK(r.out.find(" (median ", at) != std::string::npos);
+  CHECK(r.out.find("warning:") == std::string::npos);
+
+  // Measured by |K|, the catenoid is further from K = 0 than the cylinder: the converged
+  // run says so in one line.
+  const std::string by_k = write(
+      "k.json", R"({"mesh": {"generate": "cylinder", "segments": 20, "rings": 11}, "class": "minimal",
+                   "estimate": {"quantity": "K"}})");
+  r = run_kappa("run \"" + by_k + "\"");
+  REQUIRE_MESSAGE(r.code == 0, r.out);
+  CHECK_MESSAGE(r.out.find("warning: K by the shape operator (cubic calibration) rose in the median and the "
+                           "area-weighted mean") != std::string::npos,
+                r.out);
 
   // Unknown quantities and missing parameters are recipe errors before the run.
   const std::string bad = write("bad.json", R"({"mesh": {"generate": "cylinder"}, "class": "minimal",

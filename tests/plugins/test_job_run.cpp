@@ -95,9 +95,16 @@ TEST_CASE("execute_job: a run that does not converge must improve its target") {
   // On the cylinder's uniform cells the weighted mean is the plain one, nearly.
   CHECK(a.estimate.initial_area_weighted == doctest::Approx(a.estimate.initial).epsilon(0.02));
   CHECK(a.target.improved);
+  // The unit cylinder's |H| is 1/2 at most vertices; two area steps lower it.
+  CHECK(a.estimate.initial_median == doctest::Approx(0.5).epsilon(0.03));
+  CHECK(a.estimate.result_median < a.estimate.initial_median);
+  CHECK_FALSE(a.estimate.worse());
   const json hist = job_history_json(h, a);
   CHECK(hist["target_check"]["improved"] == true);
   CHECK(hist["target_check"]["source"] == "estimate");
+  CHECK(hist["paraboloid"]["initial_median"] == a.estimate.initial_median);
+  CHECK(hist["paraboloid"]["result_median"] == a.estimate.result_median);
+  CHECK(hist["paraboloid"]["worse"] == false);
 
   // The same run measured by |K|: the cylinder's is about zero, the catenoid it heads
   // for has K < 0, so the target got worse: no result.
@@ -117,6 +124,12 @@ TEST_CASE("execute_job: a run that does not converge must improve its target") {
   CHECK(c.report.converged);
   CHECK(c.defect == RunDefect::none);
   CHECK_FALSE(c.target.improved);
+  // ... and it is flagged: the catenoid's |K| is above the cylinder's in the median and the
+  // area-weighted mean (the summary's warning, the history's paraboloid.worse).
+  CHECK(c.estimate.result_median > 1.01 * c.estimate.initial_median);
+  CHECK(c.estimate.worse());
+  CHECK(job_history_json(full, c)["paraboloid"]["worse"] == true);
+  CHECK(b.defect_message.find("; the median ") != std::string::npos);
 }
 
 TEST_CASE("execute_job: the stop metrics are the target where the recipe has them") {

@@ -301,6 +301,9 @@ struct KAPPA_API TargetEstimate {
   // cells divided by their area. Vertices with small cells, where the fits are least
   // reliable, weigh less (the run's target check uses it; docs/recipes.md).
   double area_weighted = NAN;
+  // The median of the per-vertex values: what most vertices see, blind to a few outliers
+  // (creases, corners) that the means carry.
+  double median = NAN;
   // "jet fitting (degree 4, 2-ring)", "the shape operator (cubic calibration)" or "the
   // osculating paraboloid (one-ring)"
   std::string method;

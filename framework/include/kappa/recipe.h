@@ -127,11 +127,18 @@ KAPPA_API std::string history_csv(const RunReport& report);
 // The target estimate every run reports (run summary "target estimated by <method>", the
 // history's "paraboloid"): curvature_target_estimate of the recipe's "estimate" quantity
 // (default "H") with its parameter (or the number term parameter "parameter_from" names).
-struct RunEstimate {
+struct KAPPA_API RunEstimate {
   std::string quantity = "H";
   double parameter = 0.0;
   double initial = NAN, result = NAN;  // of the input and of the result (model units)
   double initial_area_weighted = NAN, result_area_weighted = NAN;  // TargetEstimate::area_weighted
+  double initial_median = NAN, result_median = NAN;                // TargetEstimate::median
+  // The result reads more than 1% above the input in both the median and the area-weighted
+  // mean: a run that meets its energy's own discrete condition (a converged one too) while
+  // the independent estimator sees the surface get further from the class (cgc's fitted
+  // K = c on a surface that wrinkles at the scale of one ring; docs/surface-classes.md,
+  // "When the estimates disagree"). The summary warns; the history's `paraboloid.worse`.
+  bool worse() const;
   std::string method;                  // the estimator used (target_estimate_method)
 };
 

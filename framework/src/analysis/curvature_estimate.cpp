@@ -4,6 +4,8 @@
 #include <kappa/curvature.h>
 #include <kappa/geometry.h>
 
+#include <algorithm>
+
 namespace kappa {
 
 namespace {
@@ -43,12 +45,21 @@ TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec
   GeometryCache g;
   g.update(mesh, positions.data());
   double sum = 0, area = 0;
+  std::vector<double> values;
   for (size_t v = 0; v < c.size(); ++v) {
     if (!c[v].valid) continue;
-    sum += quantity.value(c[v]) * g.vertex_area[v];
+    const double q = quantity.value(c[v]);
+    sum += q * g.vertex_area[v];
     area += g.vertex_area[v];
+    values.push_back(q);
   }
   if (area > 0) out.area_weighted = sum / area;
+  if (!values.empty()) {
+    const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+    std::nth_element(values.begin(), mid, values.end());
+    out.median = *mid;
+    if (values.size() % 2 == 0) out.median = 0.5 * (out.median + *std::max_element(values.begin(), mid));
+  }
   return out;
 }
 

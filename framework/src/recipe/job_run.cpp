@@ -285,6 +285,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
       job.estimate, job.estimate_options);
   run.estimate.initial = initial.value;
   run.estimate.initial_area_weighted = initial.area_weighted;
+  run.estimate.initial_median = initial.median;
   run.estimate.method = initial.method;
   std::vector<Vec3> round_start;
   if (job.recipe.contains("remesh"))
@@ -333,6 +334,7 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   const TargetEstimate result = curvature_target_estimate(mesh, run.positions, job.estimate, job.estimate_options);
   run.estimate.result = result.value;
   run.estimate.result_area_weighted = result.area_weighted;
+  run.estimate.result_median = result.median;
   run.target = check_target(job, run);
   // A run that cannot converge in its budget gives a result only where it got closer to
   // its target than the input was (docs/recipes.md, "When a run does not converge").
@@ -343,16 +345,26 @@ JobRun execute_job(Job& job, bool with_fields, const IterationCallback& on_itera
   if (required && !report.converged && !interrupted && !run.target.improved) {
     const TargetCheck& t = run.target;
     run.defect = RunDefect::no_improvement;
-    const std::string what = t.source == "estimate"
-                                 ? fmt::format("{} estimated by {} (area-weighted mean)", t.name, run.estimate.method)
+    const bool estimate = t.source == "estimate";
+    const std::string what = estimate ? fmt::format("{} estimated by {}, area-weighted mean", t.name, run.estimate.method)
                              : t.source == "metric" ? "the metric " + t.name
                                                     : std::string("the total energy");
+    const std::string median = estimate ? fmt::format("; the median {:.4g} -> {:.4g}", run.estimate.initial_median,
+                                                      run.estimate.result_median)
+                                        : std::string();
     run.defect_message =
         fmt::format("not converged: {}; and the target did not improve: {} {:.4g} -> {:.4g} (input -> best "
-                    "iterate {})",
-                    report.reason, what, t.initial, t.result, report.best_iteration);
+                    "iterate {}{})",
+                    report.reason, what, t.initial, t.result, report.best_iteration, median);
   }
   return run;
+}
+
+bool RunEstimate::worse() const {
+  const auto above = [](double before, double after) {
+    return std::isfinite(before) && std::isfinite(after) && after > 1.01 * before;
+  };
+  return above(initial_median, result_median) && above(initial_area_weighted, result_area_weighted);
 }
 
 nlohmann::json job_history_json(const Job& job, const JobRun& run) {
@@ -363,7 +375,10 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   h["paraboloid"] = {{"quantity", e.quantity}, {"parameter", e.parameter}, {"initial", e.initial},
                      {"result", e.result}, {"method", e.method}, {"source", job.estimate_source},
                      {"initial_area_weighted", e.initial_area_weighted},
-                     {"result_area_weighted", e.result_area_weighted}};
+                     {"result_area_weighted", e.result_area_weighted},
+                     {"initial_median", e.initial_median},
+                     {"result_median", e.result_median},
+                     {"worse", e.worse()}};
   if (!job.estimate_params.empty()) h["paraboloid"]["class_parameters"] = job.estimate_params;
   if (!run.target.source.empty())
     h["target_check"] = {{"source", run.target.source},   {"name", run.target.name},
