@@ -244,7 +244,7 @@ int run_job(Job& job, const RunSettings& settings) {
   std::printf("  %s%s\n", report.converged ? "" : "not converged: ", report.reason.c_str());
   if (job.start.method != "input")
     std::printf("  start: %s\n", job.start.used ? job.start.reason.c_str()
-                                               : ("the input (the harmonic start is not used: " + job.start.reason + ")").c_str());
+                                               : ("the input (the " + job.start.method + " start is not used: " + job.start.reason + ")").c_str());
   if (!run.polish.reason.empty())
     std::printf("  polish: %s\n", run.polish.reason.c_str());
   std::printf("  energy  total %s -> %s  (hard %s, fairness %s, target %s; max target per vertex %s)\n",

@@ -200,6 +200,7 @@ void register_curvature_fit(Registry* r) {
   r->add_class({"cgc", "constant Gaussian curvature K = c on the fitted shape operator, boundary fixed",
                 nlohmann::json::parse(R"({
                   "base": "developable",
+                  "start": "dome",
                   "estimate": {"quantity": "K-c", "parameter_from": "K"}
                 })"),
                 {{"K", 0.0, "target Gaussian curvature (model units; unit sphere: K = 1)"}}});

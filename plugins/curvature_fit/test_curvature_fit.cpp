@@ -6,6 +6,7 @@
 #include <kappa/curvature.h>
 #include <kappa/generate.h>
 #include <kappa/paraboloid_fit.h>
+#include <kappa/recipe.h>
 #include <kappa/term_check.h>
 
 #include <kappa/testing/analytic.h>
@@ -83,4 +84,54 @@ TEST_CASE("every kind of curvature_fit_energy has exact derivatives") {
       }
     }
   }
+}
+
+TEST_CASE("cgc: a flat disc becomes the sphere cap of K = c (the dome start)") {
+  // A flat input is a stationary point of cgc's energy (its rows are quadratic in the
+  // normal offsets there): without the dome no step leaves it. A jittered Delaunay disc
+  // of radius 1; for K = c the answer is the cap of the sphere of radius 1 / sqrt(c)
+  // through the boundary circle, apex R - sqrt(R^2 - 1).
+  const nlohmann::json disc = {{"generate", "disc"}, {"rings", 20}, {"delaunay", 1}, {"jitter", 0.3}};
+  for (const double c : {0.25, 0.8}) {
+    CAPTURE(c);
+    Job job = test::job({{"mesh", disc}, {"class", "cgc"}, {"params", {{"K", c}}}});
+    CHECK(job.recipe["start"] == "dome");
+    REQUIRE_MESSAGE(job.start.used, job.start.reason);
+    const std::vector<Vec3> input = job.problem->mesh().positions();
+    const JobRun run = execute_job(job, false);
+    REQUIRE(run.defect == RunDefect::none);
+    CHECK(run.report.converged);
+    const double R = 1 / std::sqrt(c), apex = R - std::sqrt(R * R - 1);
+    const auto [centre, radius] = test::fit_sphere(run.positions);
+    CHECK(radius == doctest::Approx(R).epsilon(2e-3));
+    double top = 0, off = 0;
+    for (size_t v = 0; v < input.size(); ++v) {
+      top = std::max(top, std::abs(run.positions[v].z()));
+      off = std::max(off, std::abs((run.positions[v] - centre).norm() - radius));
+      if (job.problem->mesh().is_boundary_vertex(static_cast<int>(v))) CHECK(run.positions[v] == input[v]);
+    }
+    CHECK(top == doctest::Approx(apex).epsilon(5e-3));
+    CHECK(off < 1e-3 * R);
+    // The independent estimate (jet fitting) agrees: |K - c| fell by more than 100x.
+    CHECK(run.estimate.result_median < 1e-2 * run.estimate.initial_median);
+    // The dome itself is already near the cap: its height within 5% of the apex.
+    CHECK(std::abs(job.start.height) == doctest::Approx(apex).epsilon(0.05));
+    const nlohmann::json h = job_history_json(job, run);
+    CHECK(h["start"]["method"] == "dome");
+    CHECK(h["start"]["used"] == true);
+    CHECK(h["start"]["height"] == job.start.height);
+  }
+  // K = 1.2: no cap through the unit circle (R < 1): no dome reaches the mean, the input stays.
+  Job high = test::job({{"mesh", disc}, {"class", "cgc"}, {"params", {{"K", 1.2}}}});
+  CHECK_FALSE(high.start.used);
+  CHECK(high.start.reason.find("no dome has the target's mean Gaussian curvature 1.2") != std::string::npos);
+  // A curved input is not the dome's business.
+  const nlohmann::json cap = {{"generate", "sphere_cap"}};
+  Job curved = test::job({{"mesh", cap}, {"class", "cgc"}, {"params", {{"K", 1.0}}}});
+  CHECK_FALSE(curved.start.used);
+  CHECK(curved.start.reason.find("not flat") != std::string::npos);
+  // K <= 0 has no dome.
+  Job zero = test::job({{"mesh", disc}, {"class", "cgc"}, {"params", {{"K", -1.0}}}});
+  CHECK_FALSE(zero.start.used);
+  CHECK(zero.start.reason.find("positive Gaussian curvature target") != std::string::npos);
 }

@@ -180,7 +180,14 @@ using IterationCallback = std::function<void(const IterationRecord&, const Probl
 // general a surface spanning the held vertices without the input's bulges. It is kept
 // only if it lowers the energy at the first iteration's weights, turns no two adjacent
 // faces more than 90 degrees apart and collapses no face; then the other blocks are
-// initialised from it. "input" (or a start that is not kept) leaves the problem as it is.
+// initialised from it. "dome" (for a positive `gaussian_target` K, model units) moves the
+// same vertices along the input's vertex normals by the cotangent Poisson solution (L d =
+// A, d = 0 at the held vertices) at the height where the free interior vertices' mean
+// Gaussian curvature by their angle defects (Gauss-Bonnet) is K; only for an input flat
+// against K (median |K| below 1% of it), kept without folds or collapsed faces though its
+// energy may be higher: a flat input is a stationary point of cgc's energy that no
+// Gauss-Newton step leaves (docs/surface-classes.md, "The dome start"). "input" (or a start
+// that is not kept) leaves the problem as it is.
 struct KAPPA_API StartReport {
   std::string method = "input";  // what the recipe asked for
   bool used = false;             // the run starts from it
@@ -188,10 +195,12 @@ struct KAPPA_API StartReport {
   double energy_input = 0, energy_start = 0;  // total energy at the first iteration's weights
   double smallest_face = 0;      // of the start: smallest face area over the mean
   int folds = 0;                 // interior edges whose faces' normals are more than 90 degrees apart
+  double height = 0;             // "dome": its height (model units; negative: against the input's normals)
   std::vector<Metric> input_metrics;  // the terms' metrics of the input (harmonic only)
   std::string reason;            // why it was used or not
 };
-KAPPA_API StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method);
+KAPPA_API StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method,
+                                  double gaussian_target = 0.0);
 
 KAPPA_API double available_memory_mib();
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace kappa {
 
@@ -864,90 +865,202 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
 }
 
 
-StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method) {
+namespace {
+
+// The Laplacian of the vertices whose three coordinates are free, factorised; the held
+// vertices are the boundary data. Graph weights (1 per edge: Tutte's embedding), or on
+// triangle meshes cotangent weights clamped below at 1e-3 (a geometric Laplacian whose
+// solutions are smooth on irregular triangulations, where the graph Laplacian's wobble
+// with the valences).
+struct FreeLaplacian {
+  std::vector<int> index;   // free index of each vertex, -1 where held or isolated
+  std::vector<int> column;  // the vertex of each free index
+  int held = 0;
+  std::vector<double> held_sum;  // per free vertex and coordinate: the weighted sum over its held neighbours
+  std::unique_ptr<LinearSolver> solver;
+  bool ok = false;  // factorised (false where a free component holds no vertex)
+  int size() const { return static_cast<int>(column.size()); }
+};
+
+FreeLaplacian free_laplacian(const Problem& problem, bool cotangent) {
+  FreeLaplacian L;
+  const Mesh& mesh = problem.mesh();
+  const int nv = mesh.num_vertices();
+  const auto& fixed = problem.variables().fixed_mask();
+  L.index.assign(nv, -1);
+  for (int v = 0; v < nv; ++v) {
+    if (mesh.is_isolated_vertex(v)) continue;
+    if (!fixed[3 * v] && !fixed[3 * v + 1] && !fixed[3 * v + 2]) {
+      L.index[v] = L.size();
+      L.column.push_back(v);
+    } else {
+      ++L.held;
+    }
+  }
+  const int n = L.size();
+  if (n == 0 || L.held == 0) return L;
+  // Edge weights by halfedge pair: (cot a + cot b) / 2 of the corners opposite the edge.
+  std::vector<double> weight(mesh.num_edges(), 1.0);
+  if (cotangent && mesh.max_face_degree() == 3) {
+    const std::vector<Vec3> p = problem.model_positions();
+    std::fill(weight.begin(), weight.end(), 0.0);
+    for (int h = 0; h < mesh.num_halfedges(); ++h) {
+      if (mesh.is_boundary_halfedge(h)) continue;
+      const Vec3& a = p[mesh.from(h)];
+      const Vec3& b = p[mesh.to(h)];
+      const Vec3& o = p[mesh.to(mesh.next(h))];
+      const Vec3 u = a - o, w = b - o;
+      const double cross = u.cross(w).norm();
+      if (cross > 0) weight[h / 2] += 0.5 * u.dot(w) / cross;
+    }
+    for (double& w : weight) w = std::max(w, 1e-3);
+  }
+  SparsePattern pattern;
+  pattern.n = n;
+  pattern.col_start.assign(n + 1, 0);
+  std::vector<double> values;
+  L.held_sum.assign(3 * static_cast<size_t>(n), 0.0);
+  const std::vector<double>& x = problem.x();
+  std::vector<std::pair<int, double>> rows;
+  for (int j = 0; j < n; ++j) {
+    const int v = L.column[j];
+    rows.clear();
+    double diagonal = 0;
+    for (int h : mesh.vertex_out_halfedges(v)) {
+      const int w = mesh.to(h);
+      const double we = weight[h / 2];
+      diagonal += we;
+      if (L.index[w] > j) rows.emplace_back(L.index[w], we);
+      if (L.index[w] < 0)
+        for (int c = 0; c < 3; ++c) L.held_sum[3 * static_cast<size_t>(j) + c] += we * x[3 * w + c];
+    }
+    std::sort(rows.begin(), rows.end());
+    pattern.row_index.push_back(j);
+    values.push_back(diagonal);
+    for (size_t k = 0; k < rows.size(); ++k) {
+      if (k > 0 && rows[k].first == rows[k - 1].first) {  // two edges to one neighbour
+        values.back() -= rows[k].second;
+        continue;
+      }
+      pattern.row_index.push_back(rows[k].first);
+      values.push_back(-rows[k].second);
+    }
+    pattern.col_start[j + 1] = static_cast<int>(pattern.row_index.size());
+  }
+  SolverOptions so;
+  so.name = "cholmod";
+  so.shift_on_failure = false;
+  L.solver = make_linear_solver(so);
+  L.solver->analyze(pattern);
+  L.ok = L.solver->factorize(values).ok;
+  return L;
+}
+
+// A candidate first iterate, measured with the problem's own geometry: its total energy
+// at the first iteration's weights, its smallest face over the mean, its folded edges
+// (faces turned more than 90 degrees apart). Leaves the problem at the candidate.
+struct StartCandidate {
+  double energy = 0, smallest_face = 0;
+  int folds = 0;
+};
+
+StartCandidate measure_start(Problem& problem, const std::vector<double>& x, const std::vector<double>& w0) {
+  StartCandidate c;
+  std::copy(x.begin(), x.end(), problem.x().begin());
+  problem.reinitialize();
+  problem.refresh(0);
+  problem.evaluate(0);
+  std::vector<double> sums;
+  problem.term_sums(sums);
+  c.energy = energies(problem, sums, w0).total;
+  c.smallest_face = smallest_face(problem).of_mean;
+  const Mesh& mesh = problem.mesh();
+  const auto& normal = problem.geometry().face_normal;
+  for (int e = 0; e < mesh.num_edges(); ++e) {
+    const int h = mesh.edge_halfedge(e);
+    const int f = mesh.face(h), g = mesh.face(h ^ 1);
+    if (f >= 0 && g >= 0 && normal[f].dot(normal[g]) <= 0.0) ++c.folds;
+  }
+  return c;
+}
+
+// Why a candidate is not kept, or "" where it is: it must be finite, fold no edge,
+// collapse no face and lower the input's energy by more than 1e-9 of it.
+std::string start_rejection(const StartCandidate& c, double energy_input, double smallest_input, bool lower = true) {
+  const double collapse = std::min(1e-10, 0.1 * smallest_input);
+  if (!std::isfinite(c.energy)) return "its energy is not finite";
+  if (c.folds > 0) return fmt::format("it folds {} edges (faces turned more than 90 degrees apart)", c.folds);
+  if (!(c.smallest_face >= collapse)) return fmt::format("it collapses a face ({:.3g} of the mean area)", c.smallest_face);
+  if (lower && !(c.energy < energy_input - 1e-9 * std::abs(energy_input)))
+    return fmt::format("it does not lower the energy by more than 1e-9 of it ({:.9g} against the input's {:.9g})",
+                       c.energy, energy_input);
+  return {};
+}
+
+// Per vertex of `interior` (0 elsewhere): the angle defect 2 pi - sum of its corner angles
+// over its barycentric cell, the discrete Gaussian curvature; the dome's measure.
+struct AngleDefects {
+  std::vector<double> defect, area;
+};
+AngleDefects angle_defects(const Mesh& mesh, const std::vector<double>& x) {
+  AngleDefects d;
+  const int nv = mesh.num_vertices();
+  d.defect.assign(nv, 2 * std::numbers::pi);
+  d.area.assign(nv, 0.0);
+  const auto at = [&x](int v) { return Vec3(x[3 * v], x[3 * v + 1], x[3 * v + 2]); };
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto fv = mesh.face_vertices(f);
+    const int k = static_cast<int>(fv.size());
+    Vec3 twice_area = Vec3::Zero();
+    for (int i = 0; i < k; ++i) twice_area += at(fv[i]).cross(at(fv[(i + 1) % k]));
+    const double cell = 0.5 * twice_area.norm() / k;
+    for (int i = 0; i < k; ++i) {
+      const Vec3 p = at(fv[i]), a = at(fv[(i + 1) % k]) - p, b = at(fv[(i + k - 1) % k]) - p;
+      d.defect[fv[i]] -= std::atan2(a.cross(b).norm(), a.dot(b));
+      d.area[fv[i]] += cell;
+    }
+  }
+  return d;
+}
+
+// The mean Gaussian curvature sum defect / sum area over `vertices`, by Gauss-Bonnet.
+double mean_gaussian_curvature(const AngleDefects& d, const std::vector<int>& vertices) {
+  double defect = 0, area = 0;
+  for (int v : vertices) {
+    defect += d.defect[v];
+    area += d.area[v];
+  }
+  return area > 0 ? defect / area : 0.0;
+}
+
+}  // namespace
+
+StartReport apply_start(Problem& problem, const OptimizerOptions& options, const std::string& method,
+                        double gaussian_target) {
   StartReport report;
   report.method = method;
   if (method == "input") {
     report.reason = "the input";
     return report;
   }
-  if (method != "harmonic") throw InputError(fmt::format("unknown start '{}'; valid: input, harmonic", method));
+  if (method != "harmonic" && method != "dome")
+    throw InputError(fmt::format("unknown start '{}'; valid: input, harmonic, dome", method));
   const Mesh& mesh = problem.mesh();
-  const int nv = mesh.num_vertices();
-  const auto& fixed = problem.variables().fixed_mask();
-  // Free vertices: all three coordinates free and not isolated; numbered for the solve.
-  std::vector<int> index(nv, -1);
-  int n = 0, held = 0;
-  for (int v = 0; v < nv; ++v) {
-    if (mesh.is_isolated_vertex(v)) continue;
-    if (!fixed[3 * v] && !fixed[3 * v + 1] && !fixed[3 * v + 2])
-      index[v] = n++;
-    else
-      ++held;
-  }
-  if (n == 0 || held == 0) {
-    report.reason = n == 0 ? "no vertex is free" : "no vertex is held, so the harmonic start is not determined";
+  FreeLaplacian L = free_laplacian(problem, method == "dome");
+  const int n = L.size();
+  if (n == 0 || L.held == 0) {
+    report.reason = n == 0 ? "no vertex is free" : fmt::format("no vertex is held, so the {} start is not determined", method);
     return report;
   }
-  // The graph Laplacian on the free vertices: degree on the diagonal, -1 per free
-  // neighbour; held neighbours go to the right-hand side.
-  SparsePattern pattern;
-  pattern.n = n;
-  pattern.col_start.assign(n + 1, 0);
-  std::vector<double> values;
-  std::vector<double> rhs(3 * static_cast<size_t>(n), 0.0);
-  const std::vector<double>& x = problem.x();
-  {
-    std::vector<int> column(nv, -1);  // vertex of each free index
-    for (int v = 0; v < nv; ++v)
-      if (index[v] >= 0) column[index[v]] = v;
-    std::vector<int> rows;
-    for (int j = 0; j < n; ++j) {
-      const int v = column[j];
-      const auto ring = mesh.vertex_neighbors(v);
-      rows.clear();
-      for (int w : ring) {
-        if (index[w] > j) rows.push_back(index[w]);
-        if (index[w] < 0)
-          for (int c = 0; c < 3; ++c) rhs[3 * static_cast<size_t>(j) + c] += x[3 * w + c];
-      }
-      std::sort(rows.begin(), rows.end());
-      rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
-      pattern.row_index.push_back(j);
-      values.push_back(static_cast<double>(ring.size()));
-      for (int r : rows) {
-        pattern.row_index.push_back(r);
-        values.push_back(-1.0);
-      }
-      pattern.col_start[j + 1] = static_cast<int>(pattern.row_index.size());
-    }
-  }
-  SolverOptions so;
-  so.name = "cholmod";
-  so.shift_on_failure = false;
-  auto solver = make_linear_solver(so);
-  solver->analyze(pattern);
-  const FactorResult fr = solver->factorize(values);
-  if (!fr.ok) {
+  if (!L.ok) {
     // A free component without a held vertex: its Laplacian is singular.
     report.reason = "the Laplace equation has no unique solution (a part of the mesh holds no vertex)";
     return report;
   }
-  std::vector<double> start = x;
-  {
-    std::vector<double> b(n), u(n);
-    for (int c = 0; c < 3; ++c) {
-      for (int j = 0; j < n; ++j) b[j] = rhs[3 * static_cast<size_t>(j) + c];
-      solver->solve(b, u);
-      for (int v = 0; v < nv; ++v)
-        if (index[v] >= 0) start[3 * v + c] = u[index[v]];
-    }
-  }
-  report.moved = n;
-  // The checks: no collapsed face, no fold, a lower energy (the problem's own geometry of
-  // the input, then of the start).
+  const std::vector<double> saved = problem.x();
   const Weights weights{problem, options};
   const auto w0 = weights.at(0);
+  // The input, measured as the candidates are.
   std::vector<double> sums;
   problem.refresh(0);
   problem.evaluate(0);
@@ -955,39 +1068,130 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
   report.energy_input = energies(problem, sums, w0).total;
   problem.metrics(0, report.input_metrics);
   const double smallest_in = smallest_face(problem).of_mean;
-  const std::vector<double> saved = x;
-  std::copy(start.begin(), start.end(), problem.x().begin());
-  problem.reinitialize();
-  problem.refresh(0);
-  problem.evaluate(0);
-  problem.term_sums(sums);
-  report.energy_start = energies(problem, sums, w0).total;
-  report.smallest_face = smallest_face(problem).of_mean;
-  const auto& normal = problem.geometry().face_normal;
-  for (int e = 0; e < mesh.num_edges(); ++e) {
-    const int h = mesh.edge_halfedge(e);
-    const int f = mesh.face(h), g = mesh.face(h ^ 1);
-    if (f >= 0 && g >= 0 && normal[f].dot(normal[g]) <= 0.0) ++report.folds;
+  report.moved = n;
+  std::vector<double> b(n), u(n);
+
+  std::vector<double> best = saved;
+  StartCandidate chosen;
+  if (method == "harmonic") {
+    // Each free vertex the mean of its neighbours: one solve per coordinate.
+    for (int c = 0; c < 3; ++c) {
+      for (int j = 0; j < n; ++j) b[j] = L.held_sum[3 * static_cast<size_t>(j) + c];
+      L.solver->solve(b, u);
+      for (int j = 0; j < n; ++j) best[3 * L.column[j] + c] = u[j];
+    }
+    chosen = measure_start(problem, best, w0);
+  } else {
+    // A dome: the cotangent Poisson solution (L d = A, A the vertex areas, d = 0 at the held
+    // vertices; positive inside by the maximum principle) along the input's vertex normals,
+    // at the height where the mean Gaussian curvature of the free interior vertices (their
+    // angle defects over their area, Gauss-Bonnet) is the target's. A flat input is a
+    // stationary point of cgc's energy, whose rows are quadratic in the normal offsets there:
+    // no Gauss-Newton step leaves it (the first-order model of K - c has no preferred side).
+    // The dome is for such inputs only: flat against the target (the median |K| of the free
+    // interior vertices below 1% of it).
+    const double scale2 = problem.length_scale() * problem.length_scale();
+    const double target = gaussian_target * scale2;  // in the unknowns' units
+    std::vector<int> interior;
+    for (int v : L.column)
+      if (!mesh.is_boundary_vertex(v)) interior.push_back(v);
+    if (!(target > 0) || interior.empty()) {
+      report.reason = !(target > 0) ? "a dome needs a positive Gaussian curvature target (cgc's K)"
+                                    : "no free interior vertex";
+      measure_start(problem, saved, w0);
+      return report;
+    }
+    {
+      const AngleDefects d0 = angle_defects(mesh, saved);
+      std::vector<double> k;
+      for (int v : interior) k.push_back(d0.area[v] > 0 ? std::abs(d0.defect[v]) / d0.area[v] : 0.0);
+      const auto mid = k.begin() + static_cast<std::ptrdiff_t>(k.size() / 2);
+      std::nth_element(k.begin(), mid, k.end());
+      if (*mid >= 0.01 * target) {
+        report.reason = fmt::format("the input is not flat against the target (median |K| {:.4g}, K {:.4g})",
+                                    *mid / scale2, gaussian_target);
+        measure_start(problem, saved, w0);
+        return report;
+      }
+    }
+    const auto& area = problem.geometry().vertex_area;
+    for (int j = 0; j < n; ++j) b[j] = area[L.column[j]];
+    L.solver->solve(b, u);
+    // Mapped through a spherical cap's profile: on a disc of radius a, u = (a^2 - r^2) / 4,
+    // so with a^2 = 4 max u the height sqrt(R^2 - 4 (max u - u)) - sqrt(R^2 - a^2) is the
+    // cap of the sphere of radius R >= a through the boundary circle, from flat (R large)
+    // to the hemisphere (R = a). Elsewhere a cap-like dome over the held loop.
+    const double top = *std::max_element(u.begin(), u.end());
+    const double a2 = 4 * top;
+    const std::vector<Vec3> normal(problem.geometry().vertex_normal.begin(), problem.geometry().vertex_normal.end());
+    std::vector<double> x = saved;
+    double apex = 0;
+    // t = a / R in (0, 1]; side: along the normals or against them.
+    const auto place = [&](double t, double side) {
+      const double r2 = a2 / (t * t);
+      const double base = std::sqrt(std::max(0.0, r2 - a2));
+      apex = 0;
+      for (int j = 0; j < n; ++j) {
+        const double z = std::sqrt(std::max(0.0, r2 - 4 * (top - u[j]))) - base;
+        apex = std::max(apex, z);
+        for (int c = 0; c < 3; ++c)
+          x[3 * L.column[j] + c] = saved[3 * L.column[j] + c] + side * z * normal[L.column[j]][c];
+      }
+      return mean_gaussian_curvature(angle_defects(mesh, x), interior) - target;
+    };
+    chosen.energy = INFINITY;
+    double height = 0;
+    std::string why_not = "no dome up to the hemisphere over the held vertices reaches it";
+    for (const double side : {1.0, -1.0}) {
+      // The first t of a scan where the mean reaches the target, then bisection.
+      constexpr int kScan = 32;
+      double lo = 0, hi = -1;
+      for (int i = 1; i <= kScan && hi < 0; ++i) {
+        const double t = static_cast<double>(i) / kScan;
+        if (place(t, side) >= 0) hi = t;
+        else lo = t;
+      }
+      if (hi < 0) continue;
+      for (int i = 0; i < 40; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (place(mid, side) >= 0 ? hi : lo) = mid;
+      }
+      place(hi, side);
+      const StartCandidate cand = measure_start(problem, x, w0);
+      const std::string why = start_rejection(cand, report.energy_input, smallest_in, false);
+      if (!why.empty()) {
+        why_not = why;
+      } else if (cand.energy < chosen.energy) {
+        chosen = cand;
+        best = x;
+        height = side * apex;
+      }
+    }
+    if (!std::isfinite(chosen.energy)) {
+      report.reason = fmt::format("no dome has the target's mean Gaussian curvature {:.4g} ({})", gaussian_target,
+                                  why_not);
+      measure_start(problem, saved, w0);
+      return report;
+    }
+    report.height = height * problem.length_scale();
+    measure_start(problem, best, w0);
   }
-  const double collapse = std::min(1e-10, 0.1 * smallest_in);
-  if (!std::isfinite(report.energy_start) || report.folds > 0 || !(report.smallest_face >= collapse) ||
-      !(report.energy_start < report.energy_input - 1e-9 * std::abs(report.energy_input))) {
-    report.reason = !std::isfinite(report.energy_start) ? "its energy is not finite"
-                    : report.folds > 0 ? fmt::format("it folds {} edges (faces turned more than 90 degrees apart)", report.folds)
-                    : !(report.smallest_face >= collapse)
-                        ? fmt::format("it collapses a face ({:.3g} of the mean area)", report.smallest_face)
-                        : fmt::format("it does not lower the energy by more than 1e-9 of it ({:.9g} against the "
-                                      "input's {:.9g})",
-                                      report.energy_start, report.energy_input);
-    std::copy(saved.begin(), saved.end(), problem.x().begin());
-    problem.reinitialize();
-    problem.refresh(0);
-    problem.evaluate(0);
+  report.energy_start = chosen.energy;
+  report.smallest_face = chosen.smallest_face;
+  report.folds = chosen.folds;
+  if (const std::string why = start_rejection(chosen, report.energy_input, smallest_in, method == "harmonic");
+      !why.empty()) {
+    report.reason = why;
+    measure_start(problem, saved, w0);
     return report;
   }
   report.used = true;
-  report.reason = fmt::format("harmonic start: {} vertices moved, energy {:.4g} -> {:.4g}", n, report.energy_input,
-                              report.energy_start);
+  report.reason = method == "harmonic"
+                      ? fmt::format("harmonic start: {} vertices moved, energy {:.4g} -> {:.4g}", n,
+                                    report.energy_input, report.energy_start)
+                      : fmt::format("dome start: {} vertices moved along the normals by up to {:.4g} (mean Gaussian "
+                                    "curvature {:.4g} by the angle defects), energy {:.4g} -> {:.4g}",
+                                    n, report.height, gaussian_target, report.energy_input, report.energy_start);
   return report;
 }
 

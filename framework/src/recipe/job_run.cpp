@@ -389,6 +389,7 @@ nlohmann::json job_history_json(const Job& job, const JobRun& run) {
   if (st.method != "input")
     h["start"].update({{"moved", st.moved}, {"energy_input", st.energy_input}, {"energy_start", st.energy_start},
                        {"smallest_face", st.smallest_face}, {"folds", st.folds}});
+  if (st.method == "dome") h["start"]["height"] = st.height;
   for (const Metric& m : st.input_metrics) h["start"]["input_metrics"][m.name] = m.value;
   if (const JobRun::Polish& pol = run.polish; !pol.reason.empty()) {
     h["polish"] = {{"ran", pol.ran}, {"used", pol.used}, {"reason", pol.reason}};

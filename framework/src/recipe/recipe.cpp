@@ -243,9 +243,11 @@ json resolve_recipe(const json& in, const Registry& registry) {
   if (in.contains("class")) out["class"] = in["class"];
   if (in.contains("description")) out["description"] = in["description"];
   out["normalize"] = in.value("normalize", base.value("normalize", true));
-  // The first iterate: the input, or the harmonic start (apply_start; docs/recipes.md).
-  check_type(in, "start", "", [](const json& j) { return j.is_string() && (j == "input" || j == "harmonic"); },
-             "'input' or 'harmonic'");
+  // The first iterate: the input, the harmonic start or a dome (apply_start; docs/recipes.md).
+  check_type(
+      in, "start", "",
+      [](const json& j) { return j.is_string() && (j == "input" || j == "harmonic" || j == "dome"); },
+      "'input', 'harmonic' or 'dome'");
   out["start"] = in.value("start", base.value("start", std::string("input")));
   if (in.contains("polish") || base.contains("polish")) {
     // The recipe's object overrides the class's key by key (as "solver" and "stop" do).
@@ -541,7 +543,9 @@ Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& b
   if (r.contains("remesh")) job.rebuild_problem = setup;
 
   job.options = options_from_recipe(r);
-  job.start = apply_start(*job.problem, job.options, r.value("start", std::string("input")));
+  // A dome's target: the Gaussian curvature the run's estimate measures against (cgc's K).
+  job.start = apply_start(*job.problem, job.options, r.value("start", std::string("input")),
+                          job.estimate.name == "K-c" ? job.estimate.parameter : 0.0);
   const json& out = r["output"];
   job.outputs.mesh = out.value("mesh", "");
   job.outputs.fields = out.value("fields", "");
