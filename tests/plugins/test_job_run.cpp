@@ -144,3 +144,21 @@ TEST_CASE("execute_job: the stop metrics are the target where the recipe has the
   CHECK(r.target.result < r.target.initial);
   CHECK(r.target.improved);
 }
+
+TEST_CASE("RunEstimate::worse: both statistics up by more than 1%, and not within 1% of a target c") {
+  RunEstimate e;
+  e.initial_median = 2.5e-4;
+  e.result_median = 1.6e-3;
+  e.initial_area_weighted = 2.8e-4;
+  e.result_area_weighted = 1.9e-3;
+  CHECK(e.worse());  // no target: any rise of both counts
+  e.parameter = 1.0;
+  CHECK_FALSE(e.worse());  // |K - 1| of 1.6e-3: within 1% of c = 1
+  e.result_median = 0.02;
+  CHECK(e.worse());
+  e.result_area_weighted = 2.8e-4;  // the area-weighted mean did not rise
+  CHECK_FALSE(e.worse());
+  e.result_area_weighted = 1.9e-3;
+  e.initial_median = NAN;  // nothing to compare
+  CHECK_FALSE(e.worse());
+}

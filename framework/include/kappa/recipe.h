@@ -137,7 +137,8 @@ struct KAPPA_API RunEstimate {
   // mean: a run that meets its energy's own discrete condition (a converged one too) while
   // the independent estimator sees the surface get further from the class (cgc's fitted
   // K = c on a surface that wrinkles at the scale of one ring; docs/surface-classes.md,
-  // "When the estimates disagree"). The summary warns; the history's `paraboloid.worse`.
+  // "When the estimates disagree"); against a target c (H - c, K - c) not where the result's
+  // median is within 1% of c. The summary warns; the history's `paraboloid.worse`.
   bool worse() const;
   std::string method;                  // the estimator used (target_estimate_method)
 };

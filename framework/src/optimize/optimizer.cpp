@@ -997,8 +997,9 @@ std::string start_rejection(const StartCandidate& c, double energy_input, double
   return {};
 }
 
-// Per vertex of `interior` (0 elsewhere): the angle defect 2 pi - sum of its corner angles
-// over its barycentric cell, the discrete Gaussian curvature; the dome's measure.
+// Per vertex: the angle defect 2 pi - sum of its corner angles and its barycentric cell
+// (defect / cell is the discrete Gaussian curvature of an interior vertex); the dome's
+// measure, on positions x in the problem's units.
 struct AngleDefects {
   std::vector<double> defect, area;
 };

@@ -364,6 +364,10 @@ bool RunEstimate::worse() const {
   const auto above = [](double before, double after) {
     return std::isfinite(before) && std::isfinite(after) && after > 1.01 * before;
   };
+  // Against a target c (H - c, K - c) a result within 1% of c is not worse, however it
+  // compares with an input that was closer still (cgc on a unit hemisphere: 2.5e-4 ->
+  // 1.6e-3, the one-ring fit's own error).
+  if (parameter != 0 && std::abs(result_median) < 0.01 * std::abs(parameter)) return false;
   return above(initial_median, result_median) && above(initial_area_weighted, result_area_weighted);
 }
 
