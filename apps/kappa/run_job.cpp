@@ -230,6 +230,8 @@ int run_job(Job& job, const RunSettings& settings) {
     in.result_fields = *fields;
     in.extra_rows.push_back({estimate.quantity + " estimated by " + estimate.method, estimate.initial,
                              estimate.result});
+    in.extra_rows.push_back({estimate.quantity + " estimated by " + estimate.method + ", median",
+                             estimate.initial_median, estimate.result_median});
     report_index = report_builder->write(job.outputs.report, report, mesh, in).front();
     written.push_back(job.outputs.report.ends_with('/') ? job.outputs.report : job.outputs.report + "/");
   }

@@ -187,6 +187,8 @@ TEST_CASE("the report's table shows the history's numbers") {
   CHECK(value(est, "initial") == h["paraboloid"]["initial"].get<double>());
   CHECK(value(est, "result") == h["paraboloid"]["result"].get<double>());
   CHECK(value(est, "result") < value(est, "initial"));
+  CHECK(value(est + ", median", "initial") == h["paraboloid"]["initial_median"].get<double>());
+  CHECK(value(est + ", median", "result") == h["paraboloid"]["result_median"].get<double>());
 }
 
 TEST_CASE("a report folder keeps files kappa does not own; a file in its place is an error") {
