@@ -1047,6 +1047,33 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
   if (method != "harmonic" && method != "dome")
     throw InputError(fmt::format("unknown start '{}'; valid: input, harmonic, dome", method));
   const Mesh& mesh = problem.mesh();
+  // The dome's conditions, before any solve: a positive target, free interior vertices
+  // (all three coordinates free), and an input flat against the target there.
+  const double scale2 = problem.length_scale() * problem.length_scale();
+  const double target = gaussian_target * scale2;  // in the unknowns' units
+  std::vector<int> interior;
+  if (method == "dome") {
+    const auto& fixed = problem.variables().fixed_mask();
+    for (int v = 0; v < mesh.num_vertices(); ++v)
+      if (!mesh.is_isolated_vertex(v) && !mesh.is_boundary_vertex(v) && !fixed[3 * v] && !fixed[3 * v + 1] &&
+          !fixed[3 * v + 2])
+        interior.push_back(v);
+    if (!(target > 0) || interior.empty()) {
+      report.reason = !(target > 0) ? "a dome needs a positive Gaussian curvature target (cgc's K)"
+                                    : "no free interior vertex";
+      return report;
+    }
+    const AngleDefects d0 = angle_defects(mesh, problem.x());
+    std::vector<double> k;
+    for (int v : interior) k.push_back(d0.area[v] > 0 ? std::abs(d0.defect[v]) / d0.area[v] : 0.0);
+    const auto mid = k.begin() + static_cast<std::ptrdiff_t>(k.size() / 2);
+    std::nth_element(k.begin(), mid, k.end());
+    if (*mid >= 0.01 * target) {
+      report.reason = fmt::format("the input is not flat against the target (median |K| {:.4g}, K {:.4g})",
+                                  *mid / scale2, gaussian_target);
+      return report;
+    }
+  }
   FreeLaplacian L = free_laplacian(problem, method == "dome");
   const int n = L.size();
   if (n == 0 || L.held == 0) {
@@ -1090,31 +1117,7 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
     // stationary point of cgc's energy, whose rows are quadratic in the normal offsets there:
     // no Gauss-Newton step leaves it (the first-order model of K - c has no preferred side).
     // The dome is for such inputs only: flat against the target (the median |K| of the free
-    // interior vertices below 1% of it).
-    const double scale2 = problem.length_scale() * problem.length_scale();
-    const double target = gaussian_target * scale2;  // in the unknowns' units
-    std::vector<int> interior;
-    for (int v : L.column)
-      if (!mesh.is_boundary_vertex(v)) interior.push_back(v);
-    if (!(target > 0) || interior.empty()) {
-      report.reason = !(target > 0) ? "a dome needs a positive Gaussian curvature target (cgc's K)"
-                                    : "no free interior vertex";
-      measure_start(problem, saved, w0);
-      return report;
-    }
-    {
-      const AngleDefects d0 = angle_defects(mesh, saved);
-      std::vector<double> k;
-      for (int v : interior) k.push_back(d0.area[v] > 0 ? std::abs(d0.defect[v]) / d0.area[v] : 0.0);
-      const auto mid = k.begin() + static_cast<std::ptrdiff_t>(k.size() / 2);
-      std::nth_element(k.begin(), mid, k.end());
-      if (*mid >= 0.01 * target) {
-        report.reason = fmt::format("the input is not flat against the target (median |K| {:.4g}, K {:.4g})",
-                                    *mid / scale2, gaussian_target);
-        measure_start(problem, saved, w0);
-        return report;
-      }
-    }
+    // interior vertices below 1% of it, checked above).
     const auto& area = problem.geometry().vertex_area;
     for (int j = 0; j < n; ++j) b[j] = area[L.column[j]];
     L.solver->solve(b, u);
