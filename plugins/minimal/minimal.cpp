@@ -485,11 +485,14 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // to 1e-2 so that it does not decide the shape (docs/numerics.md, F6). Total curvature
 // sum (k1^2 + k2^2) A = 4 sum H^2 A - 2 sum K A is scale 2 plus the Gauss-Bonnet part
 // (F7): on closed meshes the same iterates as willmore. The classes report their own
-// integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2.
+// integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2. They end on a plateau (the
+// energy down by at most 1e-4 of it over 20 iterations): near the round sphere the flow
+// crawls along nearly equal energies for hundreds of iterations (docs/surface-classes.md).
 nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   nlohmann::json r = nlohmann::json::parse(R"({
     "terms": [{"term": "fixed_boundary"}],
-    "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 12},
+    "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 12,
+             "plateau_iterations": 20, "plateau_rtol": 1e-4},
     "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"}
   })");
   r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}});

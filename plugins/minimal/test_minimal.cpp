@@ -408,6 +408,35 @@ TEST_CASE("gauss_bonnet: -2 sum K A from the boundary angles (Gauss-Bonnet), tot
   CHECK(std::abs(willmore / (4 * std::numbers::pi) - 1) < 2e-2);
 }
 
+TEST_CASE("willmore: the run ends on a plateau of the energy, with the round sphere") {
+  // On the perturbed icosphere the flow reaches the sphere, then crawls along nearly equal
+  // energies (the vertices drift along it): the plateau rule (20 iterations, 1e-4) ends it.
+  const nlohmann::json mesh = {{"generate", "sphere"}, {"subdivisions", 3}, {"perturb", 0.08}, {"seed", 2}};
+  Job job = test::job({{"mesh", mesh}, {"class", "willmore"}});
+  CHECK(job.options.plateau_iterations == 20);
+  CHECK(job.options.plateau_rtol == 1e-4);
+  const RunReport rep = optimize(*job.problem, job.options);
+  MESSAGE("willmore on a perturbed icosphere: " << rep.iterations.size() << " iterations (" << rep.reason << ")");
+  REQUIRE(rep.converged);
+  CHECK(rep.reason.starts_with("converged: a plateau"));
+  const size_t n = rep.iterations.size();
+  REQUIRE(n > 20);
+  CHECK(n < 300);
+  // What the rule read: at most 1e-4 of the energy gained over the last 20 iterations.
+  const double then = rep.iterations[n - 21].energy.total, now = rep.iterations[n - 1].energy.total;
+  CHECK(then - now <= 1e-4 * std::abs(now));
+  CHECK(sphere_fit(job.problem->model_positions()).rms < 1e-2);
+  CHECK(std::abs(rep.best.target / (4 * std::numbers::pi) - 1) < 2e-2);
+  // Off (0 iterations), the same run goes on past that iteration with the same iterates.
+  Job off = test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_iterations", 0}, {"max_iterations", static_cast<int>(n) + 5}}}});
+  const RunReport longer = optimize(*off.problem, off.options);
+  REQUIRE(longer.iterations.size() > n);
+  CHECK(longer.iterations[n - 1].energy.total == rep.iterations[n - 1].energy.total);
+  // Malformed: a negative window, a rule that is not a number.
+  CHECK_THROWS_AS(test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_iterations", -1}}}}), RecipeError);
+  CHECK_THROWS_AS(test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_rtol", "small"}}}}), RecipeError);
+}
+
 namespace {
 
 // Median over the estimated vertices of |H - c| / c, H from `estimates`.

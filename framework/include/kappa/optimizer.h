@@ -41,6 +41,14 @@ struct KAPPA_API OptimizerOptions {
   double energy_atol = 1e-24;
   // Converged when max |dx| (normalised units) falls below this.
   double step_tol = 1e-9;
+  // A plateau: when the total energy fell by at most plateau_rtol of it over the last
+  // plateau_iterations iterations (weights settled over them), the run ends: converged
+  // where the damping is small (mu at most 100 times its start), else stalled. 0 iterations
+  // (the default): no such rule. For flows that crawl along a valley of nearly equal
+  // energies (Willmore flow of a closed surface near the round sphere: the vertices drift
+  // along it) long after the shape has settled.
+  int plateau_iterations = 0;
+  double plateau_rtol = 1e-4;
   Schedule eps = Schedule(1e-3);     // regularisation (normalised units, docs/numerics.md, N3)
   // Adaptive damping (Levenberg-Marquardt): eps follows the gain ratio rho = actual /
   // predicted energy decrease of each step (eps / 2 when rho > 0.75, eps * 2 when

@@ -229,6 +229,8 @@ bool OptimizerOptions::is_valid(std::string* error) const {
   number("stop.energy_rtol", energy_rtol, 0, inf, false, true);
   number("energy_atol", energy_atol, 0, inf, false, true);
   number("stop.step_tol", step_tol, 0, inf, false, true);
+  integer("stop.plateau_iterations", plateau_iterations, 0, std::numeric_limits<int>::max());
+  number("stop.plateau_rtol", plateau_rtol, 0, inf, false, true);
   schedule("solver.eps", eps);
   number("stop.fold_angle", fold_angle, 0, 180);
   for (const int it : reinitialize_at) integer("stop.reinitialize_at", it, 0, std::numeric_limits<int>::max());
@@ -811,6 +813,24 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       report.converged = true;
       report.termination = Termination::converged;
       report.reason = fmt::format("converged: step {:.3g} below {:.3g}", rec.step, options.step_tol);
+      stopped = true;
+    } else if (const int window = options.plateau_iterations;
+               window > 0 && static_cast<int>(report.iterations.size()) >= window && weights.settled(it + 1 - window) &&
+               report.iterations[report.iterations.size() - window].energy.total - rec.energy.total <=
+                   options.plateau_rtol * std::abs(rec.energy.total)) {
+      const double fell = (report.iterations[report.iterations.size() - window].energy.total - rec.energy.total) /
+                          std::max(std::abs(rec.energy.total), 1e-300);
+      report.converged = damping_small(rec.mu);
+      report.termination = report.converged ? Termination::converged : Termination::stalled;
+      report.reason =
+          report.converged
+              ? fmt::format("converged: a plateau (the energy fell by {:.3g} of it over the last {} iterations, at "
+                            "most {:.3g})",
+                            fell, window, options.plateau_rtol)
+              : fmt::format("stalled: the energy fell by {:.3g} of it over the last {} iterations (at most {:.3g}) "
+                            "with the damping at mu {:.3g}, over 100 times its start; the best iterate (iteration "
+                            "{}) is kept",
+                            fell, window, options.plateau_rtol, rec.mu, report.best_iteration);
       stopped = true;
     } else if (settled && last_rel < options.energy_rtol) {
       report.converged = true;

@@ -107,7 +107,8 @@ const std::vector<std::string> kSolverKeys = {"name",         "ordering",       
                                               "cg_tolerance", "cg_max_iterations", "eliminate", "motion",
                                               "relax",        "motion_switch",     "normal_start",     "max_memory",
                                               "reuse"};
-const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "reinitialize_at",
+const std::vector<std::string> kStopKeys = {"max_iterations", "energy_rtol", "step_tol", "plateau_iterations",
+                                            "plateau_rtol", "reinitialize_at",
                                             "min_area_ratio", "reject_factor", "max_retries",
                                             "divergence_factor", "divergence_patience", "metrics", "fold_angle",
                                             "require_improvement"};
@@ -202,6 +203,8 @@ OptimizerOptions options_from_recipe(const json& r) {
   o.max_iterations = st["max_iterations"].get<int>();
   o.energy_rtol = st["energy_rtol"].get<double>();
   o.step_tol = st["step_tol"].get<double>();
+  o.plateau_iterations = st["plateau_iterations"].get<int>();
+  o.plateau_rtol = st["plateau_rtol"].get<double>();
   o.reinitialize_at = st["reinitialize_at"].get<std::vector<int>>();
   o.min_area_ratio = st["min_area_ratio"].get<double>();
   o.reject_factor = st["reject_factor"].get<double>();
@@ -426,7 +429,9 @@ json resolve_recipe(const json& in, const Registry& registry) {
   check_type(stop, "max_iterations", "stop", integer, an_int.c_str());
   check_type(stop, "max_retries", "stop", integer, an_int.c_str());
   check_type(stop, "divergence_patience", "stop", integer, an_int.c_str());
-  for (const char* k : {"energy_rtol", "step_tol", "min_area_ratio", "reject_factor", "divergence_factor", "fold_angle"})
+  check_type(stop, "plateau_iterations", "stop", integer, an_int.c_str());
+  for (const char* k :
+       {"energy_rtol", "step_tol", "plateau_rtol", "min_area_ratio", "reject_factor", "divergence_factor", "fold_angle"})
     check_type(stop, k, "stop", number, "a number");
   check_type(stop, "reinitialize_at", "stop",
              [](const json& j) {
@@ -436,6 +441,8 @@ json resolve_recipe(const json& in, const Registry& registry) {
   stop["max_iterations"] = stop.value("max_iterations", oo.max_iterations);
   stop["energy_rtol"] = stop.value("energy_rtol", oo.energy_rtol);
   stop["step_tol"] = stop.value("step_tol", oo.step_tol);
+  stop["plateau_iterations"] = stop.value("plateau_iterations", oo.plateau_iterations);
+  stop["plateau_rtol"] = stop.value("plateau_rtol", oo.plateau_rtol);
   stop["reinitialize_at"] = stop.value("reinitialize_at", json::array());
   stop["min_area_ratio"] = stop.value("min_area_ratio", oo.min_area_ratio);
   stop["reject_factor"] = stop.value("reject_factor", oo.reject_factor);
