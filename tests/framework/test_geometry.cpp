@@ -194,3 +194,10 @@ TEST_CASE("quad_polylines: the rows and columns of a grid; disjoint chains of ne
     }
   }
 }
+
+TEST_CASE("median: the middle value, the mean of the middle two for an even count, NaN for none") {
+  CHECK(kappa::median({3.0, 1.0, 2.0}) == 2.0);
+  CHECK(kappa::median({4.0, 1.0, 3.0, 2.0}) == 2.5);
+  CHECK(kappa::median({7.0}) == 7.0);
+  CHECK(std::isnan(kappa::median({})));
+}

@@ -14,6 +14,8 @@ namespace kappa {
 KAPPA_API Vec3 face_vector_area2(const Mesh& mesh, const Vec3* positions, int f);
 KAPPA_API double mean_edge_length(const Mesh& mesh, const Vec3* positions);
 KAPPA_API double bounding_box_diagonal(const std::vector<Vec3>& positions);
+// The median of `values` (the mean of the middle two for an even count; NaN when empty).
+KAPPA_API double median(std::vector<double> values);
 // Orthonormal t1, t2 orthogonal to the unit vector n (a fixed, deterministic choice).
 KAPPA_API void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2);
 // Interior vertices (not on the boundary, not isolated): the ones that carry curvature.

@@ -4,8 +4,6 @@
 #include <kappa/curvature.h>
 #include <kappa/geometry.h>
 
-#include <algorithm>
-
 namespace kappa {
 
 namespace {
@@ -54,12 +52,7 @@ TargetEstimate curvature_target_estimate(const Mesh& mesh, const std::vector<Vec
     values.push_back(q);
   }
   if (area > 0) out.area_weighted = sum / area;
-  if (!values.empty()) {
-    const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-    std::nth_element(values.begin(), mid, values.end());
-    out.median = *mid;
-    if (values.size() % 2 == 0) out.median = 0.5 * (out.median + *std::max_element(values.begin(), mid));
-  }
+  out.median = median(std::move(values));
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <limits>
 
 namespace kappa {
@@ -36,6 +37,13 @@ double bounding_box_diagonal(const std::vector<Vec3>& positions) {
     hi = hi.cwiseMax(p);
   }
   return (hi - lo).norm();
+}
+
+double median(std::vector<double> values) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return values.size() % 2 ? *mid : 0.5 * (*mid + *std::max_element(values.begin(), mid));
 }
 
 void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {

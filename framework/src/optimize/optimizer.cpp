@@ -159,6 +159,11 @@ void folded_faces(const Problem& p, const std::vector<Vec3>& before, double cos_
     if (area[f] > 0 && before[f].squaredNorm() > 0 && now[f].dot(before[f]) < cos_limit) out.push_back(static_cast<int>(f));
 }
 
+// The relative fall of the total energy from `window` accepted iterations back to `now`.
+double plateau_fall(const RunReport& report, int window, double now) {
+  return (report.iterations[report.iterations.size() - window].energy.total - now) / std::max(std::abs(now), 1e-300);
+}
+
 // "faces 12 at (x, y, z), ..." for the first few faces of `faces` (model units).
 std::string describe_faces(const Problem& p, const std::vector<int>& faces) {
   std::string s;
@@ -816,10 +821,8 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       stopped = true;
     } else if (const int window = options.plateau_iterations;
                window > 0 && static_cast<int>(report.iterations.size()) >= window && weights.settled(it + 1 - window) &&
-               report.iterations[report.iterations.size() - window].energy.total - rec.energy.total <=
-                   options.plateau_rtol * std::abs(rec.energy.total)) {
-      const double fell = (report.iterations[report.iterations.size() - window].energy.total - rec.energy.total) /
-                          std::max(std::abs(rec.energy.total), 1e-300);
+               plateau_fall(report, window, rec.energy.total) <= options.plateau_rtol) {
+      const double fell = plateau_fall(report, window, rec.energy.total);
       report.converged = damping_small(rec.mu);
       report.termination = report.converged ? Termination::converged : Termination::stalled;
       report.reason =
@@ -1086,11 +1089,9 @@ StartReport apply_start(Problem& problem, const OptimizerOptions& options, const
     const AngleDefects d0 = angle_defects(mesh, problem.x());
     std::vector<double> k;
     for (int v : interior) k.push_back(d0.area[v] > 0 ? std::abs(d0.defect[v]) / d0.area[v] : 0.0);
-    const auto mid = k.begin() + static_cast<std::ptrdiff_t>(k.size() / 2);
-    std::nth_element(k.begin(), mid, k.end());
-    if (*mid >= 0.01 * target) {
+    if (const double m = median(std::move(k)); m >= 0.01 * target) {
       report.reason = fmt::format("the input is not flat against the target (median |K| {:.4g}, K {:.4g})",
-                                  *mid / scale2, gaussian_target);
+                                  m / scale2, gaussian_target);
       return report;
     }
   }

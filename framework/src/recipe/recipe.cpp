@@ -550,9 +550,10 @@ Job build_job(Job job, Mesh mesh, const Registry& registry, const std::string& b
   if (r.contains("remesh")) job.rebuild_problem = setup;
 
   job.options = options_from_recipe(r);
-  // A dome's target: the Gaussian curvature the run's estimate measures against (cgc's K).
+  // A dome's target: the Gaussian curvature the recipe's terms prescribe (param K, cgc's).
+  const json* k = term_parameter(r, "K");
   job.start = apply_start(*job.problem, job.options, r.value("start", std::string("input")),
-                          job.estimate.name == "K-c" ? job.estimate.parameter : 0.0);
+                          k ? k->get<double>() : 0.0);
   const json& out = r["output"];
   job.outputs.mesh = out.value("mesh", "");
   job.outputs.fields = out.value("fields", "");
