@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 using namespace kappa;
 using test::catenoid_neck;
@@ -259,6 +260,41 @@ TEST_CASE("minimal-curvature: a perturbed helicoid with fixed boundary returns t
                                               << r.report.iterations.size() << " iterations");
   CHECK(before > 0.015);
   CHECK(after <= 0.01);  // 0.5% of the width
+}
+
+// Figure 5.5 at the thesis's size (209 vertices): its recipe (smaller damping, shorter ramp)
+// converges where the class's defaults end at the 60-iteration limit with the energy still
+// falling by a quarter per iteration, and reaches the same discrete minimiser. At this size
+// that minimiser lies up to 0.045 from the smooth helicoid (measured; the 777-vertex case
+// above comes within 0.01), farther than the 0.02 perturbation: the one-ring shape operator
+// on so coarse a grid, not the solver (the class's defaults reach the same surface).
+TEST_CASE("minimal-curvature: the thesis-size helicoid recipe converges to the class's minimiser") {
+#ifndef KAPPA_SOURCE_DIR
+  MESSAGE("skipped: docs/recipes is not at hand outside the source tree");
+#else
+  const auto path = std::filesystem::path(KAPPA_SOURCE_DIR) / "docs" / "recipes" / "helicoid_thesis_size.json";
+  std::ifstream in(path);
+  REQUIRE(in.good());
+  nlohmann::json recipe = nlohmann::json::parse(in);
+  recipe.erase("output");
+  const Run fast = run(recipe);
+  nlohmann::json defaults = {{"mesh", recipe["mesh"]}, {"class", recipe["class"]}};
+  const Run slow = run(defaults);
+  REQUIRE(fast.positions.size() == 209);
+  double apart = 0, distance = 0;
+  for (size_t i = 0; i < fast.positions.size(); ++i) {
+    apart = std::max(apart, (fast.positions[i] - slow.positions[i]).norm());
+    distance = std::max(distance, helicoid_distance(fast.positions[i], 4.0));
+  }
+  MESSAGE("helicoid at 209 vertices: the recipe " << fast.report.iterations.size() << " iterations ("
+          << fast.report.reason << "), the class's defaults " << slow.report.iterations.size() << " ("
+          << slow.report.reason << "); results apart by " << apart << ", distance to the helicoid " << distance);
+  CHECK(fast.report.converged);
+  CHECK(fast.report.iterations.size() <= 40);  // measured 26
+  CHECK_FALSE(slow.report.converged);          // what the recipe is for
+  CHECK(apart <= 2e-3);                        // measured 4.3e-4 (of a width of 2)
+  CHECK(distance <= 0.05);                     // measured 0.0447
+#endif
 }
 
 TEST_CASE("developable: a hyperboloid between two unit circles becomes the cylinder") {
