@@ -378,8 +378,17 @@ class GaussBonnetEnergy final : public Term {
   std::vector<int> faces_at_;
 };
 
+// The vertex area of a star (one vertex's faces, each face's area shared equally among its
+// corners), and its gradient with respect to the star's vertices (3 per local vertex) where
+// `gradient` is not null. Barycentric: sum A_f / d_f. Effective: the length of the vector
+// sum S = sum a_f / d_f of the faces' vector areas a_f = 1/2 sum_k p_k x p_(k+1), i.e. the
+// star's area projected onto the plane orthogonal to S. On a smooth, finely meshed surface
+// the two agree to O(h^2); a spike (a vertex pulled out of its link) grows the barycentric
+// area with its height, which lowers g^2 / 4A, but not the effective one, which depends
+// on the link alone (a vector area depends only on the boundary).
 class MeanCurvatureEnergy final : public LinearizedTerm {
  public:
+  explicit MeanCurvatureEnergy(bool effective_area) : effective_(effective_area) {}
   void declare_rows(RowSetup& s) override {
     const Mesh& m = s.mesh();
     std::vector<int> support;
@@ -432,6 +441,7 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
           for (int i = 0; i < 3; ++i) jg[i * n + 3 * at[k] + cc] += fh[(3 * me + i) * (3 * d) + 3 * k + cc];
         }
     }
+    if (effective_) area = effective_area(m, x, st, darea.data());
     if (!(area > 0)) {
       std::fill(values.begin(), values.end(), 0.0);
       std::fill(jac, jac + 3 * n, 0.0);
@@ -465,6 +475,7 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
         area += polygon_area_derivatives(p, fg.data(), nullptr) / fv.size();
         g += Vec3(fg[3 * me], fg[3 * me + 1], fg[3 * me + 2]);
       }
+      if (effective_) area = effective_area(m, x, st, nullptr);
       if (area > 0) sum += g.squaredNorm() / (4 * area);
     }
     out.push_back({"willmore_energy_h2", sum});
@@ -475,6 +486,36 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
     int vertex = -1;
     std::vector<int> faces, local;  // the faces around the vertex; the support's vertices (vertex first)
   };
+
+  // |S|, S = sum over the star's faces of a_f / d_f; with `gradient` (3 per local vertex,
+  // overwritten) d|S| / dp = sum_f (1 / d_f) (1/2) s x (p_prev - p_next) over the faces at
+  // each vertex, s = S / |S| (d (a_f . s) / d p_k = 1/2 s x (p_(k-1) - p_(k+1))).
+  static double effective_area(const Mesh& m, const Vec3* x, const Star& st, double* gradient) {
+    Vec3 S = Vec3::Zero();
+    for (int f : st.faces) {
+      const auto fv = m.face_vertices(f);
+      const size_t d = fv.size();
+      Vec3 a = Vec3::Zero();
+      for (size_t k = 0; k < d; ++k) a += x[fv[k]].cross(x[fv[(k + 1) % d]]);
+      S += 0.5 * a / static_cast<double>(d);
+    }
+    const double norm = S.norm();
+    if (gradient == nullptr || !(norm > 0)) return norm;
+    const Vec3 unit = S / norm;
+    std::fill(gradient, gradient + 3 * st.local.size(), 0.0);
+    for (int f : st.faces) {
+      const auto fv = m.face_vertices(f);
+      const size_t d = fv.size();
+      for (size_t k = 0; k < d; ++k) {
+        const auto at = std::find(st.local.begin(), st.local.end(), fv[k]) - st.local.begin();
+        const Vec3 dk = 0.5 / static_cast<double>(d) * unit.cross(x[fv[(k + d - 1) % d]] - x[fv[(k + 1) % d]]);
+        for (int c = 0; c < 3; ++c) gradient[3 * at + c] += dk[c];
+      }
+    }
+    return norm;
+  }
+
+  bool effective_ = false;
   std::vector<Star> stars_;
 };
 
@@ -495,7 +536,7 @@ nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
              "plateau_iterations": 20, "plateau_rtol": 1e-4},
     "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"}
   })");
-  r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}});
+  r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}, {"params", {{"area", "effective"}}}});
   if (gauss_bonnet) r["terms"].push_back({{"term", "gauss_bonnet"}, {"weight", 1}});
   r["terms"].push_back({{"term", "conformal_distortion"},
                         {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
@@ -507,7 +548,15 @@ void register_minimal(Registry* r) {
   r->add_term({"mean_curvature_energy", RowClass::target,
                "area gradient / (2 sqrt(A_i)) per interior vertex: sum |H|^2 A, the Willmore energy of Surface "
                "Evolver's sq_mean_curvature (rows linearised exactly)",
-               {}, [](const nlohmann::json&) { return std::make_unique<MeanCurvatureEnergy>(); }});
+               {{"area", "barycentric",
+                 "the vertex area A_i: barycentric (sum A_f / d_f) or effective (the length of the star's vector "
+                 "area, sum a_f / d_f: its area projected normal to it, which a spike does not grow)"}},
+               [](const nlohmann::json& p) {
+                 const std::string a = p.at("area").get<std::string>();
+                 if (a != "barycentric" && a != "effective")
+                   throw RecipeError("mean_curvature_energy: area must be 'barycentric' or 'effective', got '" + a + "'");
+                 return std::make_unique<MeanCurvatureEnergy>(a == "effective");
+               }});
   r->add_term({"gauss_bonnet", RowClass::target,
                "-2 sum K A by the discrete Gauss-Bonnet theorem: -4 pi chi + 2 sum over boundary vertices of (pi - "
                "angle sum) (energy elements, exact Hessian); with 4 x the Willmore energy the total curvature "

@@ -8,6 +8,8 @@
 #include <kappa/generate.h>
 #include <kappa/recipe.h>
 #include <kappa/testing/plugins.h>
+#include <kappa/testing/meshes.h>
+#include <kappa/term_check.h>
 
 #include <algorithm>
 #include <cmath>
@@ -435,6 +437,82 @@ TEST_CASE("willmore: the run ends on a plateau of the energy, with the round sph
   // Malformed: a negative window, a rule that is not a number.
   CHECK_THROWS_AS(test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_iterations", -1}}}}), RecipeError);
   CHECK_THROWS_AS(test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_rtol", "small"}}}}), RecipeError);
+}
+
+namespace {
+
+// A Problem of the one term mean_curvature_energy with `area` on `mesh`.
+Problem willmore_rows(const Mesh& mesh, const std::string& area) {
+  const TermInfo* info = test::plugins().registry.find_term("mean_curvature_energy");
+  REQUIRE(info != nullptr);
+  Problem p(mesh);
+  p.add_term("mean_curvature_energy", info->row_class,
+             info->create(Registry::resolve_params(info->params, {{"area", area}}, "mean_curvature_energy")));
+  p.setup();
+  return p;
+}
+
+double willmore_metric(Problem& p) {
+  p.refresh(0);
+  std::vector<Metric> m;
+  p.metrics(0, m);
+  for (const auto& x : m)
+    if (x.name == "willmore_energy_h2") return x.value;
+  FAIL("no willmore_energy_h2 metric");
+  return 0;
+}
+
+}  // namespace
+
+TEST_CASE("mean_curvature_energy: the effective area (exact gradients, quadratic rows; a spike does not pay)") {
+  // The generic term checks run the default (barycentric) area; the effective one here.
+  for (const auto& m : test::small_meshes()) {
+    CAPTURE(m.name);
+    const Mesh mesh = Mesh::build(m.soup, m.name);
+    Problem p = willmore_rows(mesh, "effective");
+    for (const auto& r : check_terms(p)) CHECK(term_check_failures(r) == "");
+  }
+  // A tent: the centre of a unit hexagon raised by h, its only interior vertex. With the
+  // barycentric area the centre's energy g^2 / 4A peaks near h = 1 and falls toward 0 as
+  // the spike grows (its faces' area grows with h, its area gradient does not): measured
+  // 0.97 at h = 1, 0.22 at h = 10. The effective area (the hexagon's, whatever h) rises
+  // monotonically to its limit (1.48, 2.58).
+  auto tent = [](double h, const std::string& area) {
+    PolygonSoup s;
+    s.points.push_back(Vec3(0, 0, h));
+    for (int k = 0; k < 6; ++k)
+      s.points.push_back(Vec3(std::cos(k * std::numbers::pi / 3), std::sin(k * std::numbers::pi / 3), 0));
+    for (int k = 0; k < 6; ++k) s.add_face({0, 1 + k, 1 + (k + 1) % 6});
+    Problem p = willmore_rows(Mesh::build(s, "tent"), area);
+    return willmore_metric(p);
+  };
+  CHECK(tent(1, "barycentric") == doctest::Approx(0.9719).epsilon(1e-3));
+  CHECK(tent(10, "barycentric") < 0.25 * tent(1, "barycentric"));
+  double last = 0;
+  for (const double h : {0.1, 0.5, 1.0, 2.0, 5.0, 10.0}) {
+    const double e = tent(h, "effective");
+    CHECK(e > last);
+    last = e;
+  }
+  CHECK(tent(10, "effective") == doctest::Approx(2.5787).epsilon(1e-3));
+  // Flat: the same area both ways (the star's vector area is its area).
+  Problem flat = willmore_rows(Mesh::build(test::bump_triangles(), "bump"), "effective");
+  CHECK_THROWS_AS(willmore_rows(Mesh::build(test::bump_triangles(), "bump"), "voronoi"), RecipeError);
+  CHECK(std::isfinite(willmore_metric(flat)));
+}
+
+TEST_CASE("willmore: the shared decimated knight becomes a round sphere without remeshing" *
+          test::needs_shared("closed/decimated-knight.off")) {
+  // 502 vertices, many of valence 3 and 4. With the barycentric area its flow grows
+  // spikes at those vertices and ends at 2.36 x 4 pi (docs/surface-classes.md).
+  Job job = test::job({{"mesh", test::shared_data("closed/decimated-knight.off")}, {"class", "willmore"}});
+  const RunReport rep = optimize(*job.problem, job.options);
+  const double w = rep.best.target / (4 * std::numbers::pi);
+  const double rms = sphere_fit(job.problem->model_positions()).rms;
+  MESSAGE("decimated-knight: " << rep.iterations.size() << " iterations (" << rep.reason << "), sum H^2 A / 4 pi " << w
+                               << ", sphere-fit rms " << rms);
+  CHECK(w < 1.05);
+  CHECK(rms < 0.02);
 }
 
 namespace {
