@@ -529,10 +529,12 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2. They end on a plateau (the
 // energy down by at most 1e-4 of it over 20 iterations): near the round sphere the flow
 // crawls along nearly equal energies for hundreds of iterations (docs/surface-classes.md).
+// Up to 30 damped retries per iteration: a heavily damped step can pass where shrinking
+// regions (a tail's tip on its way into the sphere) collapse a face under lighter damping.
 nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   nlohmann::json r = nlohmann::json::parse(R"({
     "terms": [{"term": "fixed_boundary"}],
-    "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 12,
+    "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 30,
              "plateau_iterations": 20, "plateau_rtol": 1e-4},
     "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"}
   })");
