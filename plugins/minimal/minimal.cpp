@@ -301,8 +301,8 @@ class MeanCurvatureVector final : public Term {
 // mean_curvature_energy (target): per interior vertex i the three rows
 //   g_i / (2 sqrt(A_i)),   g_i = d area / d x_i,
 // g_i the area gradient (the integrated mean curvature normal, 2 H n A_i on a smooth
-// surface; the cotangent formula for triangles) and A_i the barycentric vertex area. The
-// sum of squares is sum |H|^2 A_i: the Willmore energy as Surface Evolver's
+// surface; the cotangent formula for triangles) and A_i the vertex area (param `area`,
+// below). The sum of squares is sum |H|^2 A_i: the Willmore energy as Surface Evolver's
 // sq_mean_curvature defines it (H = (k1 + k2) / 2 from the area gradient; its tangential
 // part, which vanishes on a well-spaced mesh, counts too and keeps vertices spaced). Rows
 // linearised exactly at every refresh (kappa/linearized_term.h). Scale invariant.
@@ -378,14 +378,13 @@ class GaussBonnetEnergy final : public Term {
   std::vector<int> faces_at_;
 };
 
-// The vertex area of a star (one vertex's faces, each face's area shared equally among its
-// corners), and its gradient with respect to the star's vertices (3 per local vertex) where
-// `gradient` is not null. Barycentric: sum A_f / d_f. Effective: the length of the vector
-// sum S = sum a_f / d_f of the faces' vector areas a_f = 1/2 sum_k p_k x p_(k+1), i.e. the
+// The vertex area A_i of mean_curvature_energy, two ways. Barycentric: sum A_f / d_f over
+// the star (each face's area shared equally among its corners). Effective: |S|, the length
+// of S = sum a_f / d_f of the faces' vector areas a_f = 1/2 sum_k p_k x p_(k+1), i.e. the
 // star's area projected onto the plane orthogonal to S. On a smooth, finely meshed surface
 // the two agree to O(h^2); a spike (a vertex pulled out of its link) grows the barycentric
-// area with its height, which lowers g^2 / 4A, but not the effective one, which depends
-// on the link alone (a vector area depends only on the boundary).
+// area with its height, which lowers g^2 / 4A, but not the effective one, which depends on
+// the link alone (a vector area depends only on its boundary). docs/numerics.md, F10.
 class MeanCurvatureEnergy final : public LinearizedTerm {
  public:
   explicit MeanCurvatureEnergy(bool effective_area) : effective_(effective_area) {}
