@@ -569,12 +569,119 @@ class ConformalDistortion final : public LinearizedTerm {
   std::vector<Metric> reference_;
 };
 
+// ---------------------------------------------------------------------------------------
+// area_distortion (fairness): per triangle (polygons: a fan from the first corner) the row
+// sqrt(A0) log(A / A0), A0 the input triangle's area, A the current one's: the squared rows
+// are sum A0 log^2(A / A0), zero where every triangle keeps its size, cheap for a change of
+// a few times and unbounded as a triangle shrinks to nothing. conformal_distortion holds
+// shapes and lets sizes go, so under a flow that absorbs a protrusion (a tail, a finger:
+// the conformal maps of such regions shrink them exponentially) a shape-keeping triangle
+// can shrink to 1e-8 of the mean and jam every later step; this term holds the sizes. Not
+// scale invariant: on a closed mesh it also fixes the scale that a Willmore energy leaves
+// free. With `closed_only`, rows only on the connected components without a boundary: there
+// a scale-invariant energy (sum H^2 A) leaves the size free, a null direction of its model
+// that the flow drifts along; on a component with a boundary the boundary fixes the size
+// and the areas must change (a head shrinking toward the disc over its neck). Rows
+// linearised exactly (first derivatives by kappa/autodiff.h).
+class AreaDistortion final : public LinearizedTerm {
+ public:
+  explicit AreaDistortion(bool closed_only) : closed_only_(closed_only) {}
+  void declare_rows(RowSetup& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<char> keep(m.num_faces(), 1);
+    if (closed_only_) {
+      // Components by faces sharing a vertex; a component with a boundary vertex is dropped.
+      std::vector<int> component(m.num_faces(), -1), stack;
+      for (int f0 = 0; f0 < m.num_faces(); ++f0) {
+        if (component[f0] >= 0) continue;
+        std::vector<int> members;
+        bool open = false;
+        component[f0] = f0;
+        stack.push_back(f0);
+        while (!stack.empty()) {
+          const int f = stack.back();
+          stack.pop_back();
+          members.push_back(f);
+          for (int v : m.face_vertices(f)) {
+            open = open || m.is_boundary_vertex(v);
+            for (int g : m.vertex_faces(v))
+              if (component[g] < 0) {
+                component[g] = f0;
+                stack.push_back(g);
+              }
+          }
+        }
+        if (open)
+          for (int f : members) keep[f] = 0;
+      }
+    }
+    for (int f = 0; f < m.num_faces(); ++f) {
+      if (!keep[f]) continue;
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
+        std::array<int, 9> support;
+        for (int j = 0; j < 3; ++j)
+          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
+        add_linearized_group(s, support, 1, t[0]);
+        triangles_.push_back(t);
+      }
+    }
+    reference_.assign(triangles_.size(), 0.0);
+  }
+  void initialize(const Context& c, std::span<double> x) override {
+    const Vec3* p = reinterpret_cast<const Vec3*>(x.data());
+    for (size_t k = 0; k < triangles_.size(); ++k) {
+      const auto& t = triangles_[k];
+      reference_[k] = 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).norm();
+    }
+    LinearizedTerm::initialize(c, x);
+  }
+  void linearize(const Context& c, int g, std::span<double> values, double* jac) const override {
+    const auto& t = triangles_[g];
+    const double a0 = reference_[g];
+    const Vec3* p = c.positions();
+    using D = Dual<9>;
+    std::array<D, 9> q;
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) q[3 * j + k] = D::variable(3 * j + k, p[t[j]][k]);
+    std::array<D, 3> e1, e2;
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = q[3 + k] - q[k];
+      e2[k] = q[6 + k] - q[k];
+    }
+    const D cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2], cz = e1[0] * e2[1] - e1[1] * e2[0];
+    const D twice = cx * cx + cy * cy + cz * cz;  // (2 A)^2
+    if (!(a0 > 0) || !(twice.v > 0)) {
+      values[0] = 0.0;
+      std::fill(jac, jac + 9, 0.0);
+      return;
+    }
+    // log(A / A0) = 1/2 log((2A)^2) - log(2 A0); d log u = du / u.
+    const double w = std::sqrt(a0);
+    values[0] = w * (0.5 * std::log(twice.v) - std::log(2.0 * a0));
+    for (int k = 0; k < 9; ++k) jac[k] = w * 0.5 * twice.d[k] / twice.v;
+  }
+
+ private:
+  bool closed_only_ = false;
+  std::vector<std::array<int, 3>> triangles_;
+  std::vector<double> reference_;  // the input triangles' areas
+};
+
 void register_fairness(Registry* r) {
   r->add_term({"conformal_distortion", RowClass::fairness,
                "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the input "
                "triangle: the conformal distortion s1/s2 + s2/s1 - 2, a barrier against collapse that keeps shapes, "
                "not sizes",
                {}, [](const nlohmann::json&) { return std::make_unique<ConformalDistortion>(ConformalDistortion::Reference::input); }});
+  r->add_term({"area_distortion", RowClass::fairness,
+               "sqrt(A0) log(A / A0) per triangle, A0 its input area: sum A0 log^2(A / A0), a barrier against "
+               "collapse that keeps sizes (conformal_distortion keeps shapes)",
+               {{"closed_only", false,
+                 "rows only on the connected components without a boundary (where a scale-invariant energy leaves "
+                 "the size free)"}},
+               [](const nlohmann::json& p) { return std::make_unique<AreaDistortion>(p.at("closed_only").get<bool>()); }});
   r->add_term({"shape_regularity", RowClass::fairness,
                "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the "
                "equilateral triangle: s1/s2 + s2/s1 - 2, zero for equilateral triangles; keeps triangles shaped "

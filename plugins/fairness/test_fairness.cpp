@@ -122,3 +122,46 @@ TEST_CASE("shape regularity opens the smallest angles of a jittered planar trian
   // Measured 18.4 -> 23.2 (the boundary is fixed, so its corners cannot open).
   CHECK(after > before + 3);
 }
+
+TEST_CASE("area distortion: sum A0 log^2(A / A0), zero at the input, what a uniform shrink costs") {
+  // The icosphere scaled about the origin by s: every triangle's area by s^2, so the energy
+  // is the total input area times (2 log s)^2, whatever the shape (conformal_distortion:
+  // zero for any scaling).
+  Job job = test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", 2}}},
+                       {"terms", {{{"term", "area_distortion"}, {"weight", 1.0}}}}});
+  Problem& p = *job.problem;
+  const std::vector<double> x0 = p.x();
+  double area = 0;  // the input's, in the problem's units
+  {
+    const Mesh& m = p.mesh();
+    const auto* q = reinterpret_cast<const Vec3*>(x0.data());
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      area += 0.5 * (q[fv[1]] - q[fv[0]]).cross(q[fv[2]] - q[fv[0]]).norm();
+    }
+  }
+  auto energy = [&](double s) {
+    for (size_t i = 0; i < x0.size(); ++i) p.x()[i] = s * x0[i];
+    p.refresh(0);
+    p.evaluate(0);
+    std::vector<double> sums;
+    p.term_sums(sums);
+    REQUIRE(sums.size() == 1);
+    return sums[0];
+  };
+  CHECK(energy(1.0) == doctest::Approx(0.0).epsilon(1e-12));
+  for (const double s : {0.5, 0.9, 2.0}) {
+    CAPTURE(s);
+    CHECK(energy(s) == doctest::Approx(area * std::pow(2 * std::log(s), 2)).epsilon(1e-9));
+  }
+  // A barrier: shrinking by 1e-4 costs (2 log 1e-4)^2 = 339 times the area.
+  CHECK(energy(1e-4) > 300 * area);
+  // closed_only: the sphere keeps its rows, a disc (a boundary) has none.
+  auto rows = [](const nlohmann::json& mesh) {
+    Job j = test::job({{"mesh", mesh},
+                       {"terms", {{{"term", "area_distortion"}, {"params", {{"closed_only", true}}}}}}});
+    return j.problem->num_rows();
+  };
+  CHECK(rows({{"generate", "sphere"}, {"subdivisions", 2}}) == 320);
+  CHECK(rows({{"generate", "disc"}, {"rings", 4}}) == 0);
+}

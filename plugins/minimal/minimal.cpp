@@ -528,6 +528,10 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2. They end on a plateau (the
 // energy down by at most 1e-4 of it over 20 iterations): near the round sphere the flow
 // crawls along nearly equal energies for hundreds of iterations (docs/surface-classes.md).
+// On closed components the sizes are held too (area_distortion, fading as the conformal
+// barrier does): the energy is scale invariant there, and without it the flows drift along
+// that null direction and shrink protrusions (a tail, fingers) to jammed specks
+// (docs/surface-classes.md, "The area barrier on closed meshes").
 // Up to 30 damped retries per iteration: a heavily damped step can pass where shrinking
 // regions (a tail's tip on its way into the sphere) collapse a face under lighter damping.
 nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
@@ -540,6 +544,9 @@ nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}, {"params", {{"area", "effective"}}}});
   if (gauss_bonnet) r["terms"].push_back({{"term", "gauss_bonnet"}, {"weight", 1}});
   r["terms"].push_back({{"term", "conformal_distortion"},
+                        {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
+  r["terms"].push_back({{"term", "area_distortion"},
+                        {"params", {{"closed_only", true}}},
                         {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
   r["terms"].push_back({{"term", "dirichlet_step"}, {"weight", scale}, {"params", {{"majorize", false}}}});
   return r;
@@ -564,8 +571,8 @@ void register_minimal(Registry* r) {
                "sum (k1^2 + k2^2) A",
                {}, [](const nlohmann::json&) { return std::make_unique<GaussBonnetEnergy>(); }});
   SurfaceClassInfo willmore{"willmore",
-                            "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient (Surface Evolver's "
-                            "sq_mean_curvature), boundary fixed",
+                            "Willmore energy sum H^2 A, H = (k1 + k2) / 2 from the area gradient over the star's "
+                            "projected area (Surface Evolver's sq_mean_curvature, spike-proof), boundary fixed",
                             bending_recipe(1.0, false), {}};
   willmore.estimate = {"H^2", [](double k1, double k2, const auto&) { return 0.25 * (k1 + k2) * (k1 + k2); }};
   r->add_class(std::move(willmore));
