@@ -528,8 +528,9 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // integrands (SurfaceClassInfo::estimate): H^2 and k1^2 + k2^2. They end on a plateau (the
 // energy down by at most 1e-4 of it over 20 iterations): near the round sphere the flow
 // crawls along nearly equal energies for hundreds of iterations (docs/surface-classes.md).
-// On closed components the sizes are held too (area_distortion, fading as the conformal
-// barrier does): the energy is scale invariant there, and without it the flows drift along
+// On closed components the sizes are held too (area_distortion, 1 to 1e-4 over 120
+// iterations: 1e-2 at 60 like the conformal barrier, then out of the way of the last
+// rounding): the energy is scale invariant there, and without it the flows drift along
 // that null direction and shrink protrusions (a tail, fingers) to jammed specks
 // (docs/surface-classes.md, "The area barrier on closed meshes").
 // Up to 30 damped retries per iteration: a heavily damped step can pass where shrinking
@@ -547,7 +548,7 @@ nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
                         {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
   r["terms"].push_back({{"term", "area_distortion"},
                         {"params", {{"closed_only", true}}},
-                        {"weight", {{"from", scale}, {"to", 1e-2 * scale}, {"iterations", 60}, {"ramp", "log"}}}});
+                        {"weight", {{"from", scale}, {"to", 1e-4 * scale}, {"iterations", 120}, {"ramp", "log"}}}});
   r["terms"].push_back({{"term", "dirichlet_step"}, {"weight", scale}, {"params", {{"majorize", false}}}});
   return r;
 }
