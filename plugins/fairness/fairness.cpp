@@ -459,6 +459,28 @@ class LaplaceStep final : public Term {
   std::vector<double> weight_;  // sqrt of the clamped weight
 };
 
+// Per-triangle linearised rows: one group of `rows` rows for each triangle of every face's
+// fan from its first corner (faces where `keep` is 0 skipped; empty: all), in triangles_.
+class FanTriangleTerm : public LinearizedTerm {
+ protected:
+  void declare_fan_triangles(RowSetup& s, int rows, const std::vector<char>& keep = {}) {
+    const Mesh& m = s.mesh();
+    for (int f = 0; f < m.num_faces(); ++f) {
+      if (!keep.empty() && !keep[f]) continue;
+      const auto fv = m.face_vertices(f);
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
+        std::array<int, 9> support;
+        for (int j = 0; j < 3; ++j)
+          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
+        add_linearized_group(s, support, rows, t[0]);
+        triangles_.push_back(t);
+      }
+    }
+  }
+  std::vector<std::array<int, 3>> triangles_;
+};
+
 // ---------------------------------------------------------------------------------------
 // conformal_distortion (fairness): per triangle (polygons: a fan from the first corner)
 // the two rows sqrt(A_t) (G00 - G11, 2 G01) / sqrt(det G), G = D^T D the metric of the
@@ -468,7 +490,7 @@ class LaplaceStep final : public Term {
 // invariant under rigid motions and scaling, and unbounded as a triangle collapses to a
 // needle or a cap (a barrier). It keeps triangle shapes through large deformations
 // without resisting a change of size. Rows linearised exactly (kappa/autodiff.h).
-class ConformalDistortion final : public LinearizedTerm {
+class ConformalDistortion final : public FanTriangleTerm {
  public:
   // The reference triangles: the input's; the current iterate's, refreshed every
   // iteration (a step metric: zero at the iterate, it penalises the shear of a step, not
@@ -480,18 +502,7 @@ class ConformalDistortion final : public LinearizedTerm {
   // The step variant's reference moves with every refresh: not one fixed function.
   bool linearized() const override { return !of_step_; }
   void declare_rows(RowSetup& s) override {
-    const Mesh& m = s.mesh();
-    for (int f = 0; f < m.num_faces(); ++f) {
-      const auto fv = m.face_vertices(f);
-      for (size_t k = 1; k + 1 < fv.size(); ++k) {
-        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
-        std::array<int, 9> support;
-        for (int j = 0; j < 3; ++j)
-          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
-        add_linearized_group(s, support, 2, t[0]);
-        triangles_.push_back(t);
-      }
-    }
+    declare_fan_triangles(s, 2);
     reference_.assign(triangles_.size(), Metric{});
   }
   void initialize(const Context& c, std::span<double> x) override {
@@ -565,7 +576,6 @@ class ConformalDistortion final : public LinearizedTerm {
     double weight = 0.0;  // sqrt of the reference triangle's area
   };
   bool of_step_, equilateral_;
-  std::vector<std::array<int, 3>> triangles_;
   std::vector<Metric> reference_;
 };
 
@@ -583,7 +593,7 @@ class ConformalDistortion final : public LinearizedTerm {
 // that the flow drifts along; on a component with a boundary the boundary fixes the size
 // and the areas must change (a head shrinking toward the disc over its neck). Rows
 // linearised exactly (first derivatives by kappa/autodiff.h).
-class AreaDistortion final : public LinearizedTerm {
+class AreaDistortion final : public FanTriangleTerm {
  public:
   explicit AreaDistortion(bool closed_only) : closed_only_(closed_only) {}
   void declare_rows(RowSetup& s) override {
@@ -615,18 +625,7 @@ class AreaDistortion final : public LinearizedTerm {
           for (int f : members) keep[f] = 0;
       }
     }
-    for (int f = 0; f < m.num_faces(); ++f) {
-      if (!keep[f]) continue;
-      const auto fv = m.face_vertices(f);
-      for (size_t k = 1; k + 1 < fv.size(); ++k) {
-        const std::array<int, 3> t{fv[0], fv[k], fv[k + 1]};
-        std::array<int, 9> support;
-        for (int j = 0; j < 3; ++j)
-          for (int c = 0; c < 3; ++c) support[3 * j + c] = 3 * t[j] + c;
-        add_linearized_group(s, support, 1, t[0]);
-        triangles_.push_back(t);
-      }
-    }
+    declare_fan_triangles(s, 1, keep);
     reference_.assign(triangles_.size(), 0.0);
   }
   void initialize(const Context& c, std::span<double> x) override {
@@ -665,7 +664,6 @@ class AreaDistortion final : public LinearizedTerm {
 
  private:
   bool closed_only_ = false;
-  std::vector<std::array<int, 3>> triangles_;
   std::vector<double> reference_;  // the input triangles' areas
 };
 
