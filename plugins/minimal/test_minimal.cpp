@@ -495,10 +495,18 @@ TEST_CASE("mean_curvature_energy: the effective area (exact gradients, quadratic
     last = e;
   }
   CHECK(tent(10, "effective") == doctest::Approx(2.5787).epsilon(1e-3));
-  // Flat: the same area both ways (the star's vector area is its area).
-  Problem flat = willmore_rows(Mesh::build(test::bump_triangles(), "bump"), "effective");
+  // Smooth and fine: the two areas differ by O(h^2). On the icospheres of 162 and 642
+  // vertices the effective energy is within 1.6% and then 0.4% of the barycentric one.
+  auto gap = [](int subdivisions) {
+    Job j = test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", subdivisions}}}, {"class", "minimal"}});
+    Problem b = willmore_rows(j.problem->mesh(), "barycentric"), e = willmore_rows(j.problem->mesh(), "effective");
+    return std::abs(willmore_metric(e) / willmore_metric(b) - 1);
+  };
+  const double g2 = gap(2), g3 = gap(3);
+  MESSAGE("effective against barycentric on icospheres: " << g2 << ", " << g3);
+  CHECK(g2 < 0.02);
+  CHECK(g3 < 0.3 * g2);  // second order: a quarter for half the edge length
   CHECK_THROWS_AS(willmore_rows(Mesh::build(test::bump_triangles(), "bump"), "voronoi"), RecipeError);
-  CHECK(std::isfinite(willmore_metric(flat)));
 }
 
 TEST_CASE("willmore: the shared decimated knight becomes a round sphere without remeshing" *
