@@ -401,6 +401,9 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
         for (int u : m.face_vertices(f))
           if (std::find(star.local.begin(), star.local.end(), u) == star.local.end()) star.local.push_back(u);
       }
+      for (int f : star.faces)
+        for (int u : m.face_vertices(f))
+          star.corner.push_back(static_cast<int>(std::find(star.local.begin(), star.local.end(), u) - star.local.begin()));
       support.clear();
       for (int u : star.local)
         for (int c = 0; c < 3; ++c) support.push_back(3 * u + c);
@@ -417,16 +420,14 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
     Vec3 g = Vec3::Zero();
     double area = 0.0;
     std::vector<Vec3> p;
-    std::vector<int> at;  // local index of each face corner
+    const int* at = st.corner.data();  // local index of each face corner, face after face
     for (int f : st.faces) {
       const auto fv = m.face_vertices(f);
       const int d = static_cast<int>(fv.size());
       p.resize(d);
-      at.resize(d);
       int me = 0;
       for (int k = 0; k < d; ++k) {
         p[k] = x[fv[k]];
-        at[k] = static_cast<int>(std::find(st.local.begin(), st.local.end(), fv[k]) - st.local.begin());
         if (fv[k] == st.vertex) me = k;
       }
       fg.resize(3 * d);
@@ -436,9 +437,10 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
       for (int i = 0; i < 3; ++i) g[i] += fg[3 * me + i];
       for (int k = 0; k < d; ++k)
         for (int cc = 0; cc < 3; ++cc) {
-          darea[3 * at[k] + cc] += fg[3 * k + cc] / d;
+          if (!effective_) darea[3 * at[k] + cc] += fg[3 * k + cc] / d;
           for (int i = 0; i < 3; ++i) jg[i * n + 3 * at[k] + cc] += fh[(3 * me + i) * (3 * d) + 3 * k + cc];
         }
+      at += d;
     }
     if (effective_) area = effective_area(m, x, st, darea.data());
     if (!(area > 0)) {
@@ -484,6 +486,7 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
   struct Star {
     int vertex = -1;
     std::vector<int> faces, local;  // the faces around the vertex; the support's vertices (vertex first)
+    std::vector<int> corner;        // the local index of each corner of `faces`, face after face
   };
 
   // |S|, S = sum over the star's faces of a_f / d_f; with `gradient` (3 per local vertex,
@@ -502,14 +505,15 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
     if (gradient == nullptr || !(norm > 0)) return norm;
     const Vec3 unit = S / norm;
     std::fill(gradient, gradient + 3 * st.local.size(), 0.0);
+    const int* at = st.corner.data();
     for (int f : st.faces) {
       const auto fv = m.face_vertices(f);
       const size_t d = fv.size();
       for (size_t k = 0; k < d; ++k) {
-        const auto at = std::find(st.local.begin(), st.local.end(), fv[k]) - st.local.begin();
         const Vec3 dk = 0.5 / static_cast<double>(d) * unit.cross(x[fv[(k + d - 1) % d]] - x[fv[(k + 1) % d]]);
-        for (int c = 0; c < 3; ++c) gradient[3 * at + c] += dk[c];
+        for (int c = 0; c < 3; ++c) gradient[3 * at[k] + c] += dk[c];
       }
+      at += d;
     }
     return norm;
   }

@@ -769,6 +769,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
                                  (!options.adaptive_damping || eps <= 2.0 * options.eps.at(options.schedule_offset + it));
     const bool settled = weights.settled(it) && weights.settled(it + 1) && damping_settled;
     const double excess = rec.energy.total - best_now;
+    double fell = 0;  // the plateau rule's relative fall over its window, where it is read
     if (rec.min_area_ratio < area_limit) {
       report.termination = Termination::degenerate;
       report.reason = fmt::format(
@@ -821,8 +822,7 @@ RunReport optimize(Problem& problem, const OptimizerOptions& options, const Iter
       stopped = true;
     } else if (const int window = options.plateau_iterations;
                window > 0 && static_cast<int>(report.iterations.size()) >= window && weights.settled(it + 1 - window) &&
-               plateau_fall(report, window, rec.energy.total) <= options.plateau_rtol) {
-      const double fell = plateau_fall(report, window, rec.energy.total);
+               (fell = plateau_fall(report, window, rec.energy.total)) <= options.plateau_rtol) {
       report.converged = damping_small(rec.mu);
       report.termination = report.converged ? Termination::converged : Termination::stalled;
       report.reason =
