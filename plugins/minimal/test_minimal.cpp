@@ -509,6 +509,20 @@ TEST_CASE("mean_curvature_energy: the effective area (exact gradients, quadratic
   CHECK_THROWS_AS(willmore_rows(Mesh::build(test::bump_triangles(), "bump"), "voronoi"), RecipeError);
 }
 
+TEST_CASE("willmore: the closed-mesh area barrier has no rows on an open mesh and holds no stop back") {
+  // Its weight falls over 120 iterations; a term without rows must not keep the weights
+  // "unsettled" (which delays every stop rule that waits for them) on a mesh it does not touch.
+  const nlohmann::json mesh = {{"generate", "cylinder"}, {"height", 1.5}, {"segments", 20}, {"rings", 15}};
+  Job ramped = test::job({{"mesh", mesh}, {"class", "willmore"}});
+  Job flat = test::job({{"mesh", mesh}, {"class", "willmore"}, {"terms", {{{"term", "area_distortion"}, {"weight", 1.0}}}}});
+  const RunReport a = optimize(*ramped.problem, ramped.options), b = optimize(*flat.problem, flat.options);
+  MESSAGE("open cylinder: " << a.iterations.size() << " iterations (" << a.reason << ")");
+  CHECK(a.converged);
+  CHECK(a.iterations.size() < 120);
+  CHECK(a.iterations.size() == b.iterations.size());
+  CHECK(a.best.total == b.best.total);
+}
+
 TEST_CASE("willmore: the shared decimated knight becomes a round sphere without remeshing" *
           test::needs_shared("closed/decimated-knight.off")) {
   // 502 vertices, many of valence 3 and 4. With the barycentric area its flow grows

@@ -51,8 +51,10 @@ struct Weights {
     if (!options.eps.settled(it)) return false;
     for (const auto& s : options.class_weight)
       if (!s.settled(it)) return false;
+    // A term without rows or elements (a closed-mesh barrier on an open mesh) adds nothing,
+    // so its schedule holds nothing back.
     for (const auto& term : problem.terms())
-      if (!term.weight.settled(it)) return false;
+      if ((term.row_count > 0 || term.element_count > 0) && !term.weight.settled(it)) return false;
     return true;
   }
 };
