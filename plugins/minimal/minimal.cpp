@@ -544,7 +544,7 @@ nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
     "terms": [{"term": "fixed_boundary"}],
     "stop": {"max_iterations": 300, "energy_rtol": 1e-9, "step_tol": 1e-10, "fold_angle": 120, "max_retries": 30,
              "plateau_iterations": 20, "plateau_rtol": 1e-4},
-    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full"}
+    "solver": {"eps": 1e-6, "damping": "adaptive", "motion": "full-then-normal"}
   })");
   r["terms"].push_back({{"term", "mean_curvature_energy"}, {"weight", scale}, {"params", {{"area", "effective"}}}});
   if (gauss_bonnet) r["terms"].push_back({{"term", "gauss_bonnet"}, {"weight", 1}});

@@ -413,8 +413,11 @@ TEST_CASE("gauss_bonnet: -2 sum K A from the boundary angles (Gauss-Bonnet), tot
 TEST_CASE("willmore: the run ends on a plateau of the energy, with the round sphere") {
   // On the perturbed icosphere the flow reaches the sphere, then crawls along nearly equal
   // energies (the vertices drift along it): the plateau rule (20 iterations, 1e-4) ends it.
+  // In full motion throughout: the class's switch to normal motion stops the drift, and
+  // that run ends on the energy's own tolerance (121 iterations), not on the plateau.
   const nlohmann::json mesh = {{"generate", "sphere"}, {"subdivisions", 3}, {"perturb", 0.08}, {"seed", 2}};
-  Job job = test::job({{"mesh", mesh}, {"class", "willmore"}});
+  const nlohmann::json full = {{"motion", "full"}};
+  Job job = test::job({{"mesh", mesh}, {"class", "willmore"}, {"solver", full}});
   CHECK(job.options.plateau_iterations == 20);
   CHECK(job.options.plateau_rtol == 1e-4);
   const RunReport rep = optimize(*job.problem, job.options);
@@ -430,7 +433,10 @@ TEST_CASE("willmore: the run ends on a plateau of the energy, with the round sph
   CHECK(sphere_fit(job.problem->model_positions()).rms < 1e-2);
   CHECK(std::abs(rep.best.target / (4 * std::numbers::pi) - 1) < 2e-2);
   // Off (0 iterations), the same run goes on past that iteration with the same iterates.
-  Job off = test::job({{"mesh", mesh}, {"class", "willmore"}, {"stop", {{"plateau_iterations", 0}, {"max_iterations", static_cast<int>(n) + 5}}}});
+  Job off = test::job({{"mesh", mesh},
+                       {"class", "willmore"},
+                       {"solver", full},
+                       {"stop", {{"plateau_iterations", 0}, {"max_iterations", static_cast<int>(n) + 5}}}});
   const RunReport longer = optimize(*off.problem, off.options);
   REQUIRE(longer.iterations.size() > n);
   CHECK(longer.iterations[n - 1].energy.total == rep.iterations[n - 1].energy.total);
@@ -535,6 +541,23 @@ TEST_CASE("willmore: the shared decimated knight becomes a round sphere without 
                                << ", sphere-fit rms " << rms);
   CHECK(w < 1.05);
   CHECK(rms < 0.02);
+}
+
+TEST_CASE("willmore: the shared cow ends round because the last steps move the vertices along their normals" *
+          test::needs_shared("closed/cow.off")) {
+  // 2,762 vertices. In full motion the flow slides vertices along the surface once the
+  // shape is nearly round and stops on its plateau at 2.2% sphere-fit rms; the class's
+  // full-then-normal motion ends at 0.4% (docs/surface-classes.md, "Normal motion at the end").
+  Job job = test::job({{"mesh", test::shared_data("closed/cow.off")}, {"class", "willmore"}});
+  const RunReport rep = optimize(*job.problem, job.options);
+  const double w = rep.best.target / (4 * std::numbers::pi);
+  const double rms = sphere_fit(job.problem->model_positions()).rms;
+  MESSAGE("cow: " << rep.iterations.size() << " iterations (" << rep.reason << "), sum H^2 A / 4 pi " << w
+                  << ", sphere-fit rms " << rms);
+  CHECK(rep.converged);
+  CHECK(rep.motion_switch_iteration > 0);
+  CHECK(std::abs(w - 1) < 0.02);
+  CHECK(rms < 0.01);
 }
 
 namespace {
