@@ -595,7 +595,8 @@ class ConformalDistortion final : public FanTriangleTerm {
 // linearised exactly (first derivatives by kappa/autodiff.h).
 class AreaDistortion final : public FanTriangleTerm {
  public:
-  explicit AreaDistortion(bool closed_only) : closed_only_(closed_only) {}
+  // floor > 0: the one-sided barrier of area_floor instead, sqrt(A0) max(0, floor A0 / A - 1).
+  explicit AreaDistortion(bool closed_only, double floor = 0.0) : closed_only_(closed_only), floor_(floor) {}
   void declare_rows(RowSetup& s) override {
     const Mesh& m = s.mesh();
     std::vector<char> keep(m.num_faces(), 1);
@@ -656,14 +657,22 @@ class AreaDistortion final : public FanTriangleTerm {
       std::fill(jac, jac + 9, 0.0);
       return;
     }
-    // log(A / A0) = 1/2 log((2A)^2) - log(2 A0); d log u = du / u.
     const double w = std::sqrt(a0);
+    if (floor_ > 0) {
+      // floor A0 / A - 1 = 2 floor A0 / sqrt((2A)^2) - 1 where positive; d u^(-1/2) = -du / (2 u^(3/2)).
+      const double q = 2.0 * floor_ * a0 / std::sqrt(twice.v);
+      values[0] = q > 1.0 ? w * (q - 1.0) : 0.0;
+      for (int k = 0; k < 9; ++k) jac[k] = q > 1.0 ? -w * q * 0.5 * twice.d[k] / twice.v : 0.0;
+      return;
+    }
+    // log(A / A0) = 1/2 log((2A)^2) - log(2 A0); d log u = du / u.
     values[0] = w * (0.5 * std::log(twice.v) - std::log(2.0 * a0));
     for (int k = 0; k < 9; ++k) jac[k] = w * 0.5 * twice.d[k] / twice.v;
   }
 
  private:
   bool closed_only_ = false;
+  double floor_ = 0.0;
   std::vector<double> reference_;  // the input triangles' areas
 };
 
@@ -680,6 +689,18 @@ void register_fairness(Registry* r) {
                  "rows only on the connected components without a boundary (where a scale-invariant energy leaves "
                  "the size free)"}},
                [](const nlohmann::json& p) { return std::make_unique<AreaDistortion>(p.at("closed_only").get<bool>()); }});
+  r->add_term({"area_floor", RowClass::fairness,
+               "sqrt(A0) max(0, ratio A0 / A - 1) per triangle, A0 its input area: free above ratio A0, a barrier "
+               "growing as 1 / A below (area_distortion's log barrier is too weak to stop a collapse)",
+               {{"ratio", 1e-2, "the fraction of its input area a triangle may shrink to freely, in (0, 1]"},
+                {"closed_only", false,
+                 "rows only on the connected components without a boundary (where a scale-invariant energy leaves "
+                 "the size free)"}},
+               [](const nlohmann::json& p) {
+                 const double ratio = p.at("ratio").get<double>();
+                 if (!(ratio > 0 && ratio <= 1)) throw RecipeError("area_floor: param ratio must be in (0, 1]");
+                 return std::make_unique<AreaDistortion>(p.at("closed_only").get<bool>(), ratio);
+               }});
   r->add_term({"shape_regularity", RowClass::fairness,
                "sqrt(A) (G00 - G11, 2 G01) / sqrt(det G) per triangle, G the metric of the map from the "
                "equilateral triangle: s1/s2 + s2/s1 - 2, zero for equilateral triangles; keeps triangles shaped "

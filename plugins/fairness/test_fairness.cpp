@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <kappa/optimizer.h>
+#include <kappa/term_check.h>
 
 #include <kappa/testing/plugins.h>
 
@@ -165,3 +166,47 @@ TEST_CASE("area distortion: sum A0 log^2(A / A0), zero at the input, what a unif
   CHECK(rows({{"generate", "sphere"}, {"subdivisions", 2}}) == 320);
   CHECK(rows({{"generate", "disc"}, {"rings", 4}}) == 0);
 }
+
+TEST_CASE("area floor: free above ratio A0, sum A0 (ratio A0 / A - 1)^2 below, exact gradients where it acts") {
+  // The icosphere scaled by s: every triangle's area by s^2, so with ratio 0.01 the energy
+  // is 0 while s^2 >= 0.01 and the total input area times (0.01 / s^2 - 1)^2 below.
+  auto make = [](double ratio) {
+    return test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", 2}}},
+                      {"terms", {{{"term", "area_floor"}, {"weight", 1.0}, {"params", {{"ratio", ratio}}}}}}});
+  };
+  Job job = make(1e-2);
+  Problem& p = *job.problem;
+  const std::vector<double> x0 = p.x();
+  double area = 0;
+  {
+    const Mesh& m = p.mesh();
+    const auto* q = reinterpret_cast<const Vec3*>(x0.data());
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const auto fv = m.face_vertices(f);
+      area += 0.5 * (q[fv[1]] - q[fv[0]]).cross(q[fv[2]] - q[fv[0]]).norm();
+    }
+  }
+  auto energy = [&](double s) {
+    for (size_t i = 0; i < x0.size(); ++i) p.x()[i] = s * x0[i];
+    p.refresh(0);
+    p.evaluate(0);
+    std::vector<double> sums;
+    p.term_sums(sums);
+    REQUIRE(sums.size() == 1);
+    return sums[0];
+  };
+  CHECK(energy(1.0) == 0.0);
+  CHECK(energy(0.2) == 0.0);  // s^2 = 0.04: above the floor
+  CHECK(energy(0.05) == doctest::Approx(area * 9.0).epsilon(1e-9));  // 0.01 / 0.0025 - 1 = 3
+  CHECK(energy(0.005) == doctest::Approx(area * std::pow(399.0, 2)).epsilon(1e-9));
+  // Gradients where the rows act: ratio 1 and the sphere shrunk by 0.9 (at the input every
+  // row is inactive, where a check cannot fail).
+  Job active = make(1.0);
+  for (double& v : active.problem->x()) v *= 0.9;
+  const auto results = check_terms(*active.problem);
+  REQUIRE(results.size() == 1);
+  CHECK(term_check_failures(results[0]) == "");
+  CHECK_THROWS_AS(make(0.0), RecipeError);
+  CHECK_THROWS_AS(make(2.0), RecipeError);
+}
+
