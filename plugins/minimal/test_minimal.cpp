@@ -547,7 +547,8 @@ TEST_CASE("willmore: the shared cow ends round because the last steps move the v
           test::needs_shared("closed/cow.off")) {
   // 2,762 vertices. In full motion the flow slides vertices along the surface once the
   // shape is nearly round and stops on its plateau at 2.2% sphere-fit rms; the class's
-  // full-then-normal motion ends at 0.4% (docs/surface-classes.md, "Normal motion at the end").
+  // full-then-normal motion ends at 0.4% (docs/surface-classes.md, "Normal motion at the
+  // end and an area floor").
   Job job = test::job({{"mesh", test::shared_data("closed/cow.off")}, {"class", "willmore"}});
   const RunReport rep = optimize(*job.problem, job.options);
   const double w = rep.best.target / (4 * std::numbers::pi);
