@@ -593,6 +593,9 @@ class ConformalDistortion final : public FanTriangleTerm {
 // that the flow drifts along; on a component with a boundary the boundary fixes the size
 // and the areas must change (a head shrinking toward the disc over its neck). Rows
 // linearised exactly (first derivatives by kappa/autodiff.h).
+// area_floor (fairness), the same class with a floor r: the row sqrt(A0) max(0, r A0 / A - 1),
+// nothing while a triangle keeps r of its input area, then a barrier growing as 1 / A (the
+// log above grows too slowly to stop a collapse; docs/numerics.md F12).
 class AreaDistortion final : public FanTriangleTerm {
  public:
   // floor > 0: the one-sided barrier of area_floor instead, sqrt(A0) max(0, floor A0 / A - 1).

@@ -209,4 +209,3 @@ TEST_CASE("area floor: free above ratio A0, sum A0 (ratio A0 / A - 1)^2 below, e
   CHECK_THROWS_AS(make(0.0), RecipeError);
   CHECK_THROWS_AS(make(2.0), RecipeError);
 }
-

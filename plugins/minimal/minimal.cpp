@@ -553,11 +553,12 @@ nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   r["terms"].push_back({{"term", "area_distortion"},
                         {"params", {{"closed_only", true}}},
                         {"weight", {{"from", scale}, {"to", 1e-4 * scale}, {"iterations", 120}, {"ramp", "log"}}}});
-  // What stays of the size barrier once area_distortion has faded: no triangle below 1e-4 of
-  // its input area for free (armadillo's limbs otherwise shrink triangles to 1e-8 of the mean
-  // and every later step collapses one; docs/numerics.md F12).
+  // No triangle below 1e-4 of its input area for free, on every mesh: area_distortion fades
+  // and its log grows too slowly anyway (armadillo's limbs and mannequin-devil's horns
+  // otherwise shrink triangles to 1e-8 of the mean and every later step collapses one;
+  // docs/numerics.md F12). It holds no size, so it needs no closed_only.
   r["terms"].push_back({{"term", "area_floor"},
-                        {"params", {{"closed_only", true}, {"ratio", 1e-4}}},
+                        {"params", {{"ratio", 1e-4}}},
                         {"weight", 1e-2 * scale}});
   r["terms"].push_back({{"term", "dirichlet_step"}, {"weight", scale}, {"params", {{"majorize", false}}}});
   return r;
