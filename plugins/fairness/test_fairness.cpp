@@ -124,24 +124,24 @@ TEST_CASE("shape regularity opens the smallest angles of a jittered planar trian
   CHECK(after > before + 3);
 }
 
-TEST_CASE("area distortion: sum A0 log^2(A / A0), zero at the input, what a uniform shrink costs") {
-  // The icosphere scaled about the origin by s: every triangle's area by s^2, so the energy
-  // is the total input area times (2 log s)^2, whatever the shape (conformal_distortion:
-  // zero for any scaling).
-  Job job = test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", 2}}},
-                       {"terms", {{{"term", "area_distortion"}, {"weight", 1.0}}}}});
-  Problem& p = *job.problem;
-  const std::vector<double> x0 = p.x();
-  double area = 0;  // the input's, in the problem's units
-  {
+namespace {
+
+// A problem of one fairness term and its positions scaled about the origin: the total
+// area of the unscaled triangles (problem units) and the term's energy at scale s.
+struct ScaledEnergy {
+  Problem& p;
+  std::vector<double> x0 = p.x();
+  double input_area() const {
+    double area = 0;
     const Mesh& m = p.mesh();
     const auto* q = reinterpret_cast<const Vec3*>(x0.data());
     for (int f = 0; f < m.num_faces(); ++f) {
       const auto fv = m.face_vertices(f);
       area += 0.5 * (q[fv[1]] - q[fv[0]]).cross(q[fv[2]] - q[fv[0]]).norm();
     }
+    return area;
   }
-  auto energy = [&](double s) {
+  double operator()(double s) {
     for (size_t i = 0; i < x0.size(); ++i) p.x()[i] = s * x0[i];
     p.refresh(0);
     p.evaluate(0);
@@ -149,7 +149,19 @@ TEST_CASE("area distortion: sum A0 log^2(A / A0), zero at the input, what a unif
     p.term_sums(sums);
     REQUIRE(sums.size() == 1);
     return sums[0];
-  };
+  }
+};
+
+}  // namespace
+
+TEST_CASE("area distortion: sum A0 log^2(A / A0), zero at the input, what a uniform shrink costs") {
+  // The icosphere scaled about the origin by s: every triangle's area by s^2, so the energy
+  // is the total input area times (2 log s)^2, whatever the shape (conformal_distortion:
+  // zero for any scaling).
+  Job job = test::job({{"mesh", {{"generate", "sphere"}, {"subdivisions", 2}}},
+                       {"terms", {{{"term", "area_distortion"}, {"weight", 1.0}}}}});
+  ScaledEnergy energy{*job.problem};
+  const double area = energy.input_area();
   CHECK(energy(1.0) == doctest::Approx(0.0).epsilon(1e-12));
   for (const double s : {0.5, 0.9, 2.0}) {
     CAPTURE(s);
@@ -175,26 +187,8 @@ TEST_CASE("area floor: free above ratio A0, sum A0 (ratio A0 / A - 1)^2 below, e
                       {"terms", {{{"term", "area_floor"}, {"weight", 1.0}, {"params", {{"ratio", ratio}}}}}}});
   };
   Job job = make(1e-2);
-  Problem& p = *job.problem;
-  const std::vector<double> x0 = p.x();
-  double area = 0;
-  {
-    const Mesh& m = p.mesh();
-    const auto* q = reinterpret_cast<const Vec3*>(x0.data());
-    for (int f = 0; f < m.num_faces(); ++f) {
-      const auto fv = m.face_vertices(f);
-      area += 0.5 * (q[fv[1]] - q[fv[0]]).cross(q[fv[2]] - q[fv[0]]).norm();
-    }
-  }
-  auto energy = [&](double s) {
-    for (size_t i = 0; i < x0.size(); ++i) p.x()[i] = s * x0[i];
-    p.refresh(0);
-    p.evaluate(0);
-    std::vector<double> sums;
-    p.term_sums(sums);
-    REQUIRE(sums.size() == 1);
-    return sums[0];
-  };
+  ScaledEnergy energy{*job.problem};
+  const double area = energy.input_area();
   CHECK(energy(1.0) == 0.0);
   CHECK(energy(0.2) == 0.0);  // s^2 = 0.04: above the floor
   CHECK(energy(0.05) == doctest::Approx(area * 9.0).epsilon(1e-9));  // 0.01 / 0.0025 - 1 = 3

@@ -529,18 +529,33 @@ TEST_CASE("willmore: the closed-mesh area barrier has no rows on an open mesh an
   CHECK(a.best.total == b.best.total);
 }
 
+namespace {
+
+// `willmore` with its defaults on a shared closed mesh: the report, sum H^2 A / 4 pi by the
+// run's own measure and the result's sphere-fit rms (logged).
+struct SphereRun {
+  RunReport report;
+  double willmore = 0, rms = 0;
+};
+SphereRun willmore_on_shared(const std::string& relative) {
+  Job job = test::job({{"mesh", test::shared_data(relative)}, {"class", "willmore"}});
+  SphereRun r{optimize(*job.problem, job.options)};
+  r.willmore = r.report.best.target / (4 * std::numbers::pi);
+  r.rms = sphere_fit(job.problem->model_positions()).rms;
+  MESSAGE(relative << ": " << r.report.iterations.size() << " iterations (" << r.report.reason
+                   << "), sum H^2 A / 4 pi " << r.willmore << ", sphere-fit rms " << r.rms);
+  return r;
+}
+
+}  // namespace
+
 TEST_CASE("willmore: the shared decimated knight becomes a round sphere without remeshing" *
           test::needs_shared("closed/decimated-knight.off")) {
   // 502 vertices, many of valence 3 and 4. With the barycentric area its flow grows
   // spikes at those vertices and ends at 2.36 x 4 pi (docs/surface-classes.md).
-  Job job = test::job({{"mesh", test::shared_data("closed/decimated-knight.off")}, {"class", "willmore"}});
-  const RunReport rep = optimize(*job.problem, job.options);
-  const double w = rep.best.target / (4 * std::numbers::pi);
-  const double rms = sphere_fit(job.problem->model_positions()).rms;
-  MESSAGE("decimated-knight: " << rep.iterations.size() << " iterations (" << rep.reason << "), sum H^2 A / 4 pi " << w
-                               << ", sphere-fit rms " << rms);
-  CHECK(w < 1.05);
-  CHECK(rms < 0.02);
+  const SphereRun r = willmore_on_shared("closed/decimated-knight.off");
+  CHECK(r.willmore < 1.05);
+  CHECK(r.rms < 0.02);
 }
 
 TEST_CASE("willmore: the shared cow ends round because the last steps move the vertices along their normals" *
@@ -549,16 +564,11 @@ TEST_CASE("willmore: the shared cow ends round because the last steps move the v
   // shape is nearly round and stops on its plateau at 2.2% sphere-fit rms; the class's
   // full-then-normal motion ends at 0.4% (docs/surface-classes.md, "Normal motion at the
   // end and an area floor").
-  Job job = test::job({{"mesh", test::shared_data("closed/cow.off")}, {"class", "willmore"}});
-  const RunReport rep = optimize(*job.problem, job.options);
-  const double w = rep.best.target / (4 * std::numbers::pi);
-  const double rms = sphere_fit(job.problem->model_positions()).rms;
-  MESSAGE("cow: " << rep.iterations.size() << " iterations (" << rep.reason << "), sum H^2 A / 4 pi " << w
-                  << ", sphere-fit rms " << rms);
-  CHECK(rep.converged);
-  CHECK(rep.motion_switch_iteration > 0);
-  CHECK(std::abs(w - 1) < 0.02);
-  CHECK(rms < 0.01);
+  const SphereRun r = willmore_on_shared("closed/cow.off");
+  CHECK(r.report.converged);
+  CHECK(r.report.motion_switch_iteration > 0);
+  CHECK(std::abs(r.willmore - 1) < 0.02);
+  CHECK(r.rms < 0.01);
 }
 
 namespace {
