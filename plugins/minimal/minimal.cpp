@@ -539,6 +539,8 @@ class MeanCurvatureEnergy final : public LinearizedTerm {
 // (docs/surface-classes.md, "The area barrier on closed meshes").
 // Up to 30 damped retries per iteration: a heavily damped step can pass where shrinking
 // regions (a tail's tip on its way into the sphere) collapse a face under lighter damping.
+// Full motion, then normal motion (near the sphere full steps slide vertices and leave an
+// ellipsoid), and an area floor on every mesh (docs/numerics.md F12).
 nlohmann::json bending_recipe(double scale, bool gauss_bonnet) {
   nlohmann::json r = nlohmann::json::parse(R"({
     "terms": [{"term": "fixed_boundary"}],
